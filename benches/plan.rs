@@ -1,0 +1,61 @@
+//! Planning throughput: 10,000 leaves, 20 s each at 30 fps, in both matching modes. The unit library (candidates,
+//! seam costs) is built once and shared; each leaf resamples its own trend and runs the matcher.
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use leafsong::prelude::*;
+use leafsong::trajectory::curve;
+
+const LEAVES: usize = 10_000;
+
+fn trends(lib: &UnitLibrary) -> Vec<TrendTrack> {
+    // Three trend shapes, each leaf's shifted sideways: a flurry over a wide canvas.
+    let shapes: Vec<TrendCurve> = curve::BUILTIN_NAMES
+        .iter()
+        .map(|n| curve::builtin(n).unwrap())
+        .collect();
+    (0..LEAVES)
+        .map(|i| {
+            let c = shapes[i % shapes.len()].translated(DVec2::new(i as f64 * 0.37 % 40.0, 0.0));
+            TrendTrack::new(&c.to_path().unwrap(), lib)
+        })
+        .collect()
+}
+
+fn bench(c: &mut Criterion) {
+    let clip = leafsong::example::builtin("flutter_sketch").unwrap();
+    let lib = UnitLibrary::new(clip, TrendOperator::default()).unwrap();
+    let shapes: Vec<TrendCurve> = curve::BUILTIN_NAMES
+        .iter()
+        .map(|n| curve::builtin(n).unwrap())
+        .collect();
+    let mut group = c.benchmark_group("plan_10000_leaves_20s");
+    group.sample_size(10);
+    for mode in [MatchMode::Paper, MatchMode::Global] {
+        let options = SynthOptions {
+            mode,
+            ..SynthOptions::default()
+        };
+        // Check the workload is what the name says before timing it.
+        let plans = lib.plan_many(&trends(&lib)[..30], &options).unwrap();
+        let mean_s = plans.iter().map(|p| p.duration).sum::<f64>() / plans.len() as f64;
+        eprintln!(
+            "{mode:?}: mean planned duration {mean_s:.1} s per leaf, {} units",
+            plans[0].units.len()
+        );
+        group.bench_function(format!("{mode:?}"), |b| {
+            b.iter(|| {
+                let tracks: Vec<TrendTrack> = (0..LEAVES)
+                    .map(|i| {
+                        let c = shapes[i % shapes.len()].translated(DVec2::new(i as f64 * 0.37 % 40.0, 0.0));
+                        TrendTrack::new(&c.to_path().unwrap(), &lib)
+                    })
+                    .collect();
+                lib.plan_many(&tracks, &options).unwrap()
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

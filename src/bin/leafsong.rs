@@ -1,0 +1,280 @@
+//! The `leafsong` command line: synthesize, plot and (with no subcommand) run the main job on the embedded default.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use clap::{Args, Parser, Subcommand};
+use leafsong::example::{self, ExampleClip};
+use leafsong::files::FileError;
+use leafsong::plot;
+use leafsong::prelude::*;
+use leafsong::trajectory::curve;
+use serde_json::json;
+
+/// Example-based, music-driven falling-leaf animation.
+#[derive(Parser)]
+#[command(name = "leafsong", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Synthesize a trajectory along a drawn trend from an example clip.
+    Synth {
+        #[command(flatten)]
+        input: SynthArgs,
+        /// Print one JSON object (fps, leaf_length, frames, units, metrics).
+        #[arg(long)]
+        json: bool,
+    },
+    /// Draw the paper's Figure 5 panels: T', D, T (units alternating colours), T's trend over D.
+    Plot {
+        #[command(flatten)]
+        input: SynthArgs,
+        /// Output PNG.
+        #[arg(short, long)]
+        output: PathBuf,
+    },
+}
+
+#[derive(Args, Clone)]
+struct SynthArgs {
+    /// Example clip: a built-in name (flutter_sketch, tumble_sketch, spiral_sketch, chaotic_sketch, none_sketch)
+    /// or a clip RON file.
+    #[arg(long, default_value = "flutter_sketch")]
+    example: String,
+    /// Trend curve: a RON file `(kind: Polyline|Bezier, points: [(x, y), ...])` or a built-in name (straight,
+    /// curved, s_curve).
+    #[arg(long, default_value = "s_curve")]
+    trend: String,
+    /// Seed of the unit choice among near-equal candidates.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Matcher: paper (greedy eq. 1) or global (beam search with seam cost).
+    #[arg(long, value_enum, default_value_t = MatchMode::default())]
+    mode: MatchMode,
+    /// Output frame rate (default: the example's).
+    #[arg(long)]
+    fps: Option<f64>,
+}
+
+/// A failure, with the exit code it maps to: 2 for bad input, 1 for anything else.
+struct Failure {
+    code: u8,
+    message: String,
+}
+
+impl From<FileError> for Failure {
+    fn from(e: FileError) -> Self {
+        Self {
+            code: 2,
+            message: e.to_string(),
+        }
+    }
+}
+
+fn fail(code: u8, message: impl Into<String>) -> Failure {
+    Failure {
+        code,
+        message: message.into(),
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(f) => {
+            eprintln!("leafsong: {}", f.message);
+            ExitCode::from(f.code)
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<(), Failure> {
+    match cli.command {
+        Some(Command::Synth { input, json }) => {
+            let s = Synthesis::run(&input)?;
+            if json {
+                println!("{}", s.json());
+            } else {
+                s.print_summary();
+            }
+            Ok(())
+        }
+        Some(Command::Plot { input, output }) => {
+            let s = Synthesis::run(&input)?;
+            s.plot(&output)?;
+            println!("wrote {}", output.display());
+            Ok(())
+        }
+        None => main_job(),
+    }
+}
+
+/// The main job on the embedded default. Until the renderer lands it synthesizes the default trajectory, prints it
+/// and writes its plot and JSON.
+fn main_job() -> Result<(), Failure> {
+    let input = SynthArgs {
+        example: "flutter_sketch".into(),
+        trend: "s_curve".into(),
+        seed: 0,
+        mode: MatchMode::default(),
+        fps: None,
+    };
+    let s = Synthesis::run(&input)?;
+    s.print_summary();
+    let dir = Path::new("out");
+    let png = dir.join("leafsong-synth.png");
+    let json_path = dir.join("leafsong-synth.json");
+    s.plot(&png)?;
+    leafsong::files::write_atomic(&json_path, s.json().to_string().as_bytes())
+        .map_err(|e| fail(1, format!("{}: cannot write: {e}", json_path.display())))?;
+    println!(
+        "wrote {} (Figure 5 panels) and {} (the trajectory)",
+        png.display(),
+        json_path.display()
+    );
+    println!("(the leaf renderer and music video arrive in later releases; this run shows the synthesized trajectory)");
+    Ok(())
+}
+
+struct Synthesis {
+    lib: UnitLibrary,
+    drawn: leafsong::trajectory::ArcPath,
+    plan: Plan,
+    metrics: Metrics,
+    fps: f64,
+}
+
+impl Synthesis {
+    fn run(a: &SynthArgs) -> Result<Self, Failure> {
+        let clip = load_clip(&a.example)?;
+        let trend = load_trend(&a.trend)?;
+        let drawn = trend.to_path().map_err(|e| fail(2, format!("{}: {e}", a.trend)))?;
+        let lib =
+            UnitLibrary::new(clip, TrendOperator::default()).map_err(|e| fail(2, format!("{}: {e}", a.example)))?;
+        let fps = a.fps.unwrap_or(lib.trajectory.fps);
+        if !(fps.is_finite() && fps > 0.0) {
+            return Err(fail(2, format!("--fps: must be a positive number, got {fps}")));
+        }
+        let options = SynthOptions {
+            mode: a.mode,
+            seed: a.seed,
+            ..SynthOptions::default()
+        };
+        let track = TrendTrack::new(&drawn, &lib);
+        let plan = lib
+            .plan(&track, &options, &Edits::default())
+            .map_err(|e| fail(2, e.to_string()))?;
+        let metrics = Metrics::measure(&lib, &plan, &drawn);
+        Ok(Self {
+            lib,
+            drawn,
+            plan,
+            metrics,
+            fps,
+        })
+    }
+
+    fn json(&self) -> serde_json::Value {
+        let frames: Vec<_> = (0..self.plan.frame_count(self.fps))
+            .map(|k| {
+                let t = Plan::frame_time(k, self.fps);
+                let o = self.plan.origin_at(&self.lib, t);
+                json!({"t": t, "origin": [o.x, o.y]})
+            })
+            .collect();
+        let units: Vec<_> = self
+            .plan
+            .units
+            .iter()
+            .zip(self.plan.unit_frames(self.fps))
+            .map(|(u, r)| json!({"source": u.source, "mirrored": u.mirrored, "start_frame": r.start, "end_frame": r.end}))
+            .collect();
+        json!({
+            "fps": self.fps,
+            "leaf_length": self.lib.leaf_length(),
+            "frames": frames,
+            "units": units,
+            "metrics": self.metrics,
+        })
+    }
+
+    fn print_summary(&self) {
+        let m = &self.metrics;
+        println!(
+            "example `{}` ({}): {} frames at {} fps, {} units ({} complete), period {:.2} s",
+            self.lib.clip.name,
+            self.lib.clip.kind.name(),
+            self.lib.clip.frame_count(),
+            self.lib.trajectory.fps,
+            self.lib.trajectory.units.len(),
+            self.lib.trajectory.units.iter().filter(|u| u.complete).count(),
+            self.lib.trajectory.period_frames / self.lib.trajectory.fps,
+        );
+        println!(
+            "synthesized: {} units, {:.2} s, {} frames at {} fps",
+            self.plan.units.len(),
+            self.plan.duration,
+            self.plan.frame_count(self.fps),
+            self.fps
+        );
+        println!(
+            "trend fidelity: mean {:.3}, max {:.3} leaf lengths; seams flagged {:.0}%; longest run {}; swing amplitude {:.2} (example {:.2})",
+            m.trend_mean,
+            m.trend_max,
+            100.0 * m.seams_flagged,
+            m.longest_run,
+            m.detail.swing_amplitude,
+            m.example_detail.swing_amplitude
+        );
+        println!("{:>8} {:>10} {:>10}", "t (s)", "x", "y");
+        let n = self.plan.frame_count(self.fps);
+        let every = (self.fps / 2.0).round().max(1.0) as usize;
+        for k in (0..n).step_by(every) {
+            let t = Plan::frame_time(k, self.fps);
+            let o = self.plan.origin_at(&self.lib, t);
+            println!("{t:>8.2} {:>10.3} {:>10.3}", o.x, o.y);
+        }
+    }
+
+    fn plot(&self, output: &Path) -> Result<(), Failure> {
+        let pm = plot::figure5(&self.lib, &self.plan, &self.drawn);
+        plot::save_png(&pm, output).map_err(|e| fail(1, format!("{}: cannot write: {e}", output.display())))
+    }
+}
+
+fn load_clip(name_or_path: &str) -> Result<ExampleClip, Failure> {
+    let path = Path::new(name_or_path);
+    if path.exists() || name_or_path.ends_with(".ron") {
+        return Ok(ExampleClip::load(path)?);
+    }
+    example::builtin(name_or_path).ok_or_else(|| {
+        fail(
+            2,
+            format!(
+                "{name_or_path}: no such clip file or built-in example (built-ins: {})",
+                example::BUILTIN_NAMES.join(", ")
+            ),
+        )
+    })
+}
+
+fn load_trend(name_or_path: &str) -> Result<TrendCurve, Failure> {
+    let path = Path::new(name_or_path);
+    if path.exists() || name_or_path.ends_with(".ron") {
+        return Ok(TrendCurve::load(path)?);
+    }
+    curve::builtin(name_or_path).ok_or_else(|| {
+        fail(
+            2,
+            format!(
+                "{name_or_path}: no such trend file or built-in trend (built-ins: {})",
+                curve::BUILTIN_NAMES.join(", ")
+            ),
+        )
+    })
+}

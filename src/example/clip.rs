@@ -1,0 +1,243 @@
+//! `ExampleClip`: the example animation L(1..T) of paper section III, one point set per frame.
+
+use std::path::Path;
+
+use glam::DVec2;
+use serde::{Deserialize, Serialize};
+
+use crate::files::{self, FileError};
+use crate::trajectory::path::ArcPath;
+
+/// The style of detail (micro-movement) a clip shows; the paper's five kinds (after Desbenoit et al. 2006).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum DetailKind {
+    /// Pure trend, at most a gentle sway.
+    None,
+    /// Side-to-side swings, like a pendulum.
+    Flutter,
+    /// End-over-end rotation with a sideways drift.
+    Tumble,
+    /// A helical descent around a vertical axis.
+    Spiral,
+    /// Irregular swings and turns.
+    Chaotic,
+}
+
+impl DetailKind {
+    /// All kinds, in the paper's order.
+    pub const ALL: [DetailKind; 5] = [
+        DetailKind::None,
+        DetailKind::Flutter,
+        DetailKind::Tumble,
+        DetailKind::Spiral,
+        DetailKind::Chaotic,
+    ];
+
+    /// Lower-case name, as used on the command line and in JSON.
+    pub fn name(self) -> &'static str {
+        match self {
+            DetailKind::None => "none",
+            DetailKind::Flutter => "flutter",
+            DetailKind::Tumble => "tumble",
+            DetailKind::Spiral => "spiral",
+            DetailKind::Chaotic => "chaotic",
+        }
+    }
+}
+
+/// Index ranges (half-open, `(start, end)`) of the three parts of a leaf's point list, in topology order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Parts {
+    /// Leafstalk points, from the stalk's free end to the leaf base.
+    pub stalk: (usize, usize),
+    /// Midrib points, from the leaf base (where the stalk joins) to the tip.
+    pub midrib: (usize, usize),
+    /// Margin points between base and tip: one side from base to tip, then the other back.
+    pub margin: (usize, usize),
+}
+
+impl Parts {
+    /// Total point count the parts describe.
+    pub fn point_count(&self) -> usize {
+        self.margin.1
+    }
+}
+
+/// Why a clip cannot be used. Each message names the field it is about.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ClipError {
+    /// Too few frames to make a trajectory.
+    #[error("field `frames`: need at least 2 frames, got {0}")]
+    TooFewFrames(usize),
+    /// fps not a positive finite number.
+    #[error("field `fps`: must be a positive number, got {0}")]
+    BadFps(f64),
+    /// Parts do not tile 0..N in the order stalk, midrib, margin.
+    #[error(
+        "field `parts`: stalk, midrib and margin must be consecutive ranges starting at 0 ({0}); midrib needs 2+ points"
+    )]
+    BadParts(String),
+    /// A frame with a different point count than the parts.
+    #[error("field `frames[{frame}]`: has {got} points, `parts` describe {expected}")]
+    PointCount {
+        /// Frame index.
+        frame: usize,
+        /// Points in that frame.
+        got: usize,
+        /// Points expected.
+        expected: usize,
+    },
+    /// The rest shape has a different point count.
+    #[error("field `rest`: has {got} points, `parts` describe {expected}")]
+    RestPointCount {
+        /// Points in the rest shape.
+        got: usize,
+        /// Points expected.
+        expected: usize,
+    },
+    /// A coordinate that is NaN or infinite.
+    #[error("field `{field}`: point {point} is not a finite number")]
+    NonFinite {
+        /// `rest` or `frames[i]`.
+        field: String,
+        /// Point index.
+        point: usize,
+    },
+    /// The rest midrib has no length.
+    #[error("field `rest`: the midrib has zero length")]
+    ZeroLeafLength,
+    /// The midrib runs from tip to base.
+    #[error("field `rest`: the midrib must start at the leaf base, next to the stalk (it is listed tip first)")]
+    MidribReversed,
+}
+
+/// An example falling-leaf clip: N points per frame in topology order (leafstalk, midrib, margin).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExampleClip {
+    /// Name, unique in a library.
+    pub name: String,
+    /// The detail style the clip shows.
+    pub kind: DetailKind,
+    /// Frames per second of the clip.
+    pub fps: f64,
+    /// Where stalk, midrib and margin sit in each frame's point list.
+    pub parts: Parts,
+    /// The flat, unbent leaf, in any placement.
+    pub rest: Vec<DVec2>,
+    /// L(t): the drawn leaf, one point list per frame, scene units, y up.
+    pub frames: Vec<Vec<DVec2>>,
+}
+
+/// The fraction of midrib arc length, from the stalk, where the local origin O(t) sits (paper section III).
+pub const ORIGIN_FRACTION: f64 = 1.0 / 3.0;
+
+impl ExampleClip {
+    /// Checks the structure and values; every later stage relies on it.
+    pub fn validate(&self) -> Result<(), ClipError> {
+        if !(self.fps.is_finite() && self.fps > 0.0) {
+            return Err(ClipError::BadFps(self.fps));
+        }
+        if self.frames.len() < 2 {
+            return Err(ClipError::TooFewFrames(self.frames.len()));
+        }
+        let p = self.parts;
+        let tiled = p.stalk.0 == 0
+            && p.stalk.1 >= p.stalk.0
+            && p.midrib.0 == p.stalk.1
+            && p.midrib.1 >= p.midrib.0 + 2
+            && p.margin.0 == p.midrib.1
+            && p.margin.1 >= p.margin.0;
+        if !tiled {
+            return Err(ClipError::BadParts(format!("{p:?}")));
+        }
+        let n = p.point_count();
+        if self.rest.len() != n {
+            return Err(ClipError::RestPointCount {
+                got: self.rest.len(),
+                expected: n,
+            });
+        }
+        if let Some(i) = self.rest.iter().position(|q| !q.is_finite()) {
+            return Err(ClipError::NonFinite {
+                field: "rest".into(),
+                point: i,
+            });
+        }
+        for (f, frame) in self.frames.iter().enumerate() {
+            if frame.len() != n {
+                return Err(ClipError::PointCount {
+                    frame: f,
+                    got: frame.len(),
+                    expected: n,
+                });
+            }
+            if let Some(i) = frame.iter().position(|q| !q.is_finite()) {
+                return Err(ClipError::NonFinite {
+                    field: format!("frames[{f}]"),
+                    point: i,
+                });
+            }
+        }
+        if self.leaf_length() <= 1e-12 {
+            return Err(ClipError::ZeroLeafLength);
+        }
+        if p.stalk.1 > p.stalk.0 {
+            let joint = self.rest[p.stalk.1 - 1];
+            let mid = &self.rest[p.midrib.0..p.midrib.1];
+            if joint.distance(mid[0]) > joint.distance(mid[mid.len() - 1]) {
+                return Err(ClipError::MidribReversed);
+            }
+        }
+        Ok(())
+    }
+
+    /// Number of frames.
+    pub fn frame_count(&self) -> usize {
+        self.frames.len()
+    }
+
+    /// Points per frame.
+    pub fn point_count(&self) -> usize {
+        self.parts.point_count()
+    }
+
+    /// Length in seconds, from the first frame to the last.
+    pub fn duration(&self) -> f64 {
+        (self.frames.len() - 1) as f64 / self.fps
+    }
+
+    /// The leaf length: the arc length of the rest shape's midrib.
+    pub fn leaf_length(&self) -> f64 {
+        ArcPath::new(self.midrib(&self.rest)).length()
+    }
+
+    /// The midrib points of one point list.
+    pub fn midrib<'a>(&self, points: &'a [DVec2]) -> &'a [DVec2] {
+        &points[self.parts.midrib.0..self.parts.midrib.1]
+    }
+
+    /// O of one point list: the point one third along the midrib's arc length from the stalk.
+    pub fn origin_of(&self, points: &[DVec2]) -> DVec2 {
+        let mid = ArcPath::new(self.midrib(points));
+        mid.at(mid.length() * ORIGIN_FRACTION)
+    }
+
+    /// T': the origin O(t) of every frame.
+    pub fn origins(&self) -> Vec<DVec2> {
+        self.frames.iter().map(|f| self.origin_of(f)).collect()
+    }
+
+    /// Reads and validates a clip file.
+    pub fn load(path: &Path) -> Result<Self, FileError> {
+        let clip: Self = files::read_ron(path)?;
+        clip.validate().map_err(|e| FileError::new(path, e.to_string()))?;
+        Ok(clip)
+    }
+
+    /// Writes the clip as RON, atomically.
+    pub fn save(&self, path: &Path) -> std::io::Result<()> {
+        files::write_atomic(path, files::to_ron(self).as_bytes())
+    }
+}

@@ -1,0 +1,279 @@
+//! Inspection plots: the paper's Figure 5 panels (T', D, T, and T's trend against D) rendered with tiny-skia.
+
+use std::path::Path;
+
+use glam::DVec2;
+use tiny_skia::{Color, FillRule, Paint, PathBuilder, Pixmap, Stroke, Transform};
+
+use crate::synth::{Plan, UnitLibrary};
+use crate::trajectory::ArcPath;
+
+/// A polyline to draw.
+#[derive(Debug, Clone)]
+pub struct Line {
+    /// Points in data units, y up.
+    pub points: Vec<DVec2>,
+    /// RGBA colour.
+    pub color: [u8; 4],
+    /// Stroke width in pixels.
+    pub width: f32,
+}
+
+/// One panel: lines and filled shapes sharing one data-to-pixel mapping (equal aspect).
+#[derive(Debug, Clone, Default)]
+pub struct Panel {
+    /// Lines, drawn in order.
+    pub lines: Vec<Line>,
+    /// Filled polygons (leaf silhouettes), drawn under the lines.
+    pub shapes: Vec<(Vec<DVec2>, [u8; 4])>,
+}
+
+const BACKGROUND: [u8; 4] = [250, 248, 242, 255];
+const FRAME: [u8; 4] = [60, 60, 60, 255];
+const GRID: [u8; 4] = [225, 222, 214, 255];
+/// Colours of the units, alternating.
+const UNIT_COLORS: [[u8; 4]; 2] = [[214, 96, 36, 255], [32, 120, 150, 255]];
+const TREND: [u8; 4] = [200, 30, 60, 255];
+const DRAWN: [u8; 4] = [40, 70, 200, 255];
+const EXAMPLE: [u8; 4] = [90, 90, 90, 255];
+
+fn paint(c: [u8; 4]) -> Paint<'static> {
+    let mut p = Paint::default();
+    p.set_color(Color::from_rgba8(c[0], c[1], c[2], c[3]));
+    p.anti_alias = true;
+    p
+}
+
+/// Renders panels side by side, `panel_w` x `h` pixels each.
+pub fn render(panels: &[Panel], panel_w: u32, h: u32) -> Pixmap {
+    let w = panel_w * panels.len().max(1) as u32;
+    let mut pm = Pixmap::new(w, h).unwrap_or_else(|| panic!("plot size {w}x{h} is zero or too large"));
+    pm.fill(Color::from_rgba8(BACKGROUND[0], BACKGROUND[1], BACKGROUND[2], 255));
+    for (i, panel) in panels.iter().enumerate() {
+        let x0 = i as f32 * panel_w as f32;
+        draw_panel(&mut pm, panel, x0, panel_w as f32, h as f32);
+    }
+    pm
+}
+
+fn draw_panel(pm: &mut Pixmap, panel: &Panel, x0: f32, w: f32, h: f32) {
+    let margin = 24.0f32;
+    let pts = panel
+        .lines
+        .iter()
+        .flat_map(|l| l.points.iter())
+        .chain(panel.shapes.iter().flat_map(|s| s.0.iter()));
+    let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
+    for p in pts {
+        lo = lo.min(*p);
+        hi = hi.max(*p);
+    }
+    if !lo.is_finite() {
+        return;
+    }
+    let span = (hi - lo).max(DVec2::splat(1e-6));
+    let scale = ((w - 2.0 * margin) as f64 / span.x).min((h - 2.0 * margin) as f64 / span.y);
+    let center = (lo + hi) * 0.5;
+    let to_px = |p: DVec2| -> (f32, f32) {
+        let q = (p - center) * scale;
+        (x0 + w / 2.0 + q.x as f32, h / 2.0 - q.y as f32)
+    };
+    // Grid at a round spacing in data units.
+    let raw = span.max_element() / 6.0;
+    let mag = 10f64.powf(raw.log10().floor());
+    let step = [1.0, 2.0, 5.0, 10.0]
+        .iter()
+        .map(|m| m * mag)
+        .find(|s| *s >= raw)
+        .unwrap_or(10.0 * mag);
+    let mut grid = PathBuilder::new();
+    let mut gx = (lo.x / step).floor() * step;
+    while gx <= hi.x + step {
+        let (a, b) = (to_px(DVec2::new(gx, lo.y - step)), to_px(DVec2::new(gx, hi.y + step)));
+        grid.move_to(a.0, a.1);
+        grid.line_to(b.0, b.1);
+        gx += step;
+    }
+    let mut gy = (lo.y / step).floor() * step;
+    while gy <= hi.y + step {
+        let (a, b) = (to_px(DVec2::new(lo.x - step, gy)), to_px(DVec2::new(hi.x + step, gy)));
+        grid.move_to(a.0, a.1);
+        grid.line_to(b.0, b.1);
+        gy += step;
+    }
+    let clip = tiny_skia::Rect::from_xywh(x0 + 4.0, 4.0, w - 8.0, h - 8.0);
+    let mask = clip.and_then(|r| {
+        let mut m = tiny_skia::Mask::new(pm.width(), pm.height())?;
+        m.fill_path(
+            &PathBuilder::from_rect(r),
+            FillRule::Winding,
+            false,
+            Transform::identity(),
+        );
+        Some(m)
+    });
+    if let Some(path) = grid.finish() {
+        pm.stroke_path(
+            &path,
+            &paint(GRID),
+            &Stroke {
+                width: 1.0,
+                ..Stroke::default()
+            },
+            Transform::identity(),
+            mask.as_ref(),
+        );
+    }
+    for (shape, color) in &panel.shapes {
+        let mut pb = PathBuilder::new();
+        for (k, p) in shape.iter().enumerate() {
+            let (x, y) = to_px(*p);
+            if k == 0 { pb.move_to(x, y) } else { pb.line_to(x, y) }
+        }
+        pb.close();
+        if let Some(path) = pb.finish() {
+            pm.fill_path(
+                &path,
+                &paint(*color),
+                FillRule::Winding,
+                Transform::identity(),
+                mask.as_ref(),
+            );
+        }
+    }
+    for line in &panel.lines {
+        let mut pb = PathBuilder::new();
+        for (k, p) in line.points.iter().enumerate() {
+            let (x, y) = to_px(*p);
+            if k == 0 { pb.move_to(x, y) } else { pb.line_to(x, y) }
+        }
+        if let Some(path) = pb.finish() {
+            let stroke = Stroke {
+                width: line.width,
+                line_join: tiny_skia::LineJoin::Round,
+                ..Stroke::default()
+            };
+            pm.stroke_path(&path, &paint(line.color), &stroke, Transform::identity(), mask.as_ref());
+        }
+    }
+    if let Some(r) = clip {
+        let stroke = Stroke {
+            width: 1.5,
+            ..Stroke::default()
+        };
+        pm.stroke_path(
+            &PathBuilder::from_rect(r),
+            &paint(FRAME),
+            &stroke,
+            Transform::identity(),
+            None,
+        );
+    }
+}
+
+/// The leaf outline (stalk, then around the blade) of a drawn point list, for silhouettes.
+fn outline(lib: &UnitLibrary, points: &[DVec2], at: DVec2) -> Vec<DVec2> {
+    let p = lib.clip.parts;
+    let mid = &points[p.midrib.0..p.midrib.1];
+    let margin = &points[p.margin.0..p.margin.1];
+    let half = margin.len() / 2;
+    let mut o = vec![mid[0]];
+    o.extend_from_slice(&margin[..half]);
+    o.push(mid[mid.len() - 1]);
+    o.extend_from_slice(&margin[half..]);
+    o.into_iter().map(|q| q + at).collect()
+}
+
+/// Figure 5 of the paper as four panels: the example trajectory T' (with its trend D' and leaf silhouettes), the
+/// drawn trend D, the synthesized T (units in alternating colours, with silhouettes), and T's re-extracted trend
+/// over D.
+pub fn figure5(lib: &UnitLibrary, plan: &Plan, drawn: &ArcPath) -> Pixmap {
+    let traj = &lib.trajectory;
+    let fps = traj.fps;
+    let leaf_every = (traj.period_frames / 4.0).round().max(1.0) as usize;
+
+    let mut example = Panel::default();
+    for (k, f) in (0..traj.frame_count()).step_by(leaf_every).enumerate() {
+        let shade = if k % 2 == 0 {
+            [120, 150, 90, 110]
+        } else {
+            [150, 120, 70, 110]
+        };
+        let rel: Vec<DVec2> = lib.clip.frames[f].iter().map(|p| *p - traj.origins[f]).collect();
+        example.shapes.push((outline(lib, &rel, traj.origins[f]), shade));
+    }
+    for (k, unit) in traj.units.iter().enumerate() {
+        let span = unit.span(traj.frame_count());
+        let color = if unit.complete { UNIT_COLORS[k % 2] } else { EXAMPLE };
+        example.lines.push(Line {
+            points: traj.origins[span].to_vec(),
+            color,
+            width: 2.0,
+        });
+    }
+    example.lines.push(Line {
+        points: traj.trend.clone(),
+        color: TREND,
+        width: 2.0,
+    });
+
+    let drawn_panel = Panel {
+        lines: vec![Line {
+            points: drawn.points().to_vec(),
+            color: DRAWN,
+            width: 3.0,
+        }],
+        shapes: vec![],
+    };
+
+    let mut synth = Panel::default();
+    let n = plan.frame_count(fps);
+    for k in (0..n).step_by(leaf_every) {
+        let t = Plan::frame_time(k, fps);
+        let at = plan.origin_at(lib, t);
+        synth
+            .shapes
+            .push((outline(lib, &plan.shape_at(lib, t), at), [120, 150, 90, 110]));
+    }
+    for (i, range) in plan.unit_frames(fps).into_iter().enumerate() {
+        let end = (range.end + 1).min(n);
+        let pts = (range.start..end)
+            .map(|k| plan.origin_at(lib, Plan::frame_time(k, fps)))
+            .collect();
+        synth.lines.push(Line {
+            points: pts,
+            color: UNIT_COLORS[i % 2],
+            width: 2.0,
+        });
+    }
+
+    let path = plan.sample(lib, fps);
+    let t_trend = traj.operator.extract(&path, traj.period_frames);
+    let compare = Panel {
+        lines: vec![
+            Line {
+                points: path,
+                color: [170, 170, 170, 255],
+                width: 1.0,
+            },
+            Line {
+                points: drawn.points().to_vec(),
+                color: DRAWN,
+                width: 3.0,
+            },
+            Line {
+                points: t_trend,
+                color: TREND,
+                width: 2.0,
+            },
+        ],
+        shapes: vec![],
+    };
+    render(&[example, drawn_panel, synth, compare], 420, 900)
+}
+
+/// Writes a pixmap as PNG, atomically.
+pub fn save_png(pm: &Pixmap, path: &Path) -> std::io::Result<()> {
+    let bytes = pm.encode_png().map_err(|e| std::io::Error::other(e.to_string()))?;
+    crate::files::write_atomic(path, &bytes)
+}

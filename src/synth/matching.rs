@@ -1,0 +1,394 @@
+//! Unit matching (paper eq. 1) in two modes: the paper's greedy choice per trend part, and a global beam search
+//! over the unit sequence with a seam cost (the motion-graph way, Kovar et al. 2002).
+//!
+//! Both chain units end to start, so T is continuous: unit i is translated so it starts where unit i-1 ended, and
+//! its trend piece then starts at that point minus its own start detail. The part D_i of the drawn trend it is
+//! compared with starts at the arc length the previous units' trends have covered, and the distance d(D_i, D'_tj) of
+//! eq. (1) is Kovar's path error: squared distance between the two at equal arc lengths, in leaf lengths. Any
+//! sideways drift of the chain away from D therefore shows up in the cost of the next unit, which corrects it.
+
+use std::collections::{BTreeMap, BTreeSet};
+
+use glam::DVec2;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use super::SynthError;
+use super::library::{TREND_SAMPLES, UnitLibrary};
+use super::plan::Plan;
+use crate::trajectory::{ArcPath, UniformPath};
+
+/// Which matcher to run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
+pub enum MatchMode {
+    /// Paper eq. (1): each trend part takes the unit whose trend matches best, one after another.
+    Paper,
+    /// Beam search over whole unit sequences, cost = trend match + lambda x seam cost.
+    #[default]
+    Global,
+}
+
+/// Matcher settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SynthOptions {
+    /// Matcher.
+    pub mode: MatchMode,
+    /// Weight of the seam cost against the trend match (global mode).
+    pub lambda: f64,
+    /// Partial sequences kept per step (global mode).
+    pub beam_width: usize,
+    /// Seeded jitter added to every candidate's cost, in the units of the trend match: near-equal candidates are
+    /// chosen by the seed, so leaves on the same trend differ. Zero makes the choice the pure minimum.
+    pub variety: f64,
+    /// Seed of the jitter.
+    pub seed: u64,
+}
+
+impl Default for SynthOptions {
+    fn default() -> Self {
+        Self {
+            mode: MatchMode::default(),
+            lambda: 0.02,
+            beam_width: 6,
+            variety: 0.01,
+            seed: 0,
+        }
+    }
+}
+
+/// Interactive edits: pin a unit at a place in the sequence, or exclude example units, then re-synthesize the rest.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Edits {
+    /// Step index of the output sequence -> (example unit, mirrored) that must be used there.
+    pub pins: BTreeMap<usize, (usize, bool)>,
+    /// Example units never to use (unless pinned).
+    pub excluded: BTreeSet<usize>,
+}
+
+/// The drawn trend D, sampled for O(1) evaluation by arc length.
+#[derive(Debug, Clone)]
+pub struct TrendTrack {
+    path: UniformPath,
+    /// Where the last unit may end: within half a typical unit of D's end.
+    stop_at: f64,
+}
+
+/// Trend samples per leaf length: fine enough that the matcher's lerp between them is exact to well under a pixel.
+const TRACK_SAMPLES_PER_LEAF: f64 = 16.0;
+
+/// Safety cap on units per leaf, far above any real trend (a 20 s fall is 10-40 units).
+const MAX_UNITS: usize = 10_000;
+
+impl TrendTrack {
+    /// Prepares D for matching units of `lib`.
+    pub fn new(trend: &ArcPath, lib: &UnitLibrary) -> Self {
+        let path = trend.resample(lib.leaf_length() / TRACK_SAMPLES_PER_LEAF);
+        let stop_at = (path.length() - 0.5 * lib.median_trend_len).max(0.0);
+        Self { path, stop_at }
+    }
+
+    /// D at arc length `s`.
+    #[inline]
+    pub fn at(&self, s: f64) -> DVec2 {
+        self.path.at(s)
+    }
+
+    /// Arc length of D.
+    pub fn length(&self) -> f64 {
+        self.path.length()
+    }
+}
+
+/// Where a partial chain stands: the end point of T so far and the arc length of D its trend has covered.
+#[derive(Debug, Clone, Copy)]
+struct Head {
+    /// End of T; `None` before the first unit, whose trend starts exactly at D(0).
+    end: Option<DVec2>,
+    arc: f64,
+    last: Option<usize>,
+}
+
+/// Per-step jitter, drawn in step order from one seeded stream so both modes see the same values.
+struct Jitter {
+    rng: ChaCha8Rng,
+    table: Vec<Vec<f64>>,
+    scale: f64,
+    width: usize,
+}
+
+impl Jitter {
+    fn new(seed: u64, scale: f64, width: usize) -> Self {
+        Self {
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            table: Vec::new(),
+            scale,
+            width,
+        }
+    }
+
+    fn step(&mut self, step: usize) -> &[f64] {
+        while self.table.len() <= step {
+            let row = (0..self.width).map(|_| self.scale * self.rng.random::<f64>()).collect();
+            self.table.push(row);
+        }
+        &self.table[step]
+    }
+}
+
+impl UnitLibrary {
+    /// Mean squared distance, in leaf lengths squared, between the candidate's trend placed after `head` and the
+    /// drawn trend at equal arc lengths: d(D_i, D'_tj) of eq. (1). Also returns where T and the arc end. `None` as
+    /// soon as the distance is known to exceed `bound`: the matchers only need candidates that can still win.
+    #[inline]
+    fn match_cost(&self, c: usize, head: &Head, track: &TrendTrack, bound: f64) -> Option<(f64, DVec2, f64)> {
+        let cand = &self.candidates[c];
+        let trend_start = match head.end {
+            Some(end) => end - cand.start_detail,
+            None => track.at(0.0),
+        };
+        let leaf = self.leaf_length();
+        let norm = TREND_SAMPLES as f64 * leaf * leaf;
+        let limit = bound * norm;
+        let step = cand.trend_len / (TREND_SAMPLES - 1) as f64;
+        let mut err = 0.0;
+        for (k, s) in cand.trend_samples.iter().enumerate() {
+            let d = trend_start + *s - track.at(head.arc + step * k as f64);
+            err += d.length_squared();
+            if err > limit {
+                return None;
+            }
+        }
+        let end = trend_start + cand.start_detail + cand.end_offset;
+        Some((err / norm, end, head.arc + cand.trend_len))
+    }
+
+    /// The candidates allowed at `step`: the pinned one, or all but the excluded.
+    fn allowed(&self, step: usize, edits: &Edits) -> Result<Allowed, SynthError> {
+        if let Some(&(source, mirrored)) = edits.pins.get(&step) {
+            let c = self
+                .candidates
+                .iter()
+                .position(|c| c.source == source && c.mirrored == mirrored)
+                .ok_or(SynthError::BadPin { step, unit: source })?;
+            return Ok(Allowed::One(c));
+        }
+        Ok(Allowed::AllBut)
+    }
+
+    fn is_excluded(&self, c: usize, edits: &Edits) -> bool {
+        edits.excluded.contains(&self.candidates[c].source)
+    }
+
+    /// Plans one leaf along the drawn trend.
+    pub fn plan(&self, trend: &TrendTrack, options: &SynthOptions, edits: &Edits) -> Result<Plan, SynthError> {
+        let picks = match options.mode {
+            MatchMode::Paper => self.greedy(trend, options, edits)?,
+            MatchMode::Global => self.beam(trend, options, edits)?,
+        };
+        let start = trend.at(0.0) + self.candidates[picks[0].0].start_detail;
+        Ok(Plan::chain(self, &picks, start))
+    }
+
+    /// Plans many leaves in parallel, leaf `i` along `trends[i]` with seed `options.seed + i`. Each leaf is planned
+    /// on its own from the shared library, so the result is the same whatever the thread count.
+    pub fn plan_many(&self, trends: &[TrendTrack], options: &SynthOptions) -> Result<Vec<Plan>, SynthError> {
+        use rayon::prelude::*;
+        let edits = Edits::default();
+        trends
+            .par_iter()
+            .enumerate()
+            .map(|(i, t)| {
+                let o = SynthOptions {
+                    seed: options.seed.wrapping_add(i as u64),
+                    ..options.clone()
+                };
+                self.plan(t, &o, &edits)
+            })
+            .collect()
+    }
+
+    fn greedy(&self, track: &TrendTrack, o: &SynthOptions, edits: &Edits) -> Result<Vec<(usize, f64)>, SynthError> {
+        let mut jitter = Jitter::new(o.seed, o.variety, self.candidates.len());
+        let mut head = Head {
+            end: None,
+            arc: 0.0,
+            last: None,
+        };
+        let mut picks = Vec::new();
+        for step in 0..MAX_UNITS {
+            let allowed = self.allowed(step, edits)?;
+            let jit = jitter.step(step);
+            let mut best: Option<(f64, usize, DVec2, f64)> = None;
+            for c in allowed.iter(self.candidates.len()) {
+                if matches!(allowed, Allowed::AllBut) && self.is_excluded(c, edits) {
+                    continue;
+                }
+                let bound = best.map_or(f64::INFINITY, |b| b.0 - jit[c]);
+                if let Some((cost, end, arc)) = self.match_cost(c, &head, track, bound) {
+                    let cost = cost + jit[c];
+                    if best.is_none_or(|b| cost < b.0) {
+                        best = Some((cost, c, end, arc));
+                    }
+                }
+            }
+            let (_, c, end, arc) = best.ok_or(SynthError::AllExcluded)?;
+            picks.push((c, head.arc));
+            head = Head {
+                end: Some(end),
+                arc,
+                last: Some(c),
+            };
+            if arc >= track.stop_at {
+                break;
+            }
+        }
+        Ok(picks)
+    }
+
+    fn beam(&self, track: &TrendTrack, o: &SynthOptions, edits: &Edits) -> Result<Vec<(usize, f64)>, SynthError> {
+        struct Node {
+            head: Head,
+            cost: f64,
+            parent: usize,
+            arc_start: f64,
+        }
+        const ROOT: usize = usize::MAX;
+        let n = self.candidates.len();
+        let leaf = self.leaf_length();
+        let mut jitter = Jitter::new(o.seed, o.variety, n);
+        let mut arena: Vec<Node> = Vec::new();
+        let mut beam: Vec<usize> = vec![ROOT];
+        let mut best_done: Option<(f64, usize)> = None;
+        let mut kept = TopK::new(o.beam_width.max(1));
+        for step in 0..MAX_UNITS {
+            if beam.is_empty() {
+                break;
+            }
+            let allowed = self.allowed(step, edits)?;
+            let jit = jitter.step(step).to_vec();
+            kept.items.clear();
+            for &b in &beam {
+                let (head, cost0) = if b == ROOT {
+                    (
+                        Head {
+                            end: None,
+                            arc: 0.0,
+                            last: None,
+                        },
+                        0.0,
+                    )
+                } else {
+                    (arena[b].head, arena[b].cost)
+                };
+                for c in allowed.iter(n) {
+                    if matches!(allowed, Allowed::AllBut) && self.is_excluded(c, edits) {
+                        continue;
+                    }
+                    let cand = &self.candidates[c];
+                    let seam = head.last.map_or(0.0, |p| self.seam(p, c));
+                    let fixed = cost0 + o.lambda * seam;
+                    let weight = cand.trend_len / leaf;
+                    let arc_new = head.arc + cand.trend_len;
+                    // The largest match that could still enter the beam (or beat the best finished chain).
+                    let budget = if arc_new >= track.stop_at {
+                        best_done.map_or(f64::INFINITY, |d| d.0)
+                    } else {
+                        kept.threshold() * arc_new.max(1e-9)
+                    };
+                    let bound = (budget - fixed) / weight - jit[c];
+                    let Some((m, end, arc)) = self.match_cost(c, &head, track, bound) else {
+                        continue;
+                    };
+                    // Match integrated over the arc length it covers, so sequences of different unit counts compare.
+                    let cost = fixed + (m + jit[c]) * weight;
+                    arena.push(Node {
+                        head: Head {
+                            end: Some(end),
+                            arc,
+                            last: Some(c),
+                        },
+                        cost,
+                        parent: b,
+                        arc_start: head.arc,
+                    });
+                    let id = arena.len() - 1;
+                    if arc >= track.stop_at {
+                        if best_done.is_none_or(|d| cost < d.0) {
+                            best_done = Some((cost, id));
+                        }
+                    } else {
+                        // Rank partial chains by cost per arc length covered.
+                        kept.offer(cost / arc.max(1e-9), id);
+                    }
+                }
+            }
+            if kept.items.is_empty() && best_done.is_none() {
+                return Err(SynthError::AllExcluded);
+            }
+            // Costs only grow: once a finished chain is cheaper than every open one, nothing can beat it.
+            beam = kept
+                .items
+                .iter()
+                .map(|&(_, id)| id)
+                .filter(|&id| best_done.is_none_or(|d| arena[id].cost < d.0))
+                .collect();
+        }
+        let (_, mut id) = best_done.ok_or(SynthError::AllExcluded)?;
+        let mut picks = Vec::new();
+        while id != ROOT {
+            let node = &arena[id];
+            picks.push((node.head.last.unwrap_or_default(), node.arc_start));
+            id = node.parent;
+        }
+        picks.reverse();
+        Ok(picks)
+    }
+}
+
+/// The k best (rank, id) pairs seen, sorted; ties go to the earlier id.
+struct TopK {
+    k: usize,
+    items: Vec<(f64, usize)>,
+}
+
+impl TopK {
+    fn new(k: usize) -> Self {
+        Self {
+            k,
+            items: Vec::with_capacity(k + 1),
+        }
+    }
+
+    /// The rank an item must beat to be kept.
+    fn threshold(&self) -> f64 {
+        if self.items.len() < self.k {
+            f64::INFINITY
+        } else {
+            self.items[self.k - 1].0
+        }
+    }
+
+    fn offer(&mut self, rank: f64, id: usize) {
+        if rank >= self.threshold() {
+            return;
+        }
+        let at = self.items.partition_point(|&(r, _)| r <= rank);
+        self.items.insert(at, (rank, id));
+        self.items.truncate(self.k);
+    }
+}
+
+enum Allowed {
+    One(usize),
+    AllBut,
+}
+
+impl Allowed {
+    fn iter(&self, n: usize) -> std::ops::Range<usize> {
+        match *self {
+            Allowed::One(c) => c..c + 1,
+            Allowed::AllBut => 0..n,
+        }
+    }
+}

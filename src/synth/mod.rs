@@ -1,0 +1,35 @@
+//! Trajectory synthesis (paper section III): match example units to the drawn trend D and chain them into T.
+
+pub mod library;
+pub mod matching;
+pub mod metrics;
+pub mod plan;
+
+pub use library::{Candidate, UnitLibrary};
+pub use matching::{Edits, MatchMode, SynthOptions, TrendTrack};
+pub use metrics::{DetailStats, Metrics};
+pub use plan::{Plan, PlannedUnit};
+
+use crate::example::ClipError;
+
+/// Why synthesis failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SynthError {
+    /// The example clip is invalid.
+    #[error("invalid example clip: {0}")]
+    Clip(ClipError),
+    /// The example has no complete unit with a trend to match.
+    #[error("example `{0}` has no complete trajectory unit (it needs at least two turning points)")]
+    NoUnits(String),
+    /// A pin names a unit the example does not have.
+    #[error("pin at step {step}: example unit {unit} is not a complete unit of this example")]
+    BadPin {
+        /// Step of the pin.
+        step: usize,
+        /// Unit it names.
+        unit: usize,
+    },
+    /// Every unit is excluded.
+    #[error("every example unit is excluded; nothing is left to match")]
+    AllExcluded,
+}

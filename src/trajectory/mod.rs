@@ -1,0 +1,90 @@
+//! The example trajectory T' of paper section III: its trend D', its detail T' - D', and its units T'_j.
+//! Also the user's trend curves D and the arc-length paths everything is measured along.
+
+pub mod curve;
+pub mod path;
+pub mod trend;
+pub mod units;
+
+use glam::DVec2;
+use serde::{Deserialize, Serialize};
+
+use crate::example::{DetailKind, ExampleClip};
+pub use curve::{CurveError, CurveKind, TrendCurve};
+pub use path::{ArcPath, UniformPath};
+pub use trend::TrendOperator;
+pub use units::{CutRule, Unit};
+
+/// When a clip does not oscillate, its trend is taken over this window and its units are cut this long (seconds).
+const FALLBACK_PERIOD_S: f64 = 1.0;
+
+/// The analysed trajectory of an example clip.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ExampleTrajectory {
+    /// Frames per second of the example.
+    pub fps: f64,
+    /// Leaf length of the example (scene units).
+    pub leaf_length: f64,
+    /// T': the origin O(t) of each frame.
+    pub origins: Vec<DVec2>,
+    /// D': the trend at each frame.
+    pub trend: Vec<DVec2>,
+    /// Dominant period of the detail, frames.
+    pub period_frames: f64,
+    /// The trend operator used (the same one must re-extract the trend of anything compared with this).
+    pub operator: TrendOperator,
+    /// How the units were cut.
+    pub cut_rule: CutRule,
+    /// The units, covering every frame once.
+    pub units: Vec<Unit>,
+}
+
+impl ExampleTrajectory {
+    /// Extracts trend, detail and units of a (validated) clip.
+    pub fn analyze(clip: &ExampleClip, operator: TrendOperator) -> Self {
+        let origins = clip.origins();
+        let leaf_length = clip.leaf_length();
+        let period_frames = trend::dominant_period(&origins).unwrap_or(FALLBACK_PERIOD_S * clip.fps);
+        let trend = operator.extract(&origins, period_frames);
+        let detail: Vec<DVec2> = origins.iter().zip(&trend).map(|(o, d)| *o - *d).collect();
+        let (cut_rule, turns) = if clip.kind == DetailKind::Tumble {
+            let angles: Vec<f64> = clip
+                .frames
+                .iter()
+                .map(|f| {
+                    let m = clip.midrib(f);
+                    let d = m[m.len() - 1] - m[0];
+                    d.y.atan2(d.x)
+                })
+                .collect();
+            (CutRule::HalfTurns, units::half_turn_points(&angles))
+        } else {
+            (
+                CutRule::LateralTurns,
+                units::lateral_turning_points(&detail, leaf_length),
+            )
+        };
+        let fallback = (0.5 * period_frames).round().max(2.0) as usize;
+        let units = units::cut(&turns, origins.len(), fallback);
+        Self {
+            fps: clip.fps,
+            leaf_length,
+            origins,
+            trend,
+            period_frames,
+            operator,
+            cut_rule,
+            units,
+        }
+    }
+
+    /// T' - D' at frame `f`.
+    pub fn detail(&self, f: usize) -> DVec2 {
+        self.origins[f] - self.trend[f]
+    }
+
+    /// Number of frames.
+    pub fn frame_count(&self) -> usize {
+        self.origins.len()
+    }
+}

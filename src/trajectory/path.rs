@@ -1,0 +1,172 @@
+//! Polylines parameterized by arc length: the one representation every curve (example trajectory, trend, drawn
+//! trend) is measured in.
+
+use glam::DVec2;
+
+/// A polyline with its cumulative arc length, evaluated at arc length `s`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ArcPath {
+    points: Vec<DVec2>,
+    cumulative: Vec<f64>,
+}
+
+impl ArcPath {
+    /// Builds the path, dropping points that repeat the previous one (they carry no arc length).
+    pub fn new(points: &[DVec2]) -> Self {
+        let mut kept: Vec<DVec2> = Vec::with_capacity(points.len());
+        for &p in points {
+            if kept.last().is_none_or(|q| q.distance(p) > 1e-12) {
+                kept.push(p);
+            }
+        }
+        let mut cumulative = Vec::with_capacity(kept.len());
+        let mut s = 0.0;
+        for (i, p) in kept.iter().enumerate() {
+            if i > 0 {
+                s += kept[i - 1].distance(*p);
+            }
+            cumulative.push(s);
+        }
+        Self {
+            points: kept,
+            cumulative,
+        }
+    }
+
+    /// Total arc length.
+    pub fn length(&self) -> f64 {
+        self.cumulative.last().copied().unwrap_or(0.0)
+    }
+
+    /// The vertices kept.
+    pub fn points(&self) -> &[DVec2] {
+        &self.points
+    }
+
+    /// The point at arc length `s`, clamped to the ends.
+    pub fn at(&self, s: f64) -> DVec2 {
+        match self.points.len() {
+            0 => DVec2::ZERO,
+            1 => self.points[0],
+            n => {
+                if s <= 0.0 {
+                    return self.points[0];
+                }
+                if s >= self.length() {
+                    return self.points[n - 1];
+                }
+                // First vertex whose arc length exceeds s.
+                let i = self.cumulative.partition_point(|&c| c <= s).clamp(1, n - 1);
+                let (s0, s1) = (self.cumulative[i - 1], self.cumulative[i]);
+                let u = if s1 > s0 { (s - s0) / (s1 - s0) } else { 0.0 };
+                self.points[i - 1].lerp(self.points[i], u)
+            }
+        }
+    }
+
+    /// Unit tangent at arc length `s` (of the segment holding it).
+    pub fn tangent_at(&self, s: f64) -> DVec2 {
+        let n = self.points.len();
+        if n < 2 {
+            return DVec2::NEG_Y;
+        }
+        let i = self.cumulative.partition_point(|&c| c <= s).clamp(1, n - 1);
+        (self.points[i] - self.points[i - 1]).normalize_or(DVec2::NEG_Y)
+    }
+
+    /// Resamples at equal arc-length spacing no larger than `spacing` (both ends kept).
+    pub fn resample(&self, spacing: f64) -> UniformPath {
+        let len = self.length();
+        let count = ((len / spacing.max(1e-12)).ceil() as usize).max(1);
+        let step = len / count as f64;
+        let points = (0..=count).map(|k| self.at(k as f64 * step)).collect();
+        UniformPath { step, points }
+    }
+
+    /// Distance from `p` to the nearest point of the polyline.
+    pub fn distance_to(&self, p: DVec2) -> f64 {
+        distance_to_polyline(&self.points, p)
+    }
+}
+
+/// A path sampled at equal arc-length steps, so evaluation at arc length `s` costs O(1): the form the matcher uses in
+/// its inner loop.
+#[derive(Debug, Clone, PartialEq)]
+pub struct UniformPath {
+    step: f64,
+    points: Vec<DVec2>,
+}
+
+impl UniformPath {
+    /// Total arc length.
+    pub fn length(&self) -> f64 {
+        self.step * (self.points.len() - 1) as f64
+    }
+
+    /// The samples, `step` apart.
+    pub fn points(&self) -> &[DVec2] {
+        &self.points
+    }
+
+    /// The point at arc length `s`, clamped to the ends.
+    #[inline]
+    pub fn at(&self, s: f64) -> DVec2 {
+        let last = self.points.len() - 1;
+        if last == 0 || s <= 0.0 {
+            return self.points[0];
+        }
+        let x = s / self.step;
+        let i = x as usize;
+        if i >= last {
+            return self.points[last];
+        }
+        self.points[i].lerp(self.points[i + 1], x - i as f64)
+    }
+}
+
+/// Distance from `p` to the nearest point of a polyline.
+pub fn distance_to_polyline(points: &[DVec2], p: DVec2) -> f64 {
+    match points.len() {
+        0 => f64::INFINITY,
+        1 => points[0].distance(p),
+        _ => points
+            .windows(2)
+            .map(|w| {
+                let d = w[1] - w[0];
+                let len2 = d.length_squared();
+                let u = if len2 > 0.0 {
+                    ((p - w[0]).dot(d) / len2).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
+                (w[0] + d * u).distance(p)
+            })
+            .fold(f64::INFINITY, f64::min),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn arc_length_evaluation() {
+        let p = ArcPath::new(&[
+            DVec2::new(0.0, 0.0),
+            DVec2::new(3.0, 0.0),
+            DVec2::new(3.0, 0.0),
+            DVec2::new(3.0, -4.0),
+        ]);
+        assert_eq!(p.length(), 7.0);
+        assert_eq!(p.points().len(), 3);
+        assert!(p.at(1.5).distance(DVec2::new(1.5, 0.0)) < 1e-12);
+        assert!(p.at(5.0).distance(DVec2::new(3.0, -2.0)) < 1e-12);
+        assert_eq!(p.at(-1.0), DVec2::new(0.0, 0.0));
+        assert_eq!(p.at(99.0), DVec2::new(3.0, -4.0));
+        let u = p.resample(0.5);
+        assert_eq!(u.points().len(), 15);
+        assert!((u.length() - 7.0).abs() < 1e-12);
+        assert!(u.at(5.0).distance(DVec2::new(3.0, -2.0)) < 1e-12);
+        assert!((p.distance_to(DVec2::new(1.0, 2.0)) - 2.0).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,195 @@
+//! The command line contract: synth JSON keys, plot output, and errors with place and exit code 2.
+
+use std::path::Path;
+use std::process::Command;
+
+fn leafsong(args: &[&str], dir: &Path) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_leafsong"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn synth_json_has_the_contract_keys() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = leafsong(
+        &[
+            "synth",
+            "--example",
+            "flutter_sketch",
+            "--trend",
+            "curved",
+            "--seed",
+            "3",
+            "--json",
+        ],
+        dir.path(),
+    );
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["fps"], 30.0);
+    assert_eq!(v["leaf_length"].as_f64().unwrap(), 1.0);
+    let frames = v["frames"].as_array().unwrap();
+    assert!(frames.len() > 500, "{}", frames.len());
+    for (k, f) in frames.iter().enumerate() {
+        assert_eq!(f["t"].as_f64().unwrap(), k as f64 / 30.0);
+        assert_eq!(f["origin"].as_array().unwrap().len(), 2);
+    }
+    // Units tile the output frames, end exclusive.
+    let units = v["units"].as_array().unwrap();
+    let mut next = 0;
+    for u in units {
+        assert!(u["source"].is_u64() && u["mirrored"].is_boolean());
+        assert_eq!(u["start_frame"].as_u64().unwrap(), next);
+        next = u["end_frame"].as_u64().unwrap();
+    }
+    assert_eq!(next as usize, frames.len());
+    assert!(v["metrics"]["trend_mean"].as_f64().unwrap() < 0.2);
+    // The same call gives the same bytes.
+    let again = leafsong(
+        &[
+            "synth",
+            "--example",
+            "flutter_sketch",
+            "--trend",
+            "curved",
+            "--seed",
+            "3",
+            "--json",
+        ],
+        dir.path(),
+    );
+    assert_eq!(out.stdout, again.stdout);
+}
+
+#[test]
+fn synth_reads_clip_and_trend_files_and_other_frame_rates() {
+    let dir = tempfile::tempdir().unwrap();
+    let clip = leafsong::example::builtin("spiral_sketch").unwrap();
+    clip.save(&dir.path().join("spiral.ron")).unwrap();
+    std::fs::write(
+        dir.path().join("t.ron"),
+        "(kind: Polyline, points: [(0.0, 0.0), (1.0, -15.0)])",
+    )
+    .unwrap();
+    let out = leafsong(
+        &[
+            "synth",
+            "--example",
+            "spiral.ron",
+            "--trend",
+            "t.ron",
+            "--fps",
+            "60",
+            "--json",
+        ],
+        dir.path(),
+    );
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["fps"], 60.0);
+    assert_eq!(v["frames"][1]["t"].as_f64().unwrap(), 1.0 / 60.0);
+}
+
+#[test]
+fn a_bad_trend_names_file_line_and_column_and_exits_2() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("bad.ron"),
+        "(kind: Polyline,\n points: [(0.0, 0.0), (1.0, oops)])",
+    )
+    .unwrap();
+    let out = leafsong(&["synth", "--trend", "bad.ron", "--json"], dir.path());
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("bad.ron:2:"), "{err}");
+    assert!(out.stdout.is_empty());
+
+    std::fs::write(
+        dir.path().join("short.ron"),
+        "(kind: Bezier, points: [(0.0, 0.0), (1.0, -1.0)])",
+    )
+    .unwrap();
+    let out = leafsong(&["synth", "--trend", "short.ron"], dir.path());
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("short.ron") && err.contains("points"), "{err}");
+}
+
+#[test]
+fn a_bad_clip_names_the_field_and_exits_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut clip = leafsong::example::builtin("flutter_sketch").unwrap();
+    clip.frames[7].pop();
+    clip.save(&dir.path().join("broken.ron")).unwrap();
+    let out = leafsong(&["synth", "--example", "broken.ron"], dir.path());
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("broken.ron") && err.contains("frames[7]"), "{err}");
+
+    std::fs::write(dir.path().join("syntax.ron"), "(name: \"x\", kind: Wobble)").unwrap();
+    let out = leafsong(&["synth", "--example", "syntax.ron"], dir.path());
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("syntax.ron:1:"));
+
+    let out = leafsong(&["synth", "--example", "no_such_clip"], dir.path());
+    assert_eq!(out.status.code(), Some(2));
+}
+
+#[test]
+fn plot_draws_the_four_panels() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = leafsong(
+        &[
+            "plot",
+            "--example",
+            "flutter_sketch",
+            "--trend",
+            "s_curve",
+            "-o",
+            "fig.png",
+        ],
+        dir.path(),
+    );
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let pm = tiny_skia::Pixmap::load_png(dir.path().join("fig.png")).unwrap();
+    assert_eq!((pm.width(), pm.height()), (1680, 900));
+    // Each panel holds ink: the example's and synthesized units (orange, teal), the drawn trend (blue), the trend (red).
+    let count = |x0: u32, rgb: [u8; 3]| {
+        let mut n = 0;
+        for y in 0..pm.height() {
+            for x in x0..x0 + 420 {
+                let p = pm.pixel(x, y).unwrap().demultiply();
+                let d = (p.red() as i32 - rgb[0] as i32).abs()
+                    + (p.green() as i32 - rgb[1] as i32).abs()
+                    + (p.blue() as i32 - rgb[2] as i32).abs();
+                if d < 30 {
+                    n += 1;
+                }
+            }
+        }
+        n
+    };
+    let (orange, teal, blue, red) = ([214, 96, 36], [32, 120, 150], [40, 70, 200], [200, 30, 60]);
+    assert!(count(0, orange) > 500 && count(0, teal) > 500 && count(0, red) > 300);
+    assert!(count(420, blue) > 1000 && count(420, orange) == 0);
+    assert!(count(840, orange) > 500 && count(840, teal) > 500);
+    assert!(count(1260, blue) > 1000 && count(1260, red) > 300);
+    // No temporary file is left beside the output.
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+}
+
+#[test]
+fn the_main_job_writes_its_plot_and_trajectory() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = leafsong(&[], dir.path());
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("wrote out/leafsong-synth.png"), "{text}");
+    assert!(dir.path().join("out/leafsong-synth.png").exists());
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("out/leafsong-synth.json")).unwrap()).unwrap();
+    assert!(json["frames"].as_array().unwrap().len() > 500);
+}
