@@ -25,6 +25,7 @@
 pub mod example;
 pub mod files;
 pub mod plot;
+pub mod posture;
 pub mod synth;
 pub mod trajectory;
 

@@ -193,3 +193,53 @@ fn the_main_job_writes_its_plot_and_trajectory() {
         serde_json::from_slice(&std::fs::read(dir.path().join("out/leafsong-synth.json")).unwrap()).unwrap();
     assert!(json["frames"].as_array().unwrap().len() > 500);
 }
+
+#[test]
+fn posture_json_has_the_contract_keys() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = leafsong(
+        &[
+            "posture",
+            "--example",
+            "chaotic_sketch",
+            "--keys",
+            "4",
+            "--fit",
+            "paper",
+            "--json",
+        ],
+        dir.path(),
+    );
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["keys"].as_array().unwrap().len(), 4);
+    let frames = v["frames"].as_array().unwrap();
+    assert_eq!(frames.len(), 421);
+    for f in frames {
+        let w: Vec<f64> = f["weights"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
+        assert_eq!(w.len(), 4);
+        assert!(w.iter().all(|x| *x >= 0.0) && (w.iter().sum::<f64>() - 1.0).abs() < 1e-9);
+        let a = f["affines"].as_array().unwrap();
+        assert_eq!(a.len(), 4);
+        assert_eq!(a[0].as_array().unwrap().len(), 6);
+        assert!(f["residual"].as_f64().unwrap() < 0.1);
+    }
+    let out = leafsong(
+        &[
+            "posture",
+            "--example",
+            "flutter_sketch",
+            "--key-frames",
+            "3,9999",
+            "--json",
+        ],
+        dir.path(),
+    );
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("9999"));
+}

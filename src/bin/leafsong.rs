@@ -7,6 +7,7 @@ use clap::{Args, Parser, Subcommand};
 use leafsong::example::{self, ExampleClip};
 use leafsong::files::FileError;
 use leafsong::plot;
+use leafsong::posture::{FitModel, KeyChoice, PostureFit};
 use leafsong::prelude::*;
 use leafsong::trajectory::curve;
 use serde_json::json;
@@ -26,6 +27,24 @@ enum Command {
         #[command(flatten)]
         input: SynthArgs,
         /// Print one JSON object (fps, leaf_length, frames, units, metrics).
+        #[arg(long)]
+        json: bool,
+    },
+    /// Fit the example's postures: key postures KL_m and per frame the affines A_m and weights w_m (eq. 3).
+    Posture {
+        /// Example clip: a built-in name or a clip RON file.
+        #[arg(long, default_value = "flutter_sketch")]
+        example: String,
+        /// Number of key postures, chosen as the extreme shapes (default: by the residual knee, at most 8).
+        #[arg(long, conflicts_with = "key_frames")]
+        keys: Option<usize>,
+        /// Key postures at these frames, comma-separated.
+        #[arg(long, value_delimiter = ',')]
+        key_frames: Option<Vec<usize>>,
+        /// Model: shared (Bregler's shared affine, fitted jointly) or paper (eq. 6 per key, then the QP).
+        #[arg(long, value_enum, default_value_t = FitModel::default())]
+        fit: FitModel,
+        /// Print one JSON object (keys, frames with t, weights, affines, residual).
         #[arg(long)]
         json: bool,
     },
@@ -108,6 +127,57 @@ fn run(cli: Cli) -> Result<(), Failure> {
             let s = Synthesis::run(&input)?;
             s.plot(&output)?;
             println!("wrote {}", output.display());
+            Ok(())
+        }
+        Some(Command::Posture {
+            example,
+            keys,
+            key_frames,
+            fit,
+            json,
+        }) => {
+            let clip = load_clip(&example)?;
+            let choice = match (keys, key_frames) {
+                (_, Some(frames)) => KeyChoice::Frames(frames),
+                (Some(m), None) => KeyChoice::Count(m),
+                (None, None) => KeyChoice::Auto { max: 8 },
+            };
+            let result = PostureFit::fit(&clip, &choice, fit).map_err(|e| fail(2, format!("{example}: {e}")))?;
+            if json {
+                let frames: Vec<_> = result
+                    .frames
+                    .iter()
+                    .enumerate()
+                    .map(|(f, p)| {
+                        let affines: Vec<[f64; 6]> = p
+                            .affines
+                            .iter()
+                            .map(|a| {
+                                let (m, t) = (a.matrix2, a.translation);
+                                [m.x_axis.x, m.y_axis.x, t.x, m.x_axis.y, m.y_axis.y, t.y]
+                            })
+                            .collect();
+                        json!({"t": f as f64 / clip.fps, "weights": p.weights, "affines": affines, "residual": p.residual})
+                    })
+                    .collect();
+                println!("{}", json!({"keys": result.keys, "frames": frames}));
+            } else {
+                println!(
+                    "example `{}`: {} key postures at frames {:?} ({:?} fit); residual mean {:.2e}, max {:.2e}",
+                    clip.name,
+                    result.keys.len(),
+                    result.keys,
+                    fit,
+                    result.mean_residual(),
+                    result.max_residual()
+                );
+                if !result.rank_deficient_keys.is_empty() {
+                    println!(
+                        "keys with collinear points (pseudo-inverse used): {:?}",
+                        result.rank_deficient_keys
+                    );
+                }
+            }
             Ok(())
         }
         None => main_job(),
