@@ -24,10 +24,6 @@ fn trends(lib: &UnitLibrary) -> Vec<TrendTrack> {
 fn bench(c: &mut Criterion) {
     let clip = leafsong::example::builtin("flutter_sketch").unwrap();
     let lib = UnitLibrary::new(clip, TrendOperator::default()).unwrap();
-    let shapes: Vec<TrendCurve> = curve::BUILTIN_NAMES
-        .iter()
-        .map(|n| curve::builtin(n).unwrap())
-        .collect();
     let mut group = c.benchmark_group("plan_10000_leaves_20s");
     group.sample_size(10);
     for mode in [MatchMode::Paper, MatchMode::Global] {
@@ -43,15 +39,7 @@ fn bench(c: &mut Criterion) {
             plans[0].units.len()
         );
         group.bench_function(format!("{mode:?}"), |b| {
-            b.iter(|| {
-                let tracks: Vec<TrendTrack> = (0..LEAVES)
-                    .map(|i| {
-                        let c = shapes[i % shapes.len()].translated(DVec2::new(i as f64 * 0.37 % 40.0, 0.0));
-                        TrendTrack::new(&c.to_path().unwrap(), &lib)
-                    })
-                    .collect();
-                lib.plan_many(&tracks, &options).unwrap()
-            })
+            b.iter(|| lib.plan_many(&trends(&lib), &options).unwrap())
         });
     }
     group.finish();
