@@ -2,12 +2,13 @@
 //! affines A_m and weights w_m of L(t) = sum_m w_m A_m KL_m (eq. 3).
 
 use glam::{DAffine2, DMat2, DVec2};
-use nalgebra::{DMatrix, DVector};
+use nalgebra::{DMatrix, DVector, Matrix2x3, Matrix3, Matrix3x2, Vector3};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::PostureError;
 use super::canonical::canonical;
-use super::qp::simplex_qp;
+use super::qp::simplex_qp_from;
 use crate::example::ExampleClip;
 
 /// Which model of eq. (3) to fit.
@@ -25,6 +26,8 @@ pub enum FitModel {
 const PINV_TOL: f64 = 1e-10;
 /// Alternations of the shared fit after its closed-form start.
 const SHARED_ITERATIONS: usize = 30;
+/// The alternation stops once an iteration improves the squared error by less than this share.
+const SHARED_TOL: f64 = 1e-3;
 
 /// Posture parameters of one frame.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -72,37 +75,49 @@ pub fn centred_frame(clip: &ExampleClip, f: usize) -> Vec<DVec2> {
     clip.frames[f].iter().map(|p| *p - o).collect()
 }
 
-/// A posture matrix as 3 x N homogeneous columns [x; y; 1].
-fn homogeneous(points: &[DVec2]) -> DMatrix<f64> {
-    DMatrix::from_fn(3, points.len(), |r, c| match r {
-        0 => points[c].x,
-        1 => points[c].y,
-        _ => 1.0,
-    })
-}
-
-fn affine_from(m: &DMatrix<f64>) -> DAffine2 {
-    DAffine2 {
-        matrix2: DMat2::from_cols(DVec2::new(m[(0, 0)], m[(1, 0)]), DVec2::new(m[(0, 1)], m[(1, 1)])),
-        translation: DVec2::new(m[(0, 2)], m[(1, 2)]),
+/// (KL KL^T)^+ of a 3 x N homogeneous posture [x; y; 1], by SVD with a relative tolerance; also whether it was
+/// rank-deficient (collinear points).
+fn gram_pinv(points: &[DVec2]) -> (Matrix3<f64>, bool) {
+    let mut g = Matrix3::zeros();
+    for p in points {
+        let h = Vector3::new(p.x, p.y, 1.0);
+        g += h * h.transpose();
     }
-}
-
-/// Least-squares affine mapping the 3xN `from` onto the 2xN `to`: eq. (6), A = L KL^T (KL KL^T)^+.
-/// Also says whether KL KL^T was rank-deficient.
-fn fit_affine(to: &DMatrix<f64>, from: &DMatrix<f64>) -> (DAffine2, bool) {
-    let gram = from * from.transpose();
-    let svd = gram.clone().svd(true, true);
+    let svd = g.svd(true, true);
     let smax = svd.singular_values.max();
     let deficient = svd.singular_values.iter().any(|s| *s <= PINV_TOL * smax);
-    let pinv = svd
-        .pseudo_inverse(PINV_TOL * smax.max(1e-300))
-        .unwrap_or_else(|_| DMatrix::zeros(3, 3));
-    (affine_from(&(to * from.transpose() * pinv)), deficient)
+    (
+        svd.pseudo_inverse(PINV_TOL * smax.max(1e-300))
+            .unwrap_or_else(|_| Matrix3::zeros()),
+        deficient,
+    )
 }
 
-fn as_matrix(points: &[DVec2]) -> DMatrix<f64> {
-    DMatrix::from_fn(2, points.len(), |r, c| if r == 0 { points[c].x } else { points[c].y })
+/// The eq. (6) projector of one key: Q = KL^T (KL KL^T)^+, one row of 3 per point, so that A = L Q.
+fn projector(key: &[DVec2]) -> (Vec<[f64; 3]>, bool) {
+    let (pinv, deficient) = gram_pinv(key);
+    let rows = key
+        .iter()
+        .map(|p| {
+            let q = pinv * Vector3::new(p.x, p.y, 1.0);
+            [q[0], q[1], q[2]]
+        })
+        .collect();
+    (rows, deficient)
+}
+
+/// A = L Q for a precomputed projector.
+fn apply_projector(l: &[DVec2], q: &[[f64; 3]]) -> DAffine2 {
+    let (mut c0, mut c1, mut c2) = (DVec2::ZERO, DVec2::ZERO, DVec2::ZERO);
+    for (p, r) in l.iter().zip(q) {
+        c0 += *p * r[0];
+        c1 += *p * r[1];
+        c2 += *p * r[2];
+    }
+    DAffine2 {
+        matrix2: DMat2::from_cols(c0, c1),
+        translation: c2,
+    }
 }
 
 fn norm(points: &[DVec2]) -> f64 {
@@ -124,106 +139,245 @@ pub fn blend(weights: &[f64], affines: &[DAffine2], keys: &[Vec<DVec2>]) -> Vec<
     out
 }
 
-/// The simplex-constrained weights that best combine the posed keys `posed[m]` into `target` (eq. 4).
-fn weights_for(target: &[DVec2], posed: &[Vec<DVec2>]) -> Vec<f64> {
-    let m = posed.len();
-    let mut h = DMatrix::zeros(m, m);
-    let mut f = DVector::zeros(m);
-    for a in 0..m {
-        for b in a..m {
-            let v: f64 = posed[a].iter().zip(&posed[b]).map(|(p, q)| p.dot(*q)).sum();
-            h[(a, b)] = v;
-            h[(b, a)] = v;
-        }
-        f[a] = posed[a].iter().zip(target).map(|(p, q)| p.dot(*q)).sum();
-    }
-    simplex_qp(&h, &f).iter().copied().collect()
+/// An affine as the 2 x 3 matrix [a11 a12 a13; a21 a22 a23].
+fn mat23(a: &DAffine2) -> Matrix2x3<f64> {
+    let (m, t) = (a.matrix2, a.translation);
+    Matrix2x3::new(m.x_axis.x, m.y_axis.x, t.x, m.x_axis.y, m.y_axis.y, t.y)
 }
 
-/// Fits the parameters of one frame `l` (origin subtracted) against canonical keys.
-pub fn fit_frame(model: FitModel, l: &[DVec2], keys: &[Vec<DVec2>], key_h: &[DMatrix<f64>]) -> FramePosture {
-    let lm = as_matrix(l);
-    let affines: Vec<DAffine2> = match model {
-        FitModel::Paper => key_h.iter().map(|k| fit_affine(&lm, k).0).collect(),
-        FitModel::Shared => vec![shared_affine(l, keys, &lm); keys.len()],
-    };
-    let mut affines = affines;
-    let mut weights;
-    let mut iterations = if model == FitModel::Shared {
-        SHARED_ITERATIONS
-    } else {
-        1
-    };
-    loop {
-        let posed: Vec<Vec<DVec2>> = affines
-            .iter()
-            .zip(keys)
-            .map(|(a, k)| k.iter().map(|p| a.transform_point2(*p)).collect())
-            .collect();
-        weights = weights_for(l, &posed);
-        iterations -= 1;
-        if iterations == 0 {
-            break;
-        }
-        // Shared model: refit the one affine to the blended key, then the weights again.
-        let s: Vec<DVec2> = blend(&weights, &vec![DAffine2::IDENTITY; keys.len()], keys);
-        let a = fit_affine(&lm, &homogeneous(&s)).0;
-        if affines[0].abs_diff_eq(a, 1e-15) {
-            break;
-        }
-        affines = vec![a; keys.len()];
-    }
-    let recon = blend(&weights, &affines, keys);
-    let err: f64 = recon
-        .iter()
-        .zip(l)
-        .map(|(p, q)| p.distance_squared(*q))
-        .sum::<f64>()
-        .sqrt();
-    FramePosture {
-        weights,
-        affines,
-        residual: err / norm(l).max(1e-300),
-    }
-}
-
-/// The shared-affine model's closed-form start. Since sum w = 1, L = A_lin sum_m w_m K_m + t 1^T, linear in the
-/// products C_m = w_m A_lin and t: solve for them by least squares, then factor the C_m as w (x) A_lin by the
-/// best rank-1 approximation (exact when the data are of the model's form and the keys affinely independent).
-fn shared_affine(l: &[DVec2], keys: &[Vec<DVec2>], lm: &DMatrix<f64>) -> DAffine2 {
-    let m = keys.len();
-    let n = l.len();
-    let basis = DMatrix::from_fn(2 * m + 1, n, |r, c| {
-        if r == 2 * m {
-            1.0
-        } else {
-            let p = keys[r / 2][c];
-            if r % 2 == 0 { p.x } else { p.y }
-        }
-    });
-    let gram = &basis * basis.transpose();
-    let smax = gram.norm();
-    let Ok(pinv) = gram.pseudo_inverse(PINV_TOL * smax.max(1e-300)) else {
-        return DAffine2::IDENTITY;
-    };
-    let coef = lm * basis.transpose() * pinv; // 2 x (2M+1)
-    // Row m of `stack` is vec(C_m) = (c11, c21, c12, c22).
-    let stack = DMatrix::from_fn(m, 4, |r, c| coef[(c % 2, 2 * r + c / 2)]);
-    let svd = stack.svd(true, true);
-    let (Some(u), Some(vt)) = (svd.u, svd.v_t) else {
-        return DAffine2::IDENTITY;
-    };
-    let (s0, u0, v0) = (svd.singular_values[0], u.column(0), vt.row(0));
-    let sum_u: f64 = u0.sum();
-    if sum_u.abs() < 1e-12 {
-        return DAffine2::IDENTITY;
-    }
-    // w = u / sum(u), A_lin = sum(u) s0 v.
-    let a = v0 * (sum_u * s0);
+fn affine23(m: &Matrix2x3<f64>) -> DAffine2 {
     DAffine2 {
-        matrix2: DMat2::from_cols(DVec2::new(a[0], a[1]), DVec2::new(a[2], a[3])),
-        translation: DVec2::new(coef[(0, 2 * m)], coef[(1, 2 * m)]),
+        matrix2: DMat2::from_cols(DVec2::new(m[(0, 0)], m[(1, 0)]), DVec2::new(m[(0, 1)], m[(1, 1)])),
+        translation: DVec2::new(m[(0, 2)], m[(1, 2)]),
     }
+}
+
+/// Sum over points of the elementwise product: tr(X^T Y).
+fn frobenius(x: &Matrix3<f64>, y: &Matrix3<f64>) -> f64 {
+    x.component_mul(y).sum()
+}
+
+/// One frame's cross moments with the keys: X_a = sum_i kl_a,i l_i^T (3 x 2, homogeneous key points).
+/// With the key moments they give every quantity the fits need without touching the points again.
+struct FrameMoments {
+    cross: Vec<Matrix3x2<f64>>,
+}
+
+impl FrameMoments {
+    fn new(l: &[DVec2], keys: &[Vec<DVec2>]) -> Self {
+        let cross = keys
+            .iter()
+            .map(|k| {
+                let mut x = Matrix3x2::zeros();
+                for (p, q) in k.iter().zip(l) {
+                    let h = Vector3::new(p.x, p.y, 1.0);
+                    x += h * nalgebra::RowVector2::new(q.x, q.y);
+                }
+                x
+            })
+            .collect();
+        Self { cross }
+    }
+}
+
+/// Key postures with everything a per-frame fit needs precomputed once per clip.
+#[derive(Debug, Clone)]
+pub struct KeySet {
+    /// KL_m, canonical.
+    pub shapes: Vec<Vec<DVec2>>,
+    /// Eq. (6) projector of each key.
+    projectors: Vec<Vec<[f64; 3]>>,
+    /// Which keys were rank-deficient.
+    deficient: Vec<bool>,
+    /// Least-squares projector of the shared model's linear form: (2M+1) coefficients per point.
+    shared: Vec<Vec<f64>>,
+    /// Key moments M_ab = sum_i kl_a,i kl_b,i^T (homogeneous), row-major M x M.
+    moments: Vec<Matrix3<f64>>,
+}
+
+impl KeySet {
+    /// Precomputes the projectors of canonical keys.
+    pub fn new(shapes: Vec<Vec<DVec2>>) -> Self {
+        let (projectors, deficient) = shapes.iter().map(|k| projector(k)).unzip();
+        let m = shapes.len();
+        let n = shapes[0].len();
+        // Rows: x and y of every key, then ones. The projector is B^T (B B^T)^+, N x (2M+1).
+        let basis = DMatrix::from_fn(2 * m + 1, n, |r, c| {
+            if r == 2 * m {
+                1.0
+            } else {
+                let p = shapes[r / 2][c];
+                if r % 2 == 0 { p.x } else { p.y }
+            }
+        });
+        let gram = &basis * basis.transpose();
+        let smax = gram.norm();
+        let pinv = gram
+            .pseudo_inverse(PINV_TOL * smax.max(1e-300))
+            .unwrap_or_else(|_| DMatrix::zeros(2 * m + 1, 2 * m + 1));
+        let proj = basis.transpose() * pinv;
+        let shared = (0..n).map(|i| proj.row(i).iter().copied().collect()).collect();
+        let mut moments = Vec::with_capacity(m * m);
+        for a in &shapes {
+            for b in &shapes {
+                let mut x = Matrix3::zeros();
+                for (p, q) in a.iter().zip(b) {
+                    x += Vector3::new(p.x, p.y, 1.0) * Vector3::new(q.x, q.y, 1.0).transpose();
+                }
+                moments.push(x);
+            }
+        }
+        Self {
+            shapes,
+            projectors,
+            deficient,
+            shared,
+            moments,
+        }
+    }
+
+    /// Number of keys.
+    pub fn len(&self) -> usize {
+        self.shapes.len()
+    }
+
+    /// True when there are no keys.
+    pub fn is_empty(&self) -> bool {
+        self.shapes.is_empty()
+    }
+
+    fn moment(&self, a: usize, b: usize) -> &Matrix3<f64> {
+        &self.moments[a * self.len() + b]
+    }
+
+    /// The simplex-constrained weights that best combine the keys, each under its affine, into the frame (eq. 4).
+    /// The normal equations come from the moments: (A_a kl_a) . (A_b kl_b) summed over points is
+    /// tr(A_a^T A_b M_ba), and (A_a kl_a) . l is tr(A_a X_a).
+    fn weights(&self, affines: &[Matrix2x3<f64>], frame: &FrameMoments, start: Option<&[f64]>) -> Vec<f64> {
+        let m = self.len();
+        let mut h = DMatrix::zeros(m, m);
+        let mut f = DVector::zeros(m);
+        for a in 0..m {
+            for b in a..m {
+                let v = frobenius(&(affines[a].transpose() * affines[b]), &self.moment(b, a).transpose());
+                h[(a, b)] = v;
+                h[(b, a)] = v;
+            }
+            f[a] = (affines[a] * frame.cross[a]).trace();
+        }
+        simplex_qp_from(&h, &f, start).iter().copied().collect()
+    }
+
+    /// Moments of the blended key S = sum w_m KL_m: S S^T and S L^T.
+    fn blended(&self, w: &[f64], frame: &FrameMoments) -> (Matrix3<f64>, Matrix3x2<f64>) {
+        let m = self.len();
+        let mut ss = Matrix3::zeros();
+        let mut sl = Matrix3x2::zeros();
+        for a in 0..m {
+            sl += frame.cross[a] * w[a];
+            for b in 0..m {
+                ss += self.moment(a, b) * (w[a] * w[b]);
+            }
+        }
+        (ss, sl)
+    }
+
+    /// Fits one frame `l` (origin subtracted).
+    pub fn fit_frame(&self, model: FitModel, l: &[DVec2]) -> FramePosture {
+        let keys = &self.shapes;
+        let m = keys.len();
+        let frame = FrameMoments::new(l, keys);
+        let (weights, affines) = match model {
+            FitModel::Paper => {
+                let affines: Vec<DAffine2> = self.projectors.iter().map(|q| apply_projector(l, q)).collect();
+                let mats: Vec<Matrix2x3<f64>> = affines.iter().map(mat23).collect();
+                (self.weights(&mats, &frame, None), affines)
+            }
+            FitModel::Shared => {
+                let mut a = mat23(&self.shared_start(l));
+                let mut w = self.weights(&vec![a; m], &frame, None);
+                let mut err = shared_error(l, keys, &w, &a);
+                for _ in 1..SHARED_ITERATIONS {
+                    // Alternate: the one affine for the blended key (eq. 6: A = L S^T (S S^T)^+), then the weights.
+                    let (ss, sl) = self.blended(&w, &frame);
+                    let svd = ss.svd(true, true);
+                    let smax = svd.singular_values.max();
+                    let Ok(pinv) = svd.pseudo_inverse(PINV_TOL * smax.max(1e-300)) else {
+                        break;
+                    };
+                    let a_next = sl.transpose() * pinv;
+                    let w_next = self.weights(&vec![a_next; m], &frame, Some(&w));
+                    // The error from the points: from the moments it would cancel to rounding near an exact fit.
+                    let e = shared_error(l, keys, &w_next, &a_next);
+                    if e.partial_cmp(&err) != Some(std::cmp::Ordering::Less) {
+                        break;
+                    }
+                    let gain = err - e;
+                    (a, w, err) = (a_next, w_next, e);
+                    if gain <= SHARED_TOL * err {
+                        break;
+                    }
+                }
+                (w, vec![affine23(&a); m])
+            }
+        };
+        let recon = blend(&weights, &affines, keys);
+        let err = recon
+            .iter()
+            .zip(l)
+            .map(|(p, q)| p.distance_squared(*q))
+            .sum::<f64>()
+            .sqrt();
+        FramePosture {
+            weights,
+            affines,
+            residual: err / norm(l).max(1e-300),
+        }
+    }
+
+    /// The shared-affine model's closed-form start. Since sum w = 1, L = A_lin sum_m w_m K_m + t 1^T, linear in
+    /// the products C_m = w_m A_lin and t: solve for them by least squares, then factor the C_m as w (x) A_lin by
+    /// the best rank-1 approximation (exact when the data are of the model's form and the keys affinely
+    /// independent).
+    fn shared_start(&self, l: &[DVec2]) -> DAffine2 {
+        let m = self.len();
+        let mut coef = vec![DVec2::ZERO; 2 * m + 1];
+        for (p, row) in l.iter().zip(&self.shared) {
+            for (c, r) in coef.iter_mut().zip(row) {
+                *c += *p * *r;
+            }
+        }
+        // Row m of `stack` is vec(C_m) = (c11, c21, c12, c22).
+        let stack = DMatrix::from_fn(m, 4, |r, c| {
+            let col = coef[2 * r + c / 2];
+            if c % 2 == 0 { col.x } else { col.y }
+        });
+        let svd = stack.svd(true, true);
+        let (Some(u), Some(vt)) = (svd.u, svd.v_t) else {
+            return DAffine2::IDENTITY;
+        };
+        let sum_u: f64 = u.column(0).sum();
+        if sum_u.abs() < 1e-12 {
+            return DAffine2::IDENTITY;
+        }
+        // w = u / sum(u), A_lin = sum(u) s0 v.
+        let a = vt.row(0) * (sum_u * svd.singular_values[0]);
+        DAffine2 {
+            matrix2: DMat2::from_cols(DVec2::new(a[0], a[1]), DVec2::new(a[2], a[3])),
+            translation: coef[2 * m],
+        }
+    }
+}
+
+/// ||L - A sum_m w_m KL_m||^2.
+fn shared_error(l: &[DVec2], keys: &[Vec<DVec2>], w: &[f64], a: &Matrix2x3<f64>) -> f64 {
+    let a = affine23(a);
+    (0..l.len())
+        .map(|i| {
+            let s: DVec2 = keys.iter().zip(w).map(|(k, w)| k[i] * *w).sum();
+            l[i].distance_squared(a.transform_point2(s))
+        })
+        .sum()
 }
 
 impl PostureFit {
@@ -249,42 +403,47 @@ impl PostureFit {
     }
 
     fn fit_keys(clip: &ExampleClip, keys: Vec<usize>, model: FitModel) -> Self {
-        let key_shapes: Vec<Vec<DVec2>> = keys.iter().map(|&k| canonical(&clip.frames[k], &clip.parts)).collect();
-        let key_h: Vec<DMatrix<f64>> = key_shapes.iter().map(|k| homogeneous(k)).collect();
+        let set = KeySet::new(keys.iter().map(|&k| canonical(&clip.frames[k], &clip.parts)).collect());
         let rank_deficient_keys = keys
             .iter()
-            .zip(&key_h)
-            .filter(|(_, h)| fit_affine(&DMatrix::zeros(2, h.ncols()), h).1)
+            .zip(&set.deficient)
+            .filter(|(_, d)| **d)
             .map(|(k, _)| *k)
             .collect();
+        // Frames are fitted independently, so the result is the same on any number of threads.
         let frames = (0..clip.frame_count())
-            .map(|f| fit_frame(model, &centred_frame(clip, f), &key_shapes, &key_h))
+            .into_par_iter()
+            .map(|f| set.fit_frame(model, &centred_frame(clip, f)))
             .collect();
         Self {
             model,
             keys,
-            key_shapes,
+            key_shapes: set.shapes,
             frames,
             rank_deficient_keys,
         }
     }
 
-    /// Chooses M by the knee of the mean residual: keys are added (extreme shapes first) until one more would cut
-    /// the mean residual by less than a quarter, or it is already below 0.1%.
+    /// Chooses M at the knee of the mean residual: fits M = 1..max keys (extreme shapes first) and takes the
+    /// smallest M whose residual is within twice that of the largest set, where adding keys stops paying. A residual
+    /// already below 1e-4 ends the search early.
     fn fit_auto(clip: &ExampleClip, max: usize, model: FitModel) -> Self {
         let order = extreme_frames(clip, max);
-        let mut best = Self::fit_keys(clip, order[..1].to_vec(), model);
-        for m in 2..=order.len() {
-            if best.mean_residual() < 1e-3 {
+        let mut fits: Vec<Self> = Vec::new();
+        for m in 1..=order.len() {
+            let fit = Self::fit_keys(clip, order[..m].to_vec(), model);
+            let done = fit.mean_residual() < 1e-4;
+            fits.push(fit);
+            if done {
                 break;
             }
-            let next = Self::fit_keys(clip, order[..m].to_vec(), model);
-            if next.mean_residual() > 0.75 * best.mean_residual() {
-                break;
-            }
-            best = next;
         }
-        best
+        let floor = fits.last().map_or(0.0, |f| f.mean_residual());
+        let pick = fits
+            .iter()
+            .position(|f| f.mean_residual() <= 2.0 * floor)
+            .unwrap_or(fits.len() - 1);
+        fits.swap_remove(pick)
     }
 
     /// Mean of the per-frame residuals.
@@ -311,11 +470,11 @@ pub fn extreme_frames(clip: &ExampleClip, m: usize) -> Vec<usize> {
         }
     }
     let dist_to = |key: &[DVec2]| -> Vec<f64> {
-        let kh = homogeneous(key);
+        let q = projector(key).0;
         shapes
             .iter()
             .map(|s| {
-                let (a, _) = fit_affine(&as_matrix(s), &kh);
+                let a = apply_projector(s, &q);
                 key.iter()
                     .zip(s)
                     .map(|(p, q)| a.transform_point2(*p).distance_squared(*q))

@@ -14,6 +14,12 @@ const TOL: f64 = 1e-12;
 
 /// Solves min 0.5 w^T H w - f^T w over the simplex. `H` must be symmetric positive semi-definite.
 pub fn simplex_qp(h: &DMatrix<f64>, f: &DVector<f64>) -> DVector<f64> {
+    simplex_qp_from(h, f, None)
+}
+
+/// [`simplex_qp`] started from a feasible guess (its zeros as the initial active set): a nearby problem's answer
+/// usually finishes in one or two steps.
+pub fn simplex_qp_from(h: &DMatrix<f64>, f: &DVector<f64>, start: Option<&[f64]>) -> DVector<f64> {
     let m = f.len();
     if m == 1 {
         return DVector::from_element(1, 1.0);
@@ -29,12 +35,24 @@ pub fn simplex_qp(h: &DMatrix<f64>, f: &DVector<f64>) -> DVector<f64> {
         .enumerate()
         .min_by(|a, b| a.1.total_cmp(&b.1))
         .map_or(0, |b| b.0);
-    let mut w = DVector::zeros(m);
-    w[best] = 1.0;
-    let mut fixed: Vec<bool> = (0..m).map(|i| i != best).collect();
-    // After a full, unblocked step w minimizes over the free set: go straight to the multipliers. (Testing the next
-    // step for zero instead never ends on ill-conditioned H, where the solve leaves rounding-sized steps.)
-    let mut at_subspace_min = true;
+    let feasible = start.filter(|s| {
+        s.len() == m && s.iter().all(|x| *x >= 0.0 && x.is_finite()) && (s.iter().sum::<f64>() - 1.0).abs() < 1e-9
+    });
+    let (mut w, mut fixed, mut at_subspace_min) = match feasible {
+        Some(s) => (
+            DVector::from_column_slice(s),
+            s.iter().map(|x| *x == 0.0).collect::<Vec<bool>>(),
+            false,
+        ),
+        None => {
+            let mut w = DVector::zeros(m);
+            w[best] = 1.0;
+            // A vertex minimizes over its one free weight. (After a full, unblocked step, likewise: then the
+            // multipliers are checked directly. Testing the next step for zero instead never ends on an
+            // ill-conditioned H, where the solve leaves rounding-sized steps.)
+            (w, (0..m).map(|i| i != best).collect(), true)
+        }
+    };
     for _ in 0..(10 * m + 20) {
         let g = &h * &w - f;
         let free: Vec<usize> = (0..m).filter(|&i| !fixed[i]).collect();
