@@ -24,6 +24,7 @@
 
 pub mod example;
 pub mod files;
+pub mod leaf;
 pub mod plot;
 pub mod posture;
 pub mod synth;

@@ -277,3 +277,97 @@ pub fn save_png(pm: &Pixmap, path: &Path) -> std::io::Result<()> {
     let bytes = pm.encode_png().map_err(|e| std::io::Error::other(e.to_string()))?;
     crate::files::write_atomic(path, &bytes)
 }
+
+/// The panel of one drawn leaf in `points` laid out like `drawing`: filled outline, edge, stalk, midrib and veins.
+pub fn leaf_panel(panel: &mut Panel, drawing: &crate::leaf::LeafDrawing, points: &[DVec2], fill: [u8; 4]) {
+    let p = drawing.parts;
+    let (r, g, b) = (fill[0] as f32, fill[1] as f32, fill[2] as f32);
+    let dark = [(r * 0.55) as u8, (g * 0.55) as u8, (b * 0.55) as u8, 255];
+    let mut edge = drawing.outline_of(points);
+    edge.push(edge[0]);
+    panel.shapes.push((drawing.outline_of(points), fill));
+    panel.lines.push(Line {
+        points: edge,
+        color: dark,
+        width: 1.5,
+    });
+    let mut stalk = points[p.stalk.0..p.stalk.1].to_vec();
+    stalk.push(points[p.midrib.0]);
+    panel.lines.push(Line {
+        points: stalk,
+        color: dark,
+        width: 2.5,
+    });
+    panel.lines.push(Line {
+        points: points[p.midrib.0..p.midrib.1].to_vec(),
+        color: dark,
+        width: 1.8,
+    });
+    for v in &drawing.veins {
+        panel.lines.push(Line {
+            points: points[v.0..v.1].to_vec(),
+            color: dark,
+            width: 1.0,
+        });
+    }
+}
+
+/// A contact sheet of leaf drawings, one panel each.
+pub fn leaf_sheet(drawings: &[crate::leaf::LeafDrawing]) -> Pixmap {
+    let panels: Vec<Panel> = drawings
+        .iter()
+        .map(|d| {
+            let mut panel = Panel::default();
+            let (r, g, b) = d.color;
+            leaf_panel(&mut panel, d, &d.points, [r, g, b, 255]);
+            panel
+        })
+        .collect();
+    render(&panels, 300, 300)
+}
+
+/// The posture sheet: example frames above (key postures in red), the retargeted leaf's frames below, at `columns`
+/// evenly spaced frames (every key frame among them).
+pub fn posture_sheet(
+    clip: &crate::example::ExampleClip,
+    fit: &crate::posture::PostureFit,
+    drawing: &crate::leaf::LeafDrawing,
+    retarget: &crate::posture::Retarget,
+    columns: usize,
+) -> Pixmap {
+    let n = clip.frame_count();
+    let mut frames: Vec<usize> = (0..columns).map(|k| k * (n - 1) / (columns - 1).max(1)).collect();
+    frames.extend(&fit.keys);
+    frames.sort_unstable();
+    frames.dedup();
+    let leaf = clip.leaf_length();
+    let example_layout = crate::leaf::LeafDrawing {
+        name: clip.name.clone(),
+        parts: clip.parts,
+        points: clip.rest.clone(),
+        veins: vec![],
+        color: (0, 0, 0),
+    };
+    let mut panel = Panel::default();
+    let (r, g, b) = drawing.color;
+    for (col, &f) in frames.iter().enumerate() {
+        let at = DVec2::new(col as f64 * 1.6 * leaf, 0.0);
+        let centred = crate::posture::fit::centred_frame(clip, f);
+        let is_key = fit.keys.contains(&f);
+        let fill = if is_key {
+            [205, 60, 50, 255]
+        } else {
+            [140, 150, 130, 255]
+        };
+        let placed: Vec<DVec2> = centred.iter().map(|p| *p + at).collect();
+        leaf_panel(&mut panel, &example_layout, &placed, fill);
+        let pose: Vec<DVec2> = retarget
+            .pose(&fit.frames[f])
+            .iter()
+            .map(|p| *p + at - DVec2::new(0.0, 1.8 * leaf))
+            .collect();
+        leaf_panel(&mut panel, drawing, &pose, [r, g, b, 255]);
+    }
+    let width = (110 * frames.len()) as u32;
+    render(&[panel], width.max(400), 300)
+}

@@ -243,3 +243,39 @@ fn posture_json_has_the_contract_keys() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("9999"));
 }
+
+#[test]
+fn posture_sheet_shows_example_above_and_the_leaf_below() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = leafsong(
+        &[
+            "posture",
+            "--example",
+            "spiral_sketch",
+            "--leaf",
+            "ginkgo",
+            "--sheet",
+            "s.png",
+        ],
+        dir.path(),
+    );
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let pm = tiny_skia::Pixmap::load_png(dir.path().join("s.png")).unwrap();
+    let near = |x: u32, y: u32, rgb: [u8; 3]| {
+        let p = pm.pixel(x, y).unwrap().demultiply();
+        (p.red() as i32 - rgb[0] as i32).abs()
+            + (p.green() as i32 - rgb[1] as i32).abs()
+            + (p.blue() as i32 - rgb[2] as i32).abs()
+            < 30
+    };
+    let count = |ys: std::ops::Range<u32>, rgb: [u8; 3]| {
+        ys.flat_map(|y| (0..pm.width()).map(move |x| (x, y)))
+            .filter(|&(x, y)| near(x, y, rgb))
+            .count()
+    };
+    let h = pm.height();
+    let (key_red, ginkgo) = ([205, 60, 50], [236, 190, 40]);
+    assert!(count(0..h / 2, key_red) > 200, "key postures marked above");
+    assert!(count(h / 2..h, ginkgo) > 2000, "ginkgo leaves below");
+    assert_eq!(count(h / 2..h, key_red), 0);
+}

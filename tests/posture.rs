@@ -281,3 +281,54 @@ fn collinear_keys_are_reported_not_nan() {
             .all(|f| f.residual.is_finite() && f.weights.iter().all(|w| w.is_finite()))
     );
 }
+
+#[test]
+fn builtin_leaves_are_valid_and_differ() {
+    use leafsong::leaf::{BUILTIN_NAMES, builtin};
+    let mut signatures = Vec::new();
+    for name in BUILTIN_NAMES {
+        let leaf = builtin(name).unwrap();
+        leaf.validate().unwrap();
+        // Shape signature in the canonical frame: area of the outline and its width across the midrib.
+        let c = leafsong::posture::canonical::canonical(&leaf.points, &leaf.parts);
+        let outline = leaf.outline_of(&c);
+        let area = 0.5
+            * outline
+                .iter()
+                .zip(outline.iter().cycle().skip(1))
+                .map(|(a, b)| a.perp_dot(*b))
+                .sum::<f64>()
+                .abs();
+        let width =
+            outline.iter().map(|p| p.y).fold(f64::MIN, f64::max) - outline.iter().map(|p| p.y).fold(f64::MAX, f64::min);
+        assert!(area > 0.05, "{name}: area {area}");
+        signatures.push((name, area, width));
+    }
+    for (i, a) in signatures.iter().enumerate() {
+        for b in &signatures[i + 1..] {
+            let d = (a.1 - b.1).abs() / a.1.max(b.1) + (a.2 - b.2).abs() / a.2.max(b.2);
+            assert!(d > 0.05, "{} and {} look alike: {a:?} {b:?}", a.0, b.0);
+        }
+    }
+}
+
+#[test]
+fn a_single_drawing_retargets_with_its_own_point_count_and_veins() {
+    let clip = builtin("flutter_sketch").unwrap();
+    let fit = PostureFit::fit(&clip, &KeyChoice::Count(4), FitModel::Shared).unwrap();
+    let maple = leafsong::leaf::builtin("maple").unwrap();
+    let r = Retarget::from_drawing(&maple.points, &maple.parts, &clip.rest, &clip.parts, &fit);
+    assert!(r.keys.iter().all(|k| k.len() == maple.points.len()));
+    // The retargeted leaf turns and foreshortens with the example: its midrib direction follows the example's.
+    let dir = |pts: &[DVec2], parts: &leafsong::example::Parts| {
+        let m = &pts[parts.midrib.0..parts.midrib.1];
+        (m[m.len() - 1] - m[0]).normalize()
+    };
+    for (f, frame) in fit.frames.iter().enumerate().step_by(15) {
+        let pose = r.pose(frame);
+        let a = dir(&pose, &maple.parts);
+        let b = dir(&clip.frames[f], &clip.parts);
+        assert!(a.dot(b) > 0.98, "frame {f}: {a} vs {b}");
+        assert!(pose.iter().all(|p| p.is_finite()));
+    }
+}

@@ -6,8 +6,9 @@ use std::process::ExitCode;
 use clap::{Args, Parser, Subcommand};
 use leafsong::example::{self, ExampleClip};
 use leafsong::files::FileError;
+use leafsong::leaf::{self, LeafDrawing};
 use leafsong::plot;
-use leafsong::posture::{FitModel, KeyChoice, PostureFit};
+use leafsong::posture::{FitModel, KeyChoice, PostureFit, Retarget};
 use leafsong::prelude::*;
 use leafsong::trajectory::curve;
 use serde_json::json;
@@ -47,6 +48,12 @@ enum Command {
         /// Print one JSON object (keys, frames with t, weights, affines, residual).
         #[arg(long)]
         json: bool,
+        /// Leaf to retarget onto: a built-in drawing (maple, oak, ginkgo, birch, willow, elm) or a drawing RON file.
+        #[arg(long)]
+        leaf: Option<String>,
+        /// Write the posture sheet: example frames above (keys in red), the retargeted leaf below.
+        #[arg(long, requires = "leaf")]
+        sheet: Option<PathBuf>,
     },
     /// Draw the paper's Figure 5 panels: T', D, T (units alternating colours), T's trend over D.
     Plot {
@@ -135,6 +142,8 @@ fn run(cli: Cli) -> Result<(), Failure> {
             key_frames,
             fit,
             json,
+            leaf,
+            sheet,
         }) => {
             let clip = load_clip(&example)?;
             let choice = match (keys, key_frames) {
@@ -176,6 +185,16 @@ fn run(cli: Cli) -> Result<(), Failure> {
                         "keys with collinear points (pseudo-inverse used): {:?}",
                         result.rank_deficient_keys
                     );
+                }
+            }
+            if let (Some(leaf), Some(sheet)) = (leaf, sheet) {
+                let drawing = load_leaf(&leaf)?;
+                let retarget =
+                    Retarget::from_drawing(&drawing.points, &drawing.parts, &clip.rest, &clip.parts, &result);
+                let pm = plot::posture_sheet(&clip, &result, &drawing, &retarget, 12);
+                plot::save_png(&pm, &sheet).map_err(|e| fail(1, format!("{}: cannot write: {e}", sheet.display())))?;
+                if !json {
+                    println!("wrote {}", sheet.display());
                 }
             }
             Ok(())
@@ -344,6 +363,22 @@ fn load_trend(name_or_path: &str) -> Result<TrendCurve, Failure> {
             format!(
                 "{name_or_path}: no such trend file or built-in trend (built-ins: {})",
                 curve::BUILTIN_NAMES.join(", ")
+            ),
+        )
+    })
+}
+
+fn load_leaf(name_or_path: &str) -> Result<LeafDrawing, Failure> {
+    let path = Path::new(name_or_path);
+    if path.exists() || name_or_path.ends_with(".ron") {
+        return Ok(LeafDrawing::load(path)?);
+    }
+    leaf::builtin(name_or_path).ok_or_else(|| {
+        fail(
+            2,
+            format!(
+                "{name_or_path}: no such leaf file or built-in leaf (built-ins: {})",
+                leaf::BUILTIN_NAMES.join(", ")
             ),
         )
     })

@@ -1,0 +1,126 @@
+//! Leaf drawings: the new leaf KL* a user draws (paper section IV.C), in topology order (stalk, midrib, margin),
+//! optionally followed by vein points. The built-in species live in `assets/leaves/*.ron`.
+
+use std::path::Path;
+
+use glam::DVec2;
+use serde::{Deserialize, Serialize};
+
+use crate::example::Parts;
+use crate::files::{self, FileError};
+use crate::trajectory::ArcPath;
+
+/// A flat drawing of a leaf.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LeafDrawing {
+    /// Species or drawing name.
+    pub name: String,
+    /// Where stalk, midrib and margin sit in `points` (points after the margin are veins).
+    pub parts: Parts,
+    /// The drawing, any placement and size, y up.
+    pub points: Vec<DVec2>,
+    /// Vein polylines, as half-open index ranges into `points` (after the margin).
+    #[serde(default)]
+    pub veins: Vec<(usize, usize)>,
+    /// Base colour, sRGB.
+    #[serde(default = "default_color")]
+    pub color: (u8, u8, u8),
+}
+
+fn default_color() -> (u8, u8, u8) {
+    (196, 120, 40)
+}
+
+/// Why a drawing cannot be used; each message names its field.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum DrawingError {
+    /// Parts that do not tile the first points in order.
+    #[error(
+        "field `parts`: stalk, midrib and margin must be consecutive ranges from 0 within the points; midrib needs 2+ points, margin 2+"
+    )]
+    BadParts,
+    /// A non-finite coordinate.
+    #[error("field `points[{0}]`: not a finite number")]
+    NonFinite(usize),
+    /// A vein range outside the points.
+    #[error("field `veins[{0}]`: range is outside the points or shorter than 2")]
+    BadVein(usize),
+    /// A midrib with no length.
+    #[error("field `points`: the midrib has zero length")]
+    ZeroMidrib,
+}
+
+/// Names of the built-in drawings.
+pub const BUILTIN_NAMES: [&str; 6] = ["maple", "oak", "ginkgo", "birch", "willow", "elm"];
+
+impl LeafDrawing {
+    /// Checks the structure.
+    pub fn validate(&self) -> Result<(), DrawingError> {
+        let p = self.parts;
+        let ok = p.stalk.0 == 0
+            && p.stalk.1 >= p.stalk.0
+            && p.midrib.0 == p.stalk.1
+            && p.midrib.1 >= p.midrib.0 + 2
+            && p.margin.0 == p.midrib.1
+            && p.margin.1 >= p.margin.0 + 2
+            && p.margin.1 <= self.points.len();
+        if !ok {
+            return Err(DrawingError::BadParts);
+        }
+        if let Some(i) = self.points.iter().position(|q| !q.is_finite()) {
+            return Err(DrawingError::NonFinite(i));
+        }
+        if let Some(i) = self
+            .veins
+            .iter()
+            .position(|v| v.0 < p.margin.1 || v.1 > self.points.len() || v.1 < v.0 + 2)
+        {
+            return Err(DrawingError::BadVein(i));
+        }
+        if ArcPath::new(&self.points[p.midrib.0..p.midrib.1]).length() <= 1e-12 {
+            return Err(DrawingError::ZeroMidrib);
+        }
+        Ok(())
+    }
+
+    /// The closed outline of a point list laid out like this drawing: base, one margin side, tip, the other side.
+    pub fn outline_of(&self, points: &[DVec2]) -> Vec<DVec2> {
+        let p = self.parts;
+        let mid = &points[p.midrib.0..p.midrib.1];
+        let margin = &points[p.margin.0..p.margin.1];
+        let half = margin.len() / 2;
+        let mut o = vec![mid[0]];
+        o.extend_from_slice(&margin[..half]);
+        o.push(mid[mid.len() - 1]);
+        o.extend_from_slice(&margin[half..]);
+        o
+    }
+
+    /// Reads and validates a drawing file.
+    pub fn load(path: &Path) -> Result<Self, FileError> {
+        let d: Self = files::read_ron(path)?;
+        d.validate().map_err(|e| FileError::new(path, e.to_string()))?;
+        Ok(d)
+    }
+
+    /// Writes the drawing as RON, atomically.
+    pub fn save(&self, path: &Path) -> std::io::Result<()> {
+        files::write_atomic(path, files::to_ron(self).as_bytes())
+    }
+}
+
+/// A built-in drawing by name, embedded from `assets/leaves/`.
+pub fn builtin(name: &str) -> Option<LeafDrawing> {
+    let text = match name {
+        "maple" => include_str!("../assets/leaves/maple.ron"),
+        "oak" => include_str!("../assets/leaves/oak.ron"),
+        "ginkgo" => include_str!("../assets/leaves/ginkgo.ron"),
+        "birch" => include_str!("../assets/leaves/birch.ron"),
+        "willow" => include_str!("../assets/leaves/willow.ron"),
+        "elm" => include_str!("../assets/leaves/elm.ron"),
+        _ => return None,
+    };
+    // The embedded files are checked by a test; a failure here is a build defect, not bad input.
+    Some(files::parse_ron(text, Path::new(name)).unwrap_or_else(|e| panic!("embedded leaf {e}")))
+}
