@@ -140,6 +140,11 @@ fn shared_fit_recovers_known_weights_exactly() {
         }
         // The paper's two-step fit reconstructs the same frames, with a residual of its own.
         let paper = PostureFit::fit(&clip, &KeyChoice::Frames((0..m).collect()), FitModel::Paper).unwrap();
+        eprintln!(
+            "M={m}: paper fit mean residual {:.3e}, max {:.3e}",
+            paper.mean_residual(),
+            paper.max_residual()
+        );
         assert!(
             paper.mean_residual() < 0.2,
             "M={m}: paper residual {}",
