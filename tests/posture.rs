@@ -146,7 +146,7 @@ fn shared_fit_recovers_known_weights_exactly() {
             paper.max_residual()
         );
         assert!(
-            paper.mean_residual() < 0.2,
+            paper.mean_residual() < 0.05,
             "M={m}: paper residual {}",
             paper.mean_residual()
         );
