@@ -1,7 +1,7 @@
 //! Compares the paper's greedy matcher with the global beam search on every built-in example and trend: the
 //! numbers behind `docs/synthesis.md`. `cargo run --release --example compare_modes [lambda...]`.
 
-use leafsong::example::{self, BUILTIN_NAMES};
+use leafsong::example;
 use leafsong::prelude::*;
 use leafsong::trajectory::curve;
 
@@ -35,7 +35,7 @@ fn main() {
     );
     println!("|---|---|---|---|---|---|---|---|---|");
     let mut totals = vec![(0.0, 0.0, 0.0, 0usize); configs.len()];
-    for name in BUILTIN_NAMES {
+    for name in example::builtin_names() {
         let lib = UnitLibrary::new(example::builtin(name).unwrap(), TrendOperator::default()).unwrap();
         for trend_name in curve::BUILTIN_NAMES {
             let drawn = curve::builtin(trend_name).unwrap().to_path().unwrap();

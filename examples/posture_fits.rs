@@ -1,13 +1,13 @@
 //! Residuals of the paper and shared-affine posture fits on every built-in clip, and the keys chosen: the table
 //! in `docs/posture.md`. `cargo run --release --example posture_fits`.
 
-use leafsong::example::{BUILTIN_NAMES, builtin};
+use leafsong::example::{builtin, builtin_names};
 use leafsong::posture::{FitModel, KeyChoice, PostureFit};
 
 fn main() {
     println!("| clip | M | paper mean | paper max | shared mean | shared max | auto M (shared) | auto mean |");
     println!("|---|---|---|---|---|---|---|---|");
-    for name in BUILTIN_NAMES {
+    for name in builtin_names() {
         let clip = builtin(name).unwrap();
         for m in [3, 6] {
             let paper = PostureFit::fit(&clip, &KeyChoice::Count(m), FitModel::Paper).unwrap();

@@ -58,8 +58,13 @@ pub fn read_ron<T: DeserializeOwned>(path: &Path) -> Result<T, FileError> {
 
 /// Serializes a value as pretty RON.
 pub fn to_ron<T: serde::Serialize>(value: &T) -> String {
+    to_ron_depth(value, 3)
+}
+
+/// Serializes a value as pretty RON, nesting deeper than `depth` written on one line.
+pub fn to_ron_depth<T: serde::Serialize>(value: &T, depth: usize) -> String {
     let config = ron::ser::PrettyConfig::new()
-        .depth_limit(3)
+        .depth_limit(depth)
         .separate_tuple_members(false);
     // Serializing our own plain data types cannot fail: they hold no maps with non-string keys or other
     // constructs RON rejects.

@@ -371,3 +371,40 @@ pub fn posture_sheet(
     let width = (110 * frames.len()) as u32;
     render(&[panel], width.max(400), 300)
 }
+
+/// A contact sheet of a clip: its frames along its path (every `every`-th frame as a leaf, the path of O(t) in grey).
+pub fn clip_sheet(clip: &crate::example::ExampleClip, every: usize) -> Pixmap {
+    let layout = crate::leaf::LeafDrawing {
+        name: clip.name.clone(),
+        parts: clip.parts,
+        points: clip.rest.clone(),
+        veins: vec![],
+        color: (0, 0, 0),
+    };
+    let mut panel = Panel::default();
+    let origins = clip.origins();
+    panel.lines.push(Line {
+        points: origins.clone(),
+        color: [150, 150, 150, 255],
+        width: 1.0,
+    });
+    let mut sheet = Panel::default();
+    for (k, f) in (0..clip.frame_count()).step_by(every.max(1)).enumerate() {
+        let fill = if k % 2 == 0 {
+            [200, 120, 50, 230]
+        } else {
+            [170, 90, 40, 230]
+        };
+        leaf_panel(&mut sheet, &layout, &clip.frames[f], fill);
+    }
+    panel.shapes.extend(sheet.shapes);
+    panel.lines.extend(sheet.lines);
+    let (lo, hi) = origins
+        .iter()
+        .fold((DVec2::splat(f64::MAX), DVec2::splat(f64::MIN)), |(a, b), p| {
+            (a.min(*p), b.max(*p))
+        });
+    let aspect = ((hi.x - lo.x + 2.0) / (hi.y - lo.y + 2.0)).clamp(0.3, 3.0);
+    let h = 900u32;
+    render(&[panel], ((h as f64 * aspect) as u32).max(300), h)
+}

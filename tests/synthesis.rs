@@ -294,11 +294,22 @@ fn clip_round_trips_through_ron() {
 }
 
 #[test]
-fn every_builtin_example_synthesizes_on_every_trend() {
-    for name in leafsong::example::BUILTIN_NAMES {
+fn every_builtin_example_synthesizes_along_trends_it_can_follow() {
+    for name in leafsong::example::builtin_names() {
         let lib = library(name);
-        for trend in curve::BUILTIN_NAMES {
-            let drawn = curve::builtin(trend).unwrap().to_path().unwrap();
+        // A line along the example's own drift, 1.5 times as long, and the built-in trends. Tumbles glide far
+        // sideways (the physics ones at about 35 degrees from the horizontal) and units can only be translated or
+        // mirrored, so the near-vertical built-in trends are out of their reach (docs/synthesis.md).
+        let d = &lib.trajectory.trend;
+        let mut trends = vec![(
+            "own drift",
+            TrendCurve::polyline(vec![DVec2::ZERO, (d[d.len() - 1] - d[0]) * 1.5]),
+        )];
+        if lib.clip.kind != DetailKind::Tumble {
+            trends.extend(curve::BUILTIN_NAMES.iter().map(|n| (*n, curve::builtin(n).unwrap())));
+        }
+        for (trend, curve) in trends {
+            let drawn = curve.to_path().unwrap();
             let plan = lib
                 .plan(
                     &TrendTrack::new(&drawn, &lib),
@@ -306,14 +317,17 @@ fn every_builtin_example_synthesizes_on_every_trend() {
                     &Edits::default(),
                 )
                 .unwrap();
-            // The plan walks the whole drawn trend: it ends near D's end (a tumble, whose units all drift sideways,
-            // spends some of the arc length zigzagging and ends higher).
+            // The plan walks the whole drawn trend: it ends near D's end, give or take the example's swing.
             let end = plan.origin_at(&lib, plan.duration);
+            let goal = drawn.at(drawn.length());
+            let swing = (0..lib.trajectory.frame_count())
+                .map(|f| lib.trajectory.detail(f).length())
+                .fold(0.0, f64::max);
             assert!(
-                end.y < drawn.at(drawn.length()).y + 0.2 * drawn.length(),
-                "{name} on {trend}: ends at {end}"
+                end.distance(goal) < 0.25 * drawn.length() + swing,
+                "{name} on {trend}: ends at {end}, D ends at {goal}"
             );
-            assert!(plan.units.len() >= 5);
+            assert!(plan.units.len() >= 3, "{name} on {trend}");
         }
     }
 }

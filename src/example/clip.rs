@@ -9,7 +9,7 @@ use crate::files::{self, FileError};
 use crate::trajectory::path::ArcPath;
 
 /// The style of detail (micro-movement) a clip shows; the paper's five kinds (after Desbenoit et al. 2006).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
 pub enum DetailKind {
     /// Pure trend, at most a gentle sway.
     None,
@@ -224,6 +224,18 @@ impl ExampleClip {
         mid.at(mid.length() * ORIGIN_FRACTION)
     }
 
+    /// Direction angle of the midrib (base to tip) of one point list, radians.
+    pub fn midrib_angle(&self, points: &[DVec2]) -> f64 {
+        let m = self.midrib(points);
+        let d = m[m.len() - 1] - m[0];
+        d.y.atan2(d.x)
+    }
+
+    /// The midrib angle of every frame.
+    pub fn midrib_angles(&self) -> Vec<f64> {
+        self.frames.iter().map(|f| self.midrib_angle(f)).collect()
+    }
+
     /// T': the origin O(t) of every frame.
     pub fn origins(&self) -> Vec<DVec2> {
         self.frames.iter().map(|f| self.origin_of(f)).collect()
@@ -236,8 +248,8 @@ impl ExampleClip {
         Ok(clip)
     }
 
-    /// Writes the clip as RON, atomically.
+    /// Writes the clip as RON, atomically: one line per frame.
     pub fn save(&self, path: &Path) -> std::io::Result<()> {
-        files::write_atomic(path, files::to_ron(self).as_bytes())
+        files::write_atomic(path, files::to_ron_depth(self, 2).as_bytes())
     }
 }

@@ -201,9 +201,9 @@ impl Chaos {
 
 /// A simple ovate leaf drawn in the canonical frame: origin one third along the midrib, midrib along +x, unit
 /// midrib length.
-struct LeafOutline {
-    parts: Parts,
-    rest: Vec<DVec2>,
+pub(crate) struct LeafOutline {
+    pub(crate) parts: Parts,
+    pub(crate) rest: Vec<DVec2>,
 }
 
 impl LeafOutline {
@@ -211,7 +211,7 @@ impl LeafOutline {
     const MIDRIB: usize = 7;
     const MARGIN_SIDE: usize = 8;
 
-    fn standard() -> Self {
+    pub(crate) fn standard() -> Self {
         let o = ORIGIN_FRACTION;
         let mut pts = Vec::new();
         for k in 0..Self::STALK {

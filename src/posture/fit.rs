@@ -282,6 +282,15 @@ impl KeySet {
         (ss, sl)
     }
 
+    /// The one affine that best maps the blended key sum w_m KL_m onto the frame: eq. (6), A = L S^T (S S^T)^+.
+    fn shared_affine_for(&self, w: &[f64], frame: &FrameMoments) -> Option<Matrix2x3<f64>> {
+        let (ss, sl) = self.blended(w, frame);
+        let svd = ss.svd(true, true);
+        let smax = svd.singular_values.max();
+        let pinv = svd.pseudo_inverse(PINV_TOL * smax.max(1e-300)).ok()?;
+        Some(sl.transpose() * pinv)
+    }
+
     /// Fits one frame `l` (origin subtracted).
     pub fn fit_frame(&self, model: FitModel, l: &[DVec2]) -> FramePosture {
         let keys = &self.shapes;
@@ -294,18 +303,27 @@ impl KeySet {
                 (self.weights(&mats, &frame, None), affines)
             }
             FitModel::Shared => {
-                let mut a = mat23(&self.shared_start(l));
-                let mut w = self.weights(&vec![a; m], &frame, None);
-                let mut err = shared_error(l, keys, &w, &a);
+                // Two starts: the closed form (exact for data of the model's form), and the paper's weights with the
+                // one affine that best fits their blend (robust when the keys are far from affinely independent).
+                // The alternation only lowers the error, so it never ends worse than the better start.
+                let closed = mat23(&self.shared_start(l));
+                let w_closed = self.weights(&vec![closed; m], &frame, None);
+                let e_closed = shared_error(l, keys, &w_closed, &closed);
+                let per_key: Vec<Matrix2x3<f64>> =
+                    self.projectors.iter().map(|q| mat23(&apply_projector(l, q))).collect();
+                let w_paper = self.weights(&per_key, &frame, None);
+                let a_paper = self.shared_affine_for(&w_paper, &frame).unwrap_or(closed);
+                let e_paper = shared_error(l, keys, &w_paper, &a_paper);
+                let (mut a, mut w, mut err) = if e_paper < e_closed {
+                    (a_paper, w_paper, e_paper)
+                } else {
+                    (closed, w_closed, e_closed)
+                };
                 for _ in 1..SHARED_ITERATIONS {
-                    // Alternate: the one affine for the blended key (eq. 6: A = L S^T (S S^T)^+), then the weights.
-                    let (ss, sl) = self.blended(&w, &frame);
-                    let svd = ss.svd(true, true);
-                    let smax = svd.singular_values.max();
-                    let Ok(pinv) = svd.pseudo_inverse(PINV_TOL * smax.max(1e-300)) else {
+                    // Alternate: the one affine for the blended key, then the weights.
+                    let Some(a_next) = self.shared_affine_for(&w, &frame) else {
                         break;
                     };
-                    let a_next = sl.transpose() * pinv;
                     let w_next = self.weights(&vec![a_next; m], &frame, Some(&w));
                     // The error from the points: from the moments it would cancel to rounding near an exact fit.
                     let e = shared_error(l, keys, &w_next, &a_next);

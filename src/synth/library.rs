@@ -5,7 +5,7 @@ use glam::DVec2;
 use super::SynthError;
 use crate::example::ExampleClip;
 use crate::trajectory::units::mirror;
-use crate::trajectory::{ArcPath, ExampleTrajectory, TrendOperator};
+use crate::trajectory::{ArcPath, CutRule, ExampleTrajectory, TrendOperator};
 
 /// Samples taken along each unit's trend piece for the match of eq. (1).
 pub const TREND_SAMPLES: usize = 5;
@@ -61,6 +61,9 @@ pub struct UnitLibrary {
     pub candidates: Vec<Candidate>,
     /// Seam cost from candidate `a` (row) to candidate `b` (column), row-major.
     seam: Vec<f64>,
+    /// Whether `b` may follow `a` at all, row-major. Only a tumble restricts it: half-turns must keep the leaf's
+    /// orientation and spin, or the chain would swap stalk and tip at a seam and rock instead of tumbling.
+    follows: Vec<bool>,
     /// Median trend length of the candidates.
     pub median_trend_len: f64,
 }
@@ -115,9 +118,11 @@ impl UnitLibrary {
             trajectory,
             candidates,
             seam: Vec::new(),
+            follows: Vec::new(),
             median_trend_len,
         };
         lib.seam = lib.seam_matrix();
+        lib.follows = lib.follows_matrix();
         Ok(lib)
     }
 
@@ -125,6 +130,12 @@ impl UnitLibrary {
     #[inline]
     pub fn seam(&self, a: usize, b: usize) -> f64 {
         self.seam[a * self.candidates.len() + b]
+    }
+
+    /// Whether candidate `b` may follow candidate `a`.
+    #[inline]
+    pub fn follows(&self, a: usize, b: usize) -> bool {
+        self.follows[a * self.candidates.len() + b]
     }
 
     /// The leaf length of the example.
@@ -186,6 +197,31 @@ impl UnitLibrary {
             }
         }
         m
+    }
+}
+
+impl UnitLibrary {
+    fn follows_matrix(&self) -> Vec<bool> {
+        let n = self.candidates.len();
+        if self.trajectory.cut_rule != CutRule::HalfTurns {
+            return vec![true; n * n];
+        }
+        // Midrib direction and spin (angle change per frame) at a frame, mirrored as the candidate is.
+        let midrib = |f: usize, mirrored: bool| {
+            let m = self.clip.midrib(&self.clip.frames[f]);
+            mirror(m[m.len() - 1] - m[0], mirrored)
+        };
+        let spin = |f: usize, mirrored: bool| midrib(f, mirrored).perp_dot(midrib(f + 1, mirrored)).signum();
+        let mut out = vec![false; n * n];
+        for (a, ca) in self.candidates.iter().enumerate() {
+            let end = ca.start_frame + ca.len_frames;
+            let (dir_a, spin_a) = (midrib(end, ca.mirrored), spin(end - 1, ca.mirrored));
+            for (b, cb) in self.candidates.iter().enumerate() {
+                let (dir_b, spin_b) = (midrib(cb.start_frame, cb.mirrored), spin(cb.start_frame, cb.mirrored));
+                out[a * n + b] = dir_a.dot(dir_b) > 0.0 && spin_a == spin_b;
+            }
+        }
+        out
     }
 }
 

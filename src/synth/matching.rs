@@ -180,6 +180,18 @@ impl UnitLibrary {
         edits.excluded.contains(&self.candidates[c].source)
     }
 
+    /// Whether `c` may come after `last` here: it follows it (see [`UnitLibrary::follows`]), unless nothing
+    /// allowed does, when the constraint gives way rather than the plan failing.
+    fn may_follow(&self, last: Option<usize>, c: usize, allowed: &Allowed, edits: &Edits) -> bool {
+        let Some(p) = last else {
+            return true;
+        };
+        self.follows(p, c)
+            || !allowed
+                .iter(self.candidates.len())
+                .any(|d| self.follows(p, d) && (matches!(allowed, Allowed::One(_)) || !self.is_excluded(d, edits)))
+    }
+
     /// Plans one leaf along the drawn trend.
     pub fn plan(&self, trend: &TrendTrack, options: &SynthOptions, edits: &Edits) -> Result<Plan, SynthError> {
         let picks = match options.mode {
@@ -222,6 +234,9 @@ impl UnitLibrary {
             let mut best: Option<(f64, usize, DVec2, f64)> = None;
             for c in allowed.iter(self.candidates.len()) {
                 if matches!(allowed, Allowed::AllBut) && self.is_excluded(c, edits) {
+                    continue;
+                }
+                if !self.may_follow(head.last, c, &allowed, edits) {
                     continue;
                 }
                 let bound = best.map_or(f64::INFINITY, |b| b.0 - jit[c]);
@@ -283,6 +298,9 @@ impl UnitLibrary {
                 };
                 for c in allowed.iter(n) {
                     if matches!(allowed, Allowed::AllBut) && self.is_excluded(c, edits) {
+                        continue;
+                    }
+                    if !self.may_follow(head.last, c, &allowed, edits) {
                         continue;
                     }
                     let cand = &self.candidates[c];

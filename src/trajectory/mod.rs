@@ -48,16 +48,7 @@ impl ExampleTrajectory {
         let trend = operator.extract(&origins, period_frames);
         let detail: Vec<DVec2> = origins.iter().zip(&trend).map(|(o, d)| *o - *d).collect();
         let (cut_rule, turns) = if clip.kind == DetailKind::Tumble {
-            let angles: Vec<f64> = clip
-                .frames
-                .iter()
-                .map(|f| {
-                    let m = clip.midrib(f);
-                    let d = m[m.len() - 1] - m[0];
-                    d.y.atan2(d.x)
-                })
-                .collect();
-            (CutRule::HalfTurns, units::half_turn_points(&angles))
+            (CutRule::HalfTurns, units::half_turn_points(&clip.midrib_angles()))
         } else {
             (
                 CutRule::LateralTurns,

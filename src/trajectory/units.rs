@@ -109,7 +109,7 @@ pub fn half_turn_points(midrib_angles: &[f64]) -> Vec<usize> {
 }
 
 /// Angles with 2pi jumps removed.
-fn unwrap(angles: &[f64]) -> Vec<f64> {
+pub fn unwrap(angles: &[f64]) -> Vec<f64> {
     let mut out = Vec::with_capacity(angles.len());
     let mut offset = 0.0;
     for (i, &a) in angles.iter().enumerate() {

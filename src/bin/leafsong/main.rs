@@ -1,5 +1,7 @@
 //! The `leafsong` command line: synthesize, plot and (with no subcommand) run the main job on the embedded default.
 
+mod examples;
+
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -23,6 +25,11 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// The example library: generate, list, sheet, classify, import.
+    Examples {
+        #[command(subcommand)]
+        command: examples::ExamplesCommand,
+    },
     /// Synthesize a trajectory along a drawn trend from an example clip.
     Synth {
         #[command(flatten)]
@@ -87,7 +94,7 @@ struct SynthArgs {
 }
 
 /// A failure, with the exit code it maps to: 2 for bad input, 1 for anything else.
-struct Failure {
+pub(crate) struct Failure {
     code: u8,
     message: String,
 }
@@ -101,7 +108,7 @@ impl From<FileError> for Failure {
     }
 }
 
-fn fail(code: u8, message: impl Into<String>) -> Failure {
+pub(crate) fn fail(code: u8, message: impl Into<String>) -> Failure {
     Failure {
         code,
         message: message.into(),
@@ -121,6 +128,7 @@ fn main() -> ExitCode {
 
 fn run(cli: Cli) -> Result<(), Failure> {
     match cli.command {
+        Some(Command::Examples { command }) => examples::run(command),
         Some(Command::Synth { input, json }) => {
             let s = Synthesis::run(&input)?;
             if json {
@@ -336,7 +344,7 @@ impl Synthesis {
     }
 }
 
-fn load_clip(name_or_path: &str) -> Result<ExampleClip, Failure> {
+pub(crate) fn load_clip(name_or_path: &str) -> Result<ExampleClip, Failure> {
     let path = Path::new(name_or_path);
     if path.exists() || name_or_path.ends_with(".ron") {
         return Ok(ExampleClip::load(path)?);
@@ -346,7 +354,7 @@ fn load_clip(name_or_path: &str) -> Result<ExampleClip, Failure> {
             2,
             format!(
                 "{name_or_path}: no such clip file or built-in example (built-ins: {})",
-                example::BUILTIN_NAMES.join(", ")
+                example::builtin_names().collect::<Vec<_>>().join(", ")
             ),
         )
     })
