@@ -1,4 +1,4 @@
-//! Compares the paper's greedy matcher with the global beam search on every built-in example and trend: the
+//! Compares the paper's greedy matcher with the global beam search on every sketch example and built-in trend: the
 //! numbers behind `docs/synthesis.md`. `cargo run --release --example compare_modes [lambda...]`.
 
 use leafsong::example;
@@ -35,7 +35,7 @@ fn main() {
     );
     println!("|---|---|---|---|---|---|---|---|---|");
     let mut totals = vec![(0.0, 0.0, 0.0, 0usize); configs.len()];
-    for name in example::builtin_names() {
+    for name in example::SKETCH_NAMES {
         let lib = UnitLibrary::new(example::builtin(name).unwrap(), TrendOperator::default()).unwrap();
         for trend_name in curve::BUILTIN_NAMES {
             let drawn = curve::builtin(trend_name).unwrap().to_path().unwrap();
