@@ -22,11 +22,13 @@
 
 #![warn(missing_docs)]
 
+pub mod anim;
 pub mod example;
 pub mod files;
 pub mod leaf;
 pub mod plot;
 pub mod posture;
+pub mod scene;
 pub mod synth;
 pub mod trajectory;
 

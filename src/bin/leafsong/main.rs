@@ -1,5 +1,6 @@
 //! The `leafsong` command line: synthesize, plot and (with no subcommand) run the main job on the embedded default.
 
+mod check;
 mod examples;
 
 use std::path::{Path, PathBuf};
@@ -25,6 +26,11 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Validate a scene file and name every problem (exit 0 or 2).
+    Check {
+        /// The scene (RON).
+        scene: PathBuf,
+    },
     /// The example library: generate, list, sheet, classify, import.
     Examples {
         #[command(subcommand)]
@@ -128,6 +134,7 @@ fn main() -> ExitCode {
 
 fn run(cli: Cli) -> Result<(), Failure> {
     match cli.command {
+        Some(Command::Check { scene }) => check::run(scene),
         Some(Command::Examples { command }) => examples::run(command),
         Some(Command::Synth { input, json }) => {
             let s = Synthesis::run(&input)?;

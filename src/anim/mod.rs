@@ -1,0 +1,98 @@
+//! `Animation`: one leaf's motion, the plan (trajectory T, paper section III) joined with the retargeted postures
+//! (eq. 7, section IV). [`Animation::pose_at`] is the one function every renderer and the runtime call; nothing
+//! downstream re-derives motion.
+
+use std::sync::Arc;
+
+use glam::{DAffine2, DMat2, DVec2};
+use serde::{Deserialize, Serialize};
+
+use crate::posture::fit::blend;
+use crate::posture::{PostureFit, Retarget};
+use crate::synth::{Plan, UnitLibrary};
+use crate::trajectory::units::mirror;
+
+/// A leaf's drawn pose at one instant, in scene units (y up).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LeafPose {
+    /// Time of the pose, seconds.
+    pub t: f64,
+    /// O(t), the leaf's origin.
+    pub origin: DVec2,
+    /// The leaf drawing's points, placed.
+    pub points: Vec<DVec2>,
+    /// The leaf shows its back: the blended affine (mirrored with its unit) has a negative determinant.
+    pub flipped: bool,
+}
+
+/// Everything one leaf's motion needs. The library, posture fit and retarget are shared by every leaf of the same
+/// example and drawing; the plan and placement are the leaf's own.
+#[derive(Debug, Clone)]
+pub struct Animation {
+    /// Shared unit library of the example.
+    pub library: Arc<UnitLibrary>,
+    /// Shared posture fit of the example clip.
+    pub posture: Arc<PostureFit>,
+    /// Shared key postures KL*_m of the leaf drawing.
+    pub leaf: Arc<Retarget>,
+    /// The leaf's trajectory plan, in the example's units.
+    pub plan: Plan,
+    /// Scale of the leaf: multiplies both its drawing and its swing (the plan was made along the trend divided by it).
+    pub scale: f64,
+    /// Output time at which the leaf starts (its spawn time), seconds.
+    pub start: f64,
+}
+
+impl Animation {
+    /// The pose at scene time `t` (seconds). Before the start it is the first pose, after the end the last: the
+    /// caller decides what a leaf does outside its plan (waits, lands, fades).
+    pub fn pose_at(&self, t: f64) -> LeafPose {
+        let local = t - self.start;
+        let (i, f) = self.plan.locate(local);
+        let unit = &self.plan.units[i];
+        let origin = self.plan.unit_origin_at(&self.library, i, f) * self.scale;
+        let frames = &self.posture.frames;
+        let last = frames.len() - 1;
+        let f = f.clamp(0.0, last as f64);
+        let k = (f.floor() as usize).min(last.saturating_sub(1));
+        let u = f - k as f64;
+        let (a, b) = (&frames[k], &frames[(k + 1).min(last)]);
+        // Weights interpolate on the simplex (a convex combination of two points on it stays on it); affines
+        // interpolate entrywise.
+        let weights: Vec<f64> = a.weights.iter().zip(&b.weights).map(|(x, y)| x + (y - x) * u).collect();
+        let affines: Vec<DAffine2> = a
+            .affines
+            .iter()
+            .zip(&b.affines)
+            .map(|(p, q)| DAffine2 {
+                matrix2: DMat2::from_cols(
+                    p.matrix2.x_axis.lerp(q.matrix2.x_axis, u),
+                    p.matrix2.y_axis.lerp(q.matrix2.y_axis, u),
+                ),
+                translation: p.translation.lerp(q.translation, u),
+            })
+            .collect();
+        let local_points = blend(&weights, &affines, &self.leaf.keys);
+        let det: f64 = weights
+            .iter()
+            .zip(&affines)
+            .map(|(w, a)| w * a.matrix2.determinant())
+            .sum();
+        let flipped = (det < 0.0) != unit.mirrored;
+        let points = local_points
+            .iter()
+            .map(|p| origin + mirror(*p, unit.mirrored) * self.scale)
+            .collect();
+        LeafPose {
+            t,
+            origin,
+            points,
+            flipped,
+        }
+    }
+
+    /// When the leaf's plan ends, scene seconds.
+    pub fn end(&self) -> f64 {
+        self.start + self.plan.duration
+    }
+}

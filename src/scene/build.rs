@@ -1,0 +1,233 @@
+//! From a scene to its leaves: every leaf's own trend, scale, colour and spawn time (seeded), and its animation,
+//! with libraries, posture fits and retargets shared across leaves.
+
+use std::collections::HashMap;
+use std::collections::hash_map::Entry;
+use std::path::Path;
+use std::sync::Arc;
+
+use glam::DVec2;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+
+use super::{AtEnd, Color, Problem, Scene, Spawn, resolve};
+use crate::anim::Animation;
+use crate::example::ExampleClip;
+use crate::files::FileError;
+use crate::leaf::LeafDrawing;
+use crate::posture::{FitModel, KeyChoice, PostureFit, Retarget};
+use crate::synth::{Edits, SynthError, SynthOptions, TrendTrack, UnitLibrary};
+use crate::trajectory::{TrendCurve, TrendOperator};
+
+/// Why a scene's leaves cannot be built.
+#[derive(Debug, thiserror::Error)]
+pub enum SceneError {
+    /// The scene has semantic problems (all of them listed).
+    #[error("{}", .0.iter().map(|p| p.to_string()).collect::<Vec<_>>().join("\n"))]
+    Problems(Vec<Problem>),
+    /// A file the scene names cannot be read.
+    #[error(transparent)]
+    File(#[from] FileError),
+    /// A group's example cannot be planned.
+    #[error("groups[{group}]: {source}")]
+    Synth {
+        /// Group index.
+        group: usize,
+        /// The failure.
+        source: SynthError,
+    },
+}
+
+/// One leaf of a scene.
+#[derive(Debug, Clone)]
+pub struct LeafInstance {
+    /// Its group.
+    pub group: usize,
+    /// Its index in the group.
+    pub index: usize,
+    /// Its motion.
+    pub animation: Animation,
+    /// Its colour.
+    pub color: Color,
+    /// What it does when its trend ends.
+    pub at_end: AtEnd,
+    /// The drawing it is (for outlines and veins).
+    pub drawing: Arc<LeafDrawing>,
+}
+
+/// Every leaf of a scene.
+#[derive(Debug, Clone)]
+pub struct SceneLeaves {
+    /// The leaves, in group then spawn order.
+    pub leaves: Vec<LeafInstance>,
+}
+
+/// A leaf's seeded choices, before planning.
+struct Spec {
+    group: usize,
+    index: usize,
+    trend: TrendCurve,
+    scale: f64,
+    color: Color,
+    spawn: f64,
+    seed: u64,
+}
+
+impl SceneLeaves {
+    /// Builds every leaf of a scene; `base` is the folder its paths are relative to. Same scene, same leaves, on
+    /// any number of threads.
+    pub fn build(scene: &Scene, base: &Path) -> Result<Self, SceneError> {
+        let problems = scene.problems(base);
+        if !problems.is_empty() {
+            return Err(SceneError::Problems(problems));
+        }
+        let mut motion: HashMap<String, (Arc<UnitLibrary>, Arc<PostureFit>)> = HashMap::new();
+        let mut drawings: HashMap<String, Arc<LeafDrawing>> = HashMap::new();
+        let mut retargets: HashMap<(String, String), Arc<Retarget>> = HashMap::new();
+        let mut specs = Vec::new();
+        for (gi, g) in scene.groups.iter().enumerate() {
+            if let Entry::Vacant(slot) = motion.entry(g.example.clone()) {
+                let clip = load_clip(base, &g.example)?;
+                let posture = PostureFit::fit(&clip, &KeyChoice::Auto { max: 6 }, FitModel::Shared)
+                    .map_err(|e| FileError::new(&g.example, e.to_string()))?;
+                let lib = UnitLibrary::new(clip, TrendOperator::default())
+                    .map_err(|source| SceneError::Synth { group: gi, source })?;
+                slot.insert((Arc::new(lib), Arc::new(posture)));
+            }
+            if let Entry::Vacant(slot) = drawings.entry(g.leaf.clone()) {
+                slot.insert(Arc::new(load_leaf(base, &g.leaf)?));
+            }
+            if let Entry::Vacant(slot) = retargets.entry((g.example.clone(), g.leaf.clone())) {
+                let (lib, posture) = &motion[&g.example];
+                let d = &drawings[&g.leaf];
+                slot.insert(Arc::new(Retarget::from_drawing(
+                    &d.points,
+                    &d.parts,
+                    &lib.clip.rest,
+                    &lib.clip.parts,
+                    posture,
+                )));
+            }
+            specs.extend(group_specs(scene, gi));
+        }
+        let leaves: Result<Vec<LeafInstance>, SceneError> = specs
+            .into_par_iter()
+            .map(|s| {
+                let g = &scene.groups[s.group];
+                let (lib, posture) = &motion[&g.example];
+                let scaled = TrendCurve {
+                    kind: s.trend.kind,
+                    points: s.trend.points.iter().map(|p| *p / s.scale).collect(),
+                };
+                let path = scaled
+                    .to_path()
+                    .map_err(|e| FileError::new(format!("groups[{}].trend", s.group), e.to_string()))?;
+                let options = SynthOptions {
+                    mode: g.mode,
+                    seed: s.seed,
+                    ..SynthOptions::default()
+                };
+                let plan = lib
+                    .plan(&TrendTrack::new(&path, lib), &options, &Edits::default())
+                    .map_err(|source| SceneError::Synth { group: s.group, source })?;
+                Ok(LeafInstance {
+                    group: s.group,
+                    index: s.index,
+                    animation: Animation {
+                        library: lib.clone(),
+                        posture: posture.clone(),
+                        leaf: retargets[&(g.example.clone(), g.leaf.clone())].clone(),
+                        plan,
+                        scale: s.scale,
+                        start: s.spawn,
+                    },
+                    color: s.color,
+                    at_end: g.at_end.clone(),
+                    drawing: drawings[&g.leaf].clone(),
+                })
+            })
+            .collect();
+        Ok(Self { leaves: leaves? })
+    }
+}
+
+/// The seeded choices of one group's leaves.
+fn group_specs(scene: &Scene, gi: usize) -> Vec<Spec> {
+    let g = &scene.groups[gi];
+    let times: Vec<f64> = match &g.spawn {
+        Spawn::AtStart => vec![0.0; g.count],
+        Spawn::Rate(r) => (0..g.count).map(|k| k as f64 / r).collect(),
+        Spawn::Times(ts) => ts.clone(),
+    };
+    // A looping group starts over after its last spawn (one spawn interval later) until the scene ends.
+    let period = match (&g.spawn, times.last()) {
+        (Spawn::Rate(r), Some(last)) => last + 1.0 / r,
+        (_, Some(last)) if *last > 0.0 => *last + times.first().copied().unwrap_or(0.0).max(0.5),
+        _ => scene.duration,
+    };
+    let mut all = times.clone();
+    if g.looping && period > 0.0 {
+        let mut k = 1.0;
+        while k * period < scene.duration {
+            all.extend(times.iter().map(|t| t + k * period).filter(|t| *t < scene.duration));
+            k += 1.0;
+        }
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(
+        scene.seed ^ g.seed.rotate_left(17) ^ (gi as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15),
+    );
+    all.into_iter()
+        .enumerate()
+        .map(|(index, spawn)| {
+            let offset = DVec2::new(spread(&mut rng, g.spread.0), spread(&mut rng, g.spread.1));
+            let points = g
+                .trend
+                .points
+                .iter()
+                .map(|p| *p + offset + DVec2::new(spread(&mut rng, g.jitter), spread(&mut rng, g.jitter)))
+                .collect();
+            let scale = if g.scale.1 > g.scale.0 {
+                rng.random_range(g.scale.0..=g.scale.1)
+            } else {
+                g.scale.0
+            };
+            let color = g.palette[rng.random_range(0..g.palette.len())];
+            let seed = rng.random::<u64>();
+            Spec {
+                group: gi,
+                index,
+                trend: TrendCurve {
+                    kind: g.trend.kind,
+                    points,
+                },
+                scale,
+                color,
+                spawn,
+                seed,
+            }
+        })
+        .collect()
+}
+
+fn spread(rng: &mut ChaCha8Rng, half: f64) -> f64 {
+    if half > 0.0 {
+        rng.random_range(-half..=half)
+    } else {
+        0.0
+    }
+}
+
+fn load_clip(base: &Path, name: &str) -> Result<ExampleClip, FileError> {
+    match crate::example::builtin(name) {
+        Some(c) => Ok(c),
+        None => ExampleClip::load(&resolve(base, name)),
+    }
+}
+
+fn load_leaf(base: &Path, name: &str) -> Result<LeafDrawing, FileError> {
+    match crate::leaf::builtin(name) {
+        Some(d) => Ok(d),
+        None => LeafDrawing::load(&resolve(base, name)),
+    }
+}

@@ -1,0 +1,341 @@
+//! Scenes in RON: canvas, timing, music, and groups of leaves (example, trend family, drawing, palette, spawning).
+//! Parsing gives `file:line:column` for syntax, unknown fields and wrong types; [`Scene::problems`] then names every
+//! semantic problem by its field. `docs/scene-format.md` documents every field.
+
+mod build;
+
+pub use build::{LeafInstance, SceneError, SceneLeaves};
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::files::{self, FileError};
+use crate::synth::MatchMode;
+use crate::trajectory::{CurveKind, TrendCurve};
+
+/// The scene format version this build reads.
+pub const VERSION: u32 = 1;
+
+/// An sRGB colour.
+pub type Color = (u8, u8, u8);
+
+/// A scene.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    /// Format version (1).
+    #[serde(default = "version")]
+    pub version: u32,
+    /// The picture.
+    #[serde(default)]
+    pub canvas: Canvas,
+    /// Frames per second of renders.
+    #[serde(default = "fps")]
+    pub fps: f64,
+    /// Length in seconds.
+    #[serde(default = "duration")]
+    pub duration: f64,
+    /// Seed of every random choice in the scene.
+    #[serde(default)]
+    pub seed: u64,
+    /// Background music.
+    #[serde(default)]
+    pub music: Option<Music>,
+    /// Groups of leaves.
+    #[serde(default = "groups")]
+    pub groups: Vec<Group>,
+}
+
+/// What the camera sees and how scene units map to pixels.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Canvas {
+    /// Picture size in pixels.
+    #[serde(default = "size")]
+    pub size: (u32, u32),
+    /// Background colour.
+    #[serde(default = "background")]
+    pub background: Color,
+    /// Scene point at the picture's centre (scene units, y up).
+    #[serde(default = "center")]
+    pub center: (f64, f64),
+    /// Scene units from the bottom to the top of the picture.
+    #[serde(default = "view_height")]
+    pub view_height: f64,
+}
+
+impl Default for Canvas {
+    fn default() -> Self {
+        Self {
+            size: size(),
+            background: background(),
+            center: center(),
+            view_height: view_height(),
+        }
+    }
+}
+
+/// Background music.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Music {
+    /// Audio file, relative to the scene file.
+    pub path: String,
+    /// Seconds into the audio at which the scene starts.
+    #[serde(default)]
+    pub offset: f64,
+    /// Move the leaves with the music's rhythm.
+    #[serde(default = "yes")]
+    pub sync: bool,
+}
+
+/// Where a group's leaves come from over time.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum Spawn {
+    /// All at the start.
+    AtStart,
+    /// Evenly, this many per second, from the start.
+    Rate(f64),
+    /// At these times, seconds (one leaf each; `count` is ignored).
+    Times(Vec<f64>),
+}
+
+/// What a leaf does when its trend ends.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum AtEnd {
+    /// It lies where it landed and fades out over this many seconds.
+    LandAndFade(f64),
+    /// It disappears.
+    Despawn,
+}
+
+/// A group of leaves sharing an example, a trend family and a drawing.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Group {
+    /// Example clip: a library name or a clip file.
+    #[serde(default = "example")]
+    pub example: String,
+    /// Leaf drawing: a built-in species or a drawing file.
+    #[serde(default = "leaf")]
+    pub leaf: String,
+    /// The trend curve of the group; each leaf takes it shifted by its own offset.
+    #[serde(default = "trend")]
+    pub trend: TrendCurve,
+    /// Each leaf's trend is shifted by a seeded offset within +-spread (scene units, x and y).
+    #[serde(default)]
+    pub spread: (f64, f64),
+    /// Each control point of each leaf's trend moves by up to this much (scene units), seeded.
+    #[serde(default)]
+    pub jitter: f64,
+    /// Leaf colours, one per leaf in turn (seeded).
+    #[serde(default = "palette")]
+    pub palette: Vec<Color>,
+    /// Leaf scale range: multiplies the drawing and the swing.
+    #[serde(default = "scale")]
+    pub scale: (f64, f64),
+    /// When leaves appear.
+    #[serde(default = "spawn")]
+    pub spawn: Spawn,
+    /// How many leaves (for `AtStart` and `Rate`).
+    #[serde(default = "count")]
+    pub count: usize,
+    /// The group's seed, mixed with the scene's.
+    #[serde(default)]
+    pub seed: u64,
+    /// What a leaf does at the end of its trend.
+    #[serde(default = "at_end")]
+    pub at_end: AtEnd,
+    /// Start the group over when its last leaf has spawned (an endless emitter).
+    #[serde(default)]
+    pub looping: bool,
+    /// Unit matcher.
+    #[serde(default)]
+    pub mode: MatchMode,
+}
+
+fn version() -> u32 {
+    VERSION
+}
+fn fps() -> f64 {
+    30.0
+}
+fn duration() -> f64 {
+    20.0
+}
+fn size() -> (u32, u32) {
+    (1280, 720)
+}
+fn background() -> Color {
+    (28, 32, 48)
+}
+fn center() -> (f64, f64) {
+    (0.0, -10.0)
+}
+fn view_height() -> f64 {
+    24.0
+}
+fn yes() -> bool {
+    true
+}
+fn groups() -> Vec<Group> {
+    vec![files::parse_ron("()", Path::new("default group")).unwrap_or_else(|e| panic!("default group: {e}"))]
+}
+fn example() -> String {
+    "flutter_gentle".into()
+}
+fn leaf() -> String {
+    "maple".into()
+}
+fn trend() -> TrendCurve {
+    TrendCurve {
+        kind: CurveKind::Polyline,
+        points: vec![glam::DVec2::new(0.0, 2.0), glam::DVec2::new(2.0, -22.0)],
+    }
+}
+fn palette() -> Vec<Color> {
+    vec![(214, 96, 36), (232, 160, 48), (176, 58, 30), (196, 140, 60)]
+}
+fn scale() -> (f64, f64) {
+    (0.8, 1.2)
+}
+fn spawn() -> Spawn {
+    Spawn::Rate(1.0)
+}
+fn count() -> usize {
+    12
+}
+fn at_end() -> AtEnd {
+    AtEnd::LandAndFade(2.0)
+}
+
+/// One semantic problem of a scene, by field.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Problem {
+    /// The field, e.g. `groups[1].scale`.
+    pub field: String,
+    /// What is wrong.
+    pub message: String,
+}
+
+impl std::fmt::Display for Problem {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "field `{}`: {}", self.field, self.message)
+    }
+}
+
+impl Scene {
+    /// Parses a scene file (syntax, unknown fields and types are errors with line and column).
+    pub fn load(path: &Path) -> Result<Self, FileError> {
+        files::read_ron(path)
+    }
+
+    /// Parses scene text; `path` names it in messages.
+    pub fn parse(text: &str, path: &Path) -> Result<Self, FileError> {
+        files::parse_ron(text, path)
+    }
+
+    /// Every semantic problem, each naming its field; `base` is the folder paths are relative to.
+    pub fn problems(&self, base: &Path) -> Vec<Problem> {
+        let mut out = Vec::new();
+        let mut bad = |field: String, message: String| out.push(Problem { field, message });
+        if self.version != VERSION {
+            bad(
+                "version".into(),
+                format!("this build reads version {VERSION}, the scene says {}", self.version),
+            );
+        }
+        if !(self.fps.is_finite() && self.fps > 0.0) {
+            bad("fps".into(), format!("must be a positive number, got {}", self.fps));
+        }
+        if !(self.duration.is_finite() && self.duration > 0.0) {
+            bad(
+                "duration".into(),
+                format!("must be a positive number of seconds, got {}", self.duration),
+            );
+        }
+        if self.canvas.size.0 == 0
+            || self.canvas.size.1 == 0
+            || self.canvas.size.0 > 16384
+            || self.canvas.size.1 > 16384
+        {
+            bad(
+                "canvas.size".into(),
+                format!("must be 1 to 16384 pixels each way, got {:?}", self.canvas.size),
+            );
+        }
+        if !(self.canvas.view_height.is_finite() && self.canvas.view_height > 0.0) {
+            bad(
+                "canvas.view_height".into(),
+                format!("must be positive, got {}", self.canvas.view_height),
+            );
+        }
+        if let Some(m) = &self.music
+            && !resolve(base, &m.path).exists()
+        {
+            bad(
+                "music.path".into(),
+                format!("no such file: {}", resolve(base, &m.path).display()),
+            );
+        }
+        if self.groups.is_empty() {
+            bad("groups".into(), "a scene needs at least one group".into());
+        }
+        for (i, g) in self.groups.iter().enumerate() {
+            let field = |name: &str| format!("groups[{i}].{name}");
+            if crate::example::builtin(&g.example).is_none() && !resolve(base, &g.example).exists() {
+                bad(
+                    field("example"),
+                    format!("`{}` is neither a built-in clip nor a file", g.example),
+                );
+            }
+            if crate::leaf::builtin(&g.leaf).is_none() && !resolve(base, &g.leaf).exists() {
+                bad(
+                    field("leaf"),
+                    format!("`{}` is neither a built-in leaf nor a file", g.leaf),
+                );
+            }
+            if let Err(e) = g.trend.validate() {
+                bad(field("trend"), e.to_string());
+            }
+            if !(g.scale.0 > 0.0 && g.scale.0 <= g.scale.1 && g.scale.1.is_finite()) {
+                bad(
+                    field("scale"),
+                    format!("must be (min, max) with 0 < min <= max, got {:?}", g.scale),
+                );
+            }
+            if g.palette.is_empty() {
+                bad(field("palette"), "needs at least one colour".into());
+            }
+            if !(g.spread.0 >= 0.0 && g.spread.1 >= 0.0 && g.jitter >= 0.0) {
+                bad(field("spread"), "spread and jitter must not be negative".into());
+            }
+            match &g.spawn {
+                Spawn::Rate(r) if !(r.is_finite() && *r > 0.0) => {
+                    bad(field("spawn"), format!("a rate must be positive, got {r}"))
+                }
+                Spawn::Times(ts) if ts.iter().any(|t| !(t.is_finite() && *t >= 0.0)) => {
+                    bad(field("spawn"), "times must be non-negative seconds".into())
+                }
+                Spawn::Times(ts) if ts.is_empty() => bad(field("spawn"), "no spawn times".into()),
+                _ => {}
+            }
+            if g.count == 0 && !matches!(g.spawn, Spawn::Times(_)) {
+                bad(field("count"), "must be at least 1".into());
+            }
+            if let AtEnd::LandAndFade(s) = g.at_end
+                && !(s.is_finite() && s >= 0.0)
+            {
+                bad(field("at_end"), format!("fade seconds must not be negative, got {s}"));
+            }
+        }
+        out
+    }
+}
+
+/// A path in a scene, relative to the scene's folder unless absolute.
+pub fn resolve(base: &Path, path: &str) -> PathBuf {
+    let p = Path::new(path);
+    if p.is_absolute() { p.to_path_buf() } else { base.join(p) }
+}
