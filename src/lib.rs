@@ -27,6 +27,7 @@ pub mod example;
 pub mod files;
 pub mod leaf;
 pub mod plot;
+pub mod plugin;
 pub mod posture;
 pub mod scene;
 pub mod synth;

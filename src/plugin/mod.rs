@@ -1,0 +1,310 @@
+//! The Bevy runtime: [`LeafSongPlugin`] spawns a scene's leaves as entities and poses them each frame from the
+//! core's [`Animation::pose_at`](crate::anim::Animation::pose_at), on a music clock. Nothing here re-derives motion;
+//! the plugin is glue over `scene` and `anim`.
+//!
+//! ```no_run
+//! use bevy::prelude::*;
+//! use leafsong::plugin::{LeafSongPlugin, SceneHandle};
+//!
+//! let scene = leafsong::scene::Scene::load("scenes/calm_drift.ron".as_ref()).unwrap();
+//! App::new()
+//!     .add_plugins((MinimalPlugins, LeafSongPlugin))
+//!     .insert_resource(SceneHandle::build(&scene, "scenes".as_ref()).unwrap())
+//!     .run();
+//! ```
+
+use std::path::Path;
+use std::sync::Arc;
+use std::time::Duration;
+
+use bevy::prelude::*;
+use glam::DVec2;
+
+use crate::anim::LeafPose;
+use crate::scene::{AtEnd, Scene, SceneError, SceneLeaves};
+
+/// The order the plugin's systems run in, each frame, in `Update`.
+#[derive(SystemSet, Debug, Clone, PartialEq, Eq, Hash)]
+pub enum LeafSongSet {
+    /// Advance the music clock (frame counter, seek, pause, rate).
+    Clock,
+    /// Spawn the leaves whose time has come.
+    Spawn,
+    /// Pose every leaf for the clock's time.
+    Animate,
+    /// Land, fade and despawn leaves whose trend has ended; send the messages.
+    Lifecycle,
+}
+
+/// The music clock's marker for `Time<Music>`: scene time, seconds.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct Music;
+
+/// Drives `Time<Music>`. Headless, scene time is always `frame / fps` (never a sum of frame durations), so a
+/// run poses every leaf exactly as the offline renderer does; a windowed app can set `position` from its audio
+/// sink each frame instead.
+#[derive(Resource, Debug, Clone)]
+pub struct MusicClock {
+    /// Frames advanced since the start (or the last seek).
+    pub frame: u64,
+    /// Frames per second of the clock.
+    pub fps: f64,
+    /// Scene time of frame 0 (a seek moves it).
+    pub origin: f64,
+    /// Playback position from an audio sink, seconds; overrides the frame counter when set.
+    pub position: Option<f64>,
+    /// Seconds added to the audio position: the output latency of the audio device.
+    pub latency: f64,
+    /// While paused the clock stands still.
+    pub paused: bool,
+    /// Whether the current frame 0 has been shown (a seek clears it).
+    started: bool,
+}
+
+impl Default for MusicClock {
+    fn default() -> Self {
+        Self::new(30.0)
+    }
+}
+
+impl MusicClock {
+    /// A clock at `fps`, at time zero.
+    pub fn new(fps: f64) -> Self {
+        Self {
+            frame: 0,
+            fps,
+            origin: 0.0,
+            position: None,
+            latency: 0.0,
+            paused: false,
+            started: false,
+        }
+    }
+
+    /// Scene time now, seconds.
+    pub fn now(&self) -> f64 {
+        match self.position {
+            Some(p) => p + self.latency,
+            None => self.origin + self.frame as f64 / self.fps,
+        }
+    }
+
+    /// Jump to scene time `t`.
+    pub fn seek(&mut self, t: f64) {
+        self.origin = t;
+        self.frame = 0;
+        self.started = false;
+    }
+}
+
+/// The scene's leaves, shared with the plugin.
+#[derive(Resource, Clone)]
+pub struct SceneHandle {
+    /// Every leaf of the scene.
+    pub leaves: Arc<SceneLeaves>,
+    /// Frames per second of the scene.
+    pub fps: f64,
+    /// Scene length, seconds.
+    pub duration: f64,
+}
+
+impl SceneHandle {
+    /// Builds the leaves of a scene whose paths are relative to `base`.
+    pub fn build(scene: &Scene, base: &Path) -> Result<Self, SceneError> {
+        Ok(Self {
+            leaves: Arc::new(SceneLeaves::build(scene, base)?),
+            fps: scene.fps,
+            duration: scene.duration,
+        })
+    }
+}
+
+/// A sideways wind the game controls: scene units per second, added to every leaf's drift each frame.
+#[derive(Resource, Debug, Clone, Copy, Default)]
+pub struct Wind(pub DVec2);
+
+/// A leaf entity: which leaf of the scene it is.
+#[derive(Component, Debug, Clone, Copy)]
+pub struct Leaf {
+    /// Index into [`SceneHandle::leaves`].
+    pub index: usize,
+}
+
+/// A leaf's current drawn pose (scene units) and how visible it is.
+#[derive(Component, Debug, Clone)]
+pub struct LeafState {
+    /// The pose from `Animation::pose_at`, moved by the wind.
+    pub pose: LeafPose,
+    /// 1 while falling, down to 0 while fading after landing.
+    pub opacity: f64,
+    /// Displacement from the wind so far.
+    pub drift: DVec2,
+}
+
+/// Sent when a leaf's trend ends and it lands (it then fades).
+#[derive(Message, Debug, Clone, Copy, PartialEq)]
+pub struct LeafLanded {
+    /// The leaf entity.
+    pub entity: Entity,
+    /// Its scene index.
+    pub index: usize,
+    /// Where it landed.
+    pub at: DVec2,
+}
+
+/// Sent when a leaf leaves the scene (despawned at its end, or after fading).
+#[derive(Message, Debug, Clone, Copy, PartialEq)]
+pub struct LeafDespawned {
+    /// The leaf entity.
+    pub entity: Entity,
+    /// Its scene index.
+    pub index: usize,
+}
+
+/// Which scene leaves have been spawned (each once).
+#[derive(Resource, Debug, Default)]
+struct Spawned(Vec<bool>);
+
+/// The plugin: add it, insert a [`SceneHandle`], and the leaves fall.
+pub struct LeafSongPlugin;
+
+impl Plugin for LeafSongPlugin {
+    fn build(&self, app: &mut App) {
+        app.init_resource::<Wind>()
+            .init_resource::<MusicClock>()
+            .init_resource::<Spawned>()
+            .init_resource::<Time<Music>>()
+            .add_message::<LeafLanded>()
+            .add_message::<LeafDespawned>()
+            .configure_sets(
+                Update,
+                (
+                    LeafSongSet::Clock,
+                    LeafSongSet::Spawn,
+                    LeafSongSet::Animate,
+                    LeafSongSet::Lifecycle,
+                )
+                    .chain(),
+            )
+            .add_systems(
+                Update,
+                (
+                    advance_clock.in_set(LeafSongSet::Clock),
+                    spawn_leaves.in_set(LeafSongSet::Spawn),
+                    animate_leaves.in_set(LeafSongSet::Animate),
+                    end_leaves.in_set(LeafSongSet::Lifecycle),
+                )
+                    .run_if(resource_exists::<SceneHandle>),
+            );
+    }
+}
+
+fn advance_clock(scene: Res<SceneHandle>, mut clock: ResMut<MusicClock>, mut time: ResMut<Time<Music>>) {
+    // The first update after a start or a seek poses its frame 0; every later one advances a frame.
+    if !clock.started {
+        clock.started = true;
+        clock.fps = scene.fps;
+    } else if !clock.paused {
+        clock.frame += 1;
+    }
+    let now = Duration::from_secs_f64(clock.now().max(0.0));
+    if now < time.elapsed() {
+        // A seek backwards: the clock starts over at the new time.
+        *time = Time::default();
+    }
+    time.advance_to(now);
+}
+
+fn spawn_leaves(scene: Res<SceneHandle>, clock: Res<MusicClock>, mut spawned: ResMut<Spawned>, mut commands: Commands) {
+    let now = clock.now();
+    let leaves = &scene.leaves.leaves;
+    if spawned.0.len() != leaves.len() {
+        spawned.0 = vec![false; leaves.len()];
+    }
+    for (index, leaf) in leaves.iter().enumerate() {
+        if !spawned.0[index] && leaf.animation.start <= now && now < leaf.animation.end() {
+            spawned.0[index] = true;
+            let pose = leaf.animation.pose_at(now);
+            let at = pose.origin;
+            commands.spawn((
+                Leaf { index },
+                LeafState {
+                    pose,
+                    opacity: 1.0,
+                    drift: DVec2::ZERO,
+                },
+                Transform::from_xyz(at.x as f32, at.y as f32, index as f32 * 1e-3),
+            ));
+        }
+    }
+}
+
+fn animate_leaves(
+    scene: Res<SceneHandle>,
+    clock: Res<MusicClock>,
+    wind: Res<Wind>,
+    mut leaves: Query<(&Leaf, &mut LeafState, &mut Transform)>,
+) {
+    let now = clock.now();
+    let dt = if clock.paused { 0.0 } else { 1.0 / clock.fps };
+    for (leaf, mut state, mut transform) in &mut leaves {
+        let anim = &scene.leaves.leaves[leaf.index].animation;
+        let falling = now < anim.end();
+        if falling {
+            state.drift += wind.0 * dt;
+        }
+        let mut pose = anim.pose_at(now);
+        for p in pose.points.iter_mut() {
+            *p += state.drift;
+        }
+        pose.origin += state.drift;
+        transform.translation.x = pose.origin.x as f32;
+        transform.translation.y = pose.origin.y as f32;
+        state.pose = pose;
+    }
+}
+
+fn end_leaves(
+    scene: Res<SceneHandle>,
+    clock: Res<MusicClock>,
+    mut leaves: Query<(Entity, &Leaf, &mut LeafState)>,
+    mut landed: MessageWriter<LeafLanded>,
+    mut gone: MessageWriter<LeafDespawned>,
+    mut commands: Commands,
+) {
+    let now = clock.now();
+    for (entity, leaf, mut state) in &mut leaves {
+        let instance = &scene.leaves.leaves[leaf.index];
+        let end = instance.animation.end();
+        if now < end {
+            continue;
+        }
+        match instance.at_end {
+            AtEnd::Despawn => {
+                commands.entity(entity).despawn();
+                gone.write(LeafDespawned {
+                    entity,
+                    index: leaf.index,
+                });
+            }
+            AtEnd::LandAndFade(seconds) => {
+                if state.opacity == 1.0 {
+                    landed.write(LeafLanded {
+                        entity,
+                        index: leaf.index,
+                        at: state.pose.origin,
+                    });
+                }
+                let faded = if seconds > 0.0 { (now - end) / seconds } else { 1.0 };
+                state.opacity = (1.0 - faded).clamp(0.0, 1.0 - f64::EPSILON);
+                if faded >= 1.0 {
+                    commands.entity(entity).despawn();
+                    gone.write(LeafDespawned {
+                        entity,
+                        index: leaf.index,
+                    });
+                }
+            }
+        }
+    }
+}
