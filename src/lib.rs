@@ -29,6 +29,7 @@ pub mod leaf;
 pub mod plot;
 pub mod plugin;
 pub mod posture;
+pub mod render;
 pub mod scene;
 pub mod synth;
 pub mod trajectory;

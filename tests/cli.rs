@@ -182,16 +182,55 @@ fn plot_draws_the_four_panels() {
 }
 
 #[test]
-fn the_main_job_writes_its_plot_and_trajectory() {
+fn render_writes_frames_and_a_range_equals_the_same_frames_of_a_full_run() {
     let dir = tempfile::tempdir().unwrap();
-    let out = leafsong(&[], dir.path());
+    let scene = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/calm_drift.ron");
+    let scene = scene.to_str().unwrap();
+    let out = leafsong(
+        &[
+            "render", scene, "--frames", "150..156", "--size", "320x180", "-o", "all",
+        ],
+        dir.path(),
+    );
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let text = String::from_utf8_lossy(&out.stdout);
-    assert!(text.contains("wrote out/leafsong-synth.png"), "{text}");
-    assert!(dir.path().join("out/leafsong-synth.png").exists());
-    let json: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(dir.path().join("out/leafsong-synth.json")).unwrap()).unwrap();
-    assert!(json["frames"].as_array().unwrap().len() > 500);
+    let out = leafsong(
+        &[
+            "render", scene, "--frames", "153..156", "--size", "320x180", "-o", "part",
+        ],
+        dir.path(),
+    );
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let names: Vec<String> = std::fs::read_dir(dir.path().join("part"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(names.len(), 3, "{names:?}");
+    for k in 153..156 {
+        let name = format!("frame_{k:05}.png");
+        let (a, b) = (
+            std::fs::read(dir.path().join("all").join(&name)).unwrap(),
+            std::fs::read(dir.path().join("part").join(&name)).unwrap(),
+        );
+        assert!(a == b, "{name} differs between the runs");
+    }
+    // Existing frames are not overwritten without --force; a bad range is an error.
+    let again = leafsong(
+        &[
+            "render", scene, "--frames", "153..156", "--size", "320x180", "-o", "part",
+        ],
+        dir.path(),
+    );
+    assert_eq!(again.status.code(), Some(2));
+    let bad = leafsong(&["render", scene, "--frames", "9..3", "-o", "x"], dir.path());
+    assert_eq!(bad.status.code(), Some(2));
+    // The picture: a background gradient with leaves on it.
+    let pm = tiny_skia::Pixmap::load_png(dir.path().join("all/frame_00155.png")).unwrap();
+    let bg = pm.pixel(0, 0).unwrap();
+    let differs = pm.pixels().iter().filter(|p| {
+        let (a, b) = (p.demultiply(), bg.demultiply());
+        (a.red() as i32 - b.red() as i32).abs() + (a.green() as i32 - b.green() as i32).abs() > 60
+    });
+    assert!(differs.count() > 100, "leaves drawn");
 }
 
 #[test]

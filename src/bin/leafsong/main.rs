@@ -2,6 +2,7 @@
 
 mod check;
 mod examples;
+mod render;
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -26,6 +27,8 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Render a scene to PNG frames (default: the embedded calm_drift scene).
+    Render(render::RenderArgs),
     /// Validate a scene file and name every problem (exit 0 or 2).
     Check {
         /// The scene (RON).
@@ -135,6 +138,7 @@ fn main() -> ExitCode {
 fn run(cli: Cli) -> Result<(), Failure> {
     match cli.command {
         Some(Command::Check { scene }) => check::run(scene),
+        Some(Command::Render(args)) => render::run(args),
         Some(Command::Examples { command }) => examples::run(command),
         Some(Command::Synth { input, json }) => {
             let s = Synthesis::run(&input)?;
@@ -218,30 +222,15 @@ fn run(cli: Cli) -> Result<(), Failure> {
     }
 }
 
-/// The main job on the embedded default. Until the renderer lands it synthesizes the default trajectory, prints it
-/// and writes its plot and JSON.
+/// The main job on the embedded default: render the calm_drift scene to PNG frames in `out/render`. (The music
+/// video, with its music, arrives with the music-sync and video stages.)
 fn main_job() -> Result<(), Failure> {
-    let input = SynthArgs {
-        example: "flutter_sketch".into(),
-        trend: "s_curve".into(),
-        seed: 0,
-        mode: MatchMode::default(),
-        fps: None,
-    };
-    let s = Synthesis::run(&input)?;
-    s.print_summary();
-    let dir = Path::new("out");
-    let png = dir.join("leafsong-synth.png");
-    let json_path = dir.join("leafsong-synth.json");
-    s.plot(&png)?;
-    leafsong::files::write_atomic(&json_path, s.json().to_string().as_bytes())
-        .map_err(|e| fail(1, format!("{}: cannot write: {e}", json_path.display())))?;
-    println!(
-        "wrote {} (Figure 5 panels) and {} (the trajectory)",
-        png.display(),
-        json_path.display()
-    );
-    println!("(the leaf renderer and music video arrive in later releases; this run shows the synthesized trajectory)");
+    render::run(render::RenderArgs {
+        output: PathBuf::from("out/render"),
+        force: true,
+        ..Default::default()
+    })?;
+    println!("(PNG frames of the default scene; music and MP4 output arrive in a later release)");
     Ok(())
 }
 

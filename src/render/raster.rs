@@ -1,0 +1,225 @@
+//! The offline rasterizer (tiny-skia): a scene frame as a stylized picture. Leaves are filled with a gradient from
+//! base to tip, edged, with stalk, midrib and veins drawn; a leaf showing its back is paler; smaller (farther) leaves
+//! are drawn first and hazed toward the background; fading leaves lose opacity.
+
+use glam::DVec2;
+use tiny_skia::{
+    Color, FillRule, GradientStop, LinearGradient, Paint, PathBuilder, Pixmap, Point, Shader, SpreadMode, Stroke,
+    Transform,
+};
+
+use crate::anim::LeafPose;
+use crate::scene::{AtEnd, Canvas, Color as Rgb, SceneLeaves};
+
+/// One leaf to draw: its pose, colour, size and visibility.
+#[derive(Debug, Clone)]
+pub struct Sprite<'a> {
+    /// The pose.
+    pub pose: LeafPose,
+    /// Base colour.
+    pub color: Rgb,
+    /// The leaf's scale (larger is nearer).
+    pub scale: f64,
+    /// 1 falling, toward 0 fading.
+    pub opacity: f64,
+    /// Its drawing's layout (outline order, veins).
+    pub drawing: &'a crate::leaf::LeafDrawing,
+}
+
+/// Maps scene units to pixels for a canvas drawn at `width` x `height`.
+#[derive(Debug, Clone, Copy)]
+pub struct View {
+    center: DVec2,
+    px_per_unit: f64,
+    width: f64,
+    height: f64,
+}
+
+impl View {
+    /// The view of `canvas` at a picture size.
+    pub fn new(canvas: &Canvas, width: u32, height: u32) -> Self {
+        Self {
+            center: DVec2::new(canvas.center.0, canvas.center.1),
+            px_per_unit: height as f64 / canvas.view_height,
+            width: width as f64,
+            height: height as f64,
+        }
+    }
+
+    /// Pixel position of a scene point (y down in pixels).
+    pub fn px(&self, p: DVec2) -> (f32, f32) {
+        let q = (p - self.center) * self.px_per_unit;
+        ((self.width / 2.0 + q.x) as f32, (self.height / 2.0 - q.y) as f32)
+    }
+
+    /// Pixels per scene unit.
+    pub fn scale(&self) -> f64 {
+        self.px_per_unit
+    }
+}
+
+/// The sprites of a scene at time `t`: every leaf that has spawned and not yet left, with its opacity.
+pub fn sprites_at(leaves: &SceneLeaves, t: f64) -> Vec<Sprite<'_>> {
+    let mut out: Vec<Sprite> = leaves
+        .leaves
+        .iter()
+        .filter_map(|leaf| {
+            let a = &leaf.animation;
+            if t < a.start {
+                return None;
+            }
+            let end = a.end();
+            let opacity = match leaf.at_end {
+                _ if t < end => 1.0,
+                AtEnd::Despawn => return None,
+                AtEnd::LandAndFade(s) => {
+                    let f = if s > 0.0 { 1.0 - (t - end) / s } else { 0.0 };
+                    if f <= 0.0 {
+                        return None;
+                    }
+                    f
+                }
+            };
+            Some(Sprite {
+                pose: a.pose_at(t),
+                color: leaf.color,
+                scale: a.scale,
+                opacity,
+                drawing: &leaf.drawing,
+            })
+        })
+        .collect();
+    // Far (small) leaves first; ties keep scene order, so the order never depends on anything but the scene.
+    out.sort_by(|a, b| a.scale.total_cmp(&b.scale));
+    out
+}
+
+fn mix(a: Rgb, b: Rgb, u: f64) -> Rgb {
+    let m = |x: u8, y: u8| (x as f64 + (y as f64 - x as f64) * u).round().clamp(0.0, 255.0) as u8;
+    (m(a.0, b.0), m(a.1, b.1), m(a.2, b.2))
+}
+
+fn shade(c: Rgb, k: f64) -> Rgb {
+    let s = |x: u8| (x as f64 * k).round().clamp(0.0, 255.0) as u8;
+    (s(c.0), s(c.1), s(c.2))
+}
+
+fn color(c: Rgb, alpha: f64) -> Color {
+    Color::from_rgba8(c.0, c.1, c.2, (alpha.clamp(0.0, 1.0) * 255.0).round() as u8)
+}
+
+fn solid(c: Rgb, alpha: f64) -> Paint<'static> {
+    let mut p = Paint::default();
+    p.set_color(color(c, alpha));
+    p.anti_alias = true;
+    p
+}
+
+/// Draws one frame: the background, then every sprite.
+pub fn draw_frame(pixmap: &mut Pixmap, canvas: &Canvas, sprites: &[Sprite]) {
+    let (w, h) = (pixmap.width(), pixmap.height());
+    let view = View::new(canvas, w, h);
+    let top = canvas.background;
+    let bottom = mix(top, (120, 86, 60), 0.35);
+    let sky = LinearGradient::new(
+        Point::from_xy(0.0, 0.0),
+        Point::from_xy(0.0, h as f32),
+        vec![
+            GradientStop::new(0.0, color(top, 1.0)),
+            GradientStop::new(1.0, color(bottom, 1.0)),
+        ],
+        SpreadMode::Pad,
+        Transform::identity(),
+    );
+    let mut bg = Paint::default();
+    if let Some(shader) = sky {
+        bg.shader = shader;
+    }
+    if let Some(rect) = tiny_skia::Rect::from_xywh(0.0, 0.0, w as f32, h as f32) {
+        pixmap.fill_rect(rect, &bg, Transform::identity(), None);
+    }
+    let max_scale = sprites.iter().map(|s| s.scale).fold(1e-9, f64::max);
+    for s in sprites {
+        draw_leaf(pixmap, &view, s, bottom, s.scale / max_scale);
+    }
+}
+
+fn draw_leaf(pixmap: &mut Pixmap, view: &View, s: &Sprite, haze: Rgb, nearness: f64) {
+    let d = s.drawing;
+    let p = d.parts;
+    let pts = &s.pose.points;
+    // Undersides are paler; far leaves fade into the haze.
+    let mut base = if s.pose.flipped {
+        mix(s.color, (236, 226, 196), 0.4)
+    } else {
+        s.color
+    };
+    base = mix(base, haze, 0.45 * (1.0 - nearness));
+    let alpha = s.opacity;
+    let outline = d.outline_of(pts);
+    let mut pb = PathBuilder::new();
+    for (k, q) in outline.iter().enumerate() {
+        let (x, y) = view.px(*q);
+        if k == 0 { pb.move_to(x, y) } else { pb.line_to(x, y) }
+    }
+    pb.close();
+    let Some(blade) = pb.finish() else {
+        return;
+    };
+    let (mb, mt) = (pts[p.midrib.0], pts[p.midrib.1 - 1]);
+    let (bx, by) = view.px(mb);
+    let (tx, ty) = view.px(mt);
+    let mut fill = solid(base, alpha);
+    if let Some(shader) = LinearGradient::new(
+        Point::from_xy(bx, by),
+        Point::from_xy(tx, ty),
+        vec![
+            GradientStop::new(0.0, color(shade(base, 0.8), alpha)),
+            GradientStop::new(1.0, color(mix(base, (255, 235, 170), 0.25), alpha)),
+        ],
+        SpreadMode::Pad,
+        Transform::identity(),
+    ) {
+        fill.shader = shader;
+    }
+    if matches!(fill.shader, Shader::SolidColor(_)) || (bx - tx).abs() + (by - ty).abs() < 0.5 {
+        fill = solid(base, alpha);
+    }
+    pixmap.fill_path(&blade, &fill, FillRule::Winding, Transform::identity(), None);
+    let px = (view.scale() * s.scale).max(1.0) as f32;
+    let ink = shade(base, 0.5);
+    let line = |pixmap: &mut Pixmap, points: &[DVec2], width: f32, c: Rgb| {
+        let mut pb = PathBuilder::new();
+        for (k, q) in points.iter().enumerate() {
+            let (x, y) = view.px(*q);
+            if k == 0 { pb.move_to(x, y) } else { pb.line_to(x, y) }
+        }
+        if let Some(path) = pb.finish() {
+            let stroke = Stroke {
+                width,
+                line_cap: tiny_skia::LineCap::Round,
+                line_join: tiny_skia::LineJoin::Round,
+                ..Stroke::default()
+            };
+            pixmap.stroke_path(&path, &solid(c, alpha), &stroke, Transform::identity(), None);
+        }
+    };
+    let stroke = Stroke {
+        width: (0.012 * px).max(0.8),
+        line_join: tiny_skia::LineJoin::Round,
+        ..Stroke::default()
+    };
+    pixmap.stroke_path(&blade, &solid(ink, alpha), &stroke, Transform::identity(), None);
+    let mut stalk = pts[p.stalk.0..p.stalk.1].to_vec();
+    stalk.push(mb);
+    line(pixmap, &stalk, (0.03 * px).max(1.0), shade(base, 0.45));
+    line(
+        pixmap,
+        &pts[p.midrib.0..p.midrib.1],
+        (0.018 * px).max(0.8),
+        shade(base, 0.6),
+    );
+    for v in &d.veins {
+        line(pixmap, &pts[v.0..v.1], (0.009 * px).max(0.5), shade(base, 0.68));
+    }
+}
