@@ -1,0 +1,44 @@
+//! Rasterizing scene frames: 1920x1080 with 500 leaves, frames rendered in parallel on both cores (encoding
+//! excluded): the figure for docs/benchmarks.md is frames per second = 30 frames / time.
+
+use std::path::Path;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use leafsong::render;
+use leafsong::scene::{Scene, SceneLeaves};
+use rayon::prelude::*;
+
+const SCENE: &str = r#"(
+    canvas: (size: (1920, 1080), center: (0.0, -8.0), view_height: 18.0),
+    duration: 30.0,
+    seed: 5,
+    groups: [
+        (example: "flutter_gentle", leaf: "maple", spawn: AtStart, count: 170, spread: (16.0, 6.0),
+         trend: (kind: Polyline, points: [(0.0, 6.0), (2.0, -60.0)]), scale: (0.6, 1.2)),
+        (example: "spiral_slow", leaf: "birch", spawn: AtStart, count: 165, spread: (16.0, 6.0),
+         trend: (kind: Polyline, points: [(0.0, 6.0), (-2.0, -60.0)]), scale: (0.6, 1.2)),
+        (example: "chaotic_gusty", leaf: "oak", spawn: AtStart, count: 165, spread: (16.0, 6.0),
+         trend: (kind: Polyline, points: [(0.0, 6.0), (1.0, -60.0)]), scale: (0.6, 1.2)),
+    ],
+)"#;
+
+fn bench(c: &mut Criterion) {
+    let scene = Scene::parse(SCENE, Path::new("bench.ron")).unwrap();
+    let leaves = SceneLeaves::build(&scene, Path::new(".")).unwrap();
+    let visible = leafsong::render::raster::sprites_at(&leaves, 5.0).len();
+    assert_eq!(visible, 500, "all 500 leaves are on screen at t = 5 s");
+    let mut group = c.benchmark_group("raster_1920x1080_500_leaves");
+    group.sample_size(10);
+    group.bench_function("30_frames_parallel", |b| {
+        b.iter(|| {
+            (150..180usize)
+                .into_par_iter()
+                .map(|k| render::frame(&leaves, &scene.canvas, (1920, 1080), 30.0, k).data()[0] as usize)
+                .sum::<usize>()
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
