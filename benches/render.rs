@@ -27,13 +27,18 @@ fn bench(c: &mut Criterion) {
     let leaves = SceneLeaves::build(&scene, Path::new(".")).unwrap();
     let visible = leafsong::render::raster::sprites_at(&leaves, 5.0).len();
     assert_eq!(visible, 500, "all 500 leaves are on screen at t = 5 s");
+    let settings = render::FrameSettings {
+        size: (1920, 1080),
+        fps: 30.0,
+        transparent: false,
+    };
     let mut group = c.benchmark_group("raster_1920x1080_500_leaves");
     group.sample_size(10);
     group.bench_function("30_frames_parallel", |b| {
         b.iter(|| {
             (150..180usize)
                 .into_par_iter()
-                .map(|k| render::frame(&leaves, &scene.canvas, (1920, 1080), 30.0, k).data()[0] as usize)
+                .map(|k| render::frame(&leaves, &scene.canvas, &settings, k).data()[0] as usize)
                 .sum::<usize>()
         })
     });

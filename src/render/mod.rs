@@ -9,11 +9,23 @@ use tiny_skia::Pixmap;
 
 use crate::scene::{Canvas, SceneLeaves};
 
-/// Renders frame `k` at `fps` to a new pixmap of `size`.
-pub fn frame(leaves: &SceneLeaves, canvas: &Canvas, size: (u32, u32), fps: f64, k: usize) -> Pixmap {
-    let mut pm = Pixmap::new(size.0, size.1).unwrap_or_else(|| panic!("frame size {size:?} is checked by the scene"));
-    let sprites = raster::sprites_at(leaves, k as f64 / fps);
-    raster::draw_frame(&mut pm, canvas, &sprites);
+/// How frames are rendered.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FrameSettings {
+    /// Picture size, pixels.
+    pub size: (u32, u32),
+    /// Frames per second: frame k is at t = k / fps.
+    pub fps: f64,
+    /// No background: leaves over transparent pixels, for compositing.
+    pub transparent: bool,
+}
+
+/// Renders frame `k` to a new pixmap.
+pub fn frame(leaves: &SceneLeaves, canvas: &Canvas, settings: &FrameSettings, k: usize) -> Pixmap {
+    let (w, h) = settings.size;
+    let mut pm = Pixmap::new(w, h).unwrap_or_else(|| panic!("frame size {w}x{h} is checked by the caller"));
+    let sprites = raster::sprites_at(leaves, k as f64 / settings.fps);
+    raster::draw_frame(&mut pm, canvas, &sprites, settings.transparent);
     pm
 }
 
@@ -28,8 +40,7 @@ pub fn frame_name(k: usize) -> String {
 pub fn render_pngs(
     leaves: &SceneLeaves,
     canvas: &Canvas,
-    size: (u32, u32),
-    fps: f64,
+    settings: &FrameSettings,
     range: std::ops::Range<usize>,
     dir: &Path,
     progress: &(dyn Fn() + Sync),
@@ -38,7 +49,7 @@ pub fn render_pngs(
     range
         .into_par_iter()
         .map(|k| {
-            let pm = frame(leaves, canvas, size, fps, k);
+            let pm = frame(leaves, canvas, settings, k);
             let path = dir.join(frame_name(k));
             crate::plot::save_png(&pm, &path)?;
             progress();

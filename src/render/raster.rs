@@ -115,8 +115,8 @@ fn solid(c: Rgb, alpha: f64) -> Paint<'static> {
     p
 }
 
-/// Draws one frame: the background, then every sprite.
-pub fn draw_frame(pixmap: &mut Pixmap, canvas: &Canvas, sprites: &[Sprite]) {
+/// Draws one frame: the background (unless `transparent`, for compositing), then every sprite.
+pub fn draw_frame(pixmap: &mut Pixmap, canvas: &Canvas, sprites: &[Sprite], transparent: bool) {
     let (w, h) = (pixmap.width(), pixmap.height());
     let view = View::new(canvas, w, h);
     let top = canvas.background;
@@ -135,7 +135,9 @@ pub fn draw_frame(pixmap: &mut Pixmap, canvas: &Canvas, sprites: &[Sprite]) {
     if let Some(shader) = sky {
         bg.shader = shader;
     }
-    if let Some(rect) = tiny_skia::Rect::from_xywh(0.0, 0.0, w as f32, h as f32) {
+    if let Some(rect) = tiny_skia::Rect::from_xywh(0.0, 0.0, w as f32, h as f32)
+        && !transparent
+    {
         pixmap.fill_rect(rect, &bg, Transform::identity(), None);
     }
     let max_scale = sprites.iter().map(|s| s.scale).fold(1e-9, f64::max);

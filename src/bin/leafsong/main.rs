@@ -29,6 +29,8 @@ struct Cli {
 enum Command {
     /// Render a scene to PNG frames (default: the embedded calm_drift scene).
     Render(render::RenderArgs),
+    /// Write every leaf's pose per frame as JSON, for other tools.
+    Export(render::ExportArgs),
     /// Validate a scene file and name every problem (exit 0 or 2).
     Check {
         /// The scene (RON).
@@ -139,6 +141,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
     match cli.command {
         Some(Command::Check { scene }) => check::run(scene),
         Some(Command::Render(args)) => render::run(args),
+        Some(Command::Export(args)) => render::export(args),
         Some(Command::Examples { command }) => examples::run(command),
         Some(Command::Synth { input, json }) => {
             let s = Synthesis::run(&input)?;

@@ -36,23 +36,27 @@ pub struct RenderArgs {
     /// Fast look: a quarter of the pixels.
     #[arg(long)]
     pub preview: bool,
+    /// No background: PNGs with alpha, for compositing.
+    #[arg(long)]
+    pub transparent: bool,
 }
 
-fn parse_pair(s: &str, sep: char, what: &str) -> Result<(u64, u64), Failure> {
+fn parse_size(s: &str) -> Result<(u64, u64), Failure> {
     let (a, b) = s
-        .split_once(sep)
-        .ok_or_else(|| fail(2, format!("{what}: expected A{sep}B, got `{s}`")))?;
+        .split_once('x')
+        .ok_or_else(|| fail(2, format!("--size: expected WxH, got `{s}`")))?;
     let p = |x: &str| {
         x.trim()
             .parse::<u64>()
-            .map_err(|_| fail(2, format!("{what}: `{x}` is not a whole number")))
+            .map_err(|_| fail(2, format!("--size: `{x}` is not a whole number")))
     };
     Ok((p(a)?, p(b)?))
 }
 
-/// Renders a scene's frames as PNGs.
-pub fn run(a: RenderArgs) -> Result<(), Failure> {
-    let (scene, base, name) = match &a.scene {
+/// The scene named on the command line, or the embedded default: the scene, the folder its paths are relative to,
+/// and a name for messages.
+fn load_scene(path: Option<&Path>) -> Result<(Scene, PathBuf, String), Failure> {
+    Ok(match path {
         Some(path) => {
             let scene = Scene::load(path)?;
             let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
@@ -63,14 +67,96 @@ pub fn run(a: RenderArgs) -> Result<(), Failure> {
             PathBuf::from("."),
             "the default scene (calm_drift)".into(),
         ),
+    })
+}
+
+/// The frames `A..B` (half-open, as Rust ranges) of a scene at `fps`, or all of them.
+fn frame_range(frames: Option<&str>, scene: &Scene, fps: f64) -> Result<std::ops::Range<usize>, Failure> {
+    let total = (scene.duration * fps).round() as usize;
+    let Some(r) = frames else {
+        return Ok(0..total);
     };
+    let (s, e) = r
+        .split_once("..")
+        .ok_or_else(|| fail(2, format!("--frames: expected A..B, got `{r}`")))?;
+    let p = |x: &str| {
+        x.trim()
+            .parse::<usize>()
+            .map_err(|_| fail(2, format!("--frames: `{x}` is not a whole number")))
+    };
+    let (s, e) = (p(s)?, p(e)?);
+    if s >= e || e > total {
+        return Err(fail(
+            2,
+            format!("--frames: {r} is empty or past the last frame ({total} frames)"),
+        ));
+    }
+    Ok(s..e)
+}
+
+/// Options of `export`.
+#[derive(Args, Clone)]
+pub struct ExportArgs {
+    /// Scene file (default: the embedded calm_drift scene).
+    pub scene: Option<PathBuf>,
+    /// Output JSON file.
+    #[arg(short, long, default_value = "out/poses.json")]
+    pub output: PathBuf,
+    /// Frames to export, half-open `A..B` (default: all).
+    #[arg(long)]
+    pub frames: Option<String>,
+    /// Frames per second (default: the scene's).
+    #[arg(long)]
+    pub fps: Option<f64>,
+}
+
+/// Writes every leaf's pose per frame as JSON, for other tools.
+pub fn export(a: ExportArgs) -> Result<(), Failure> {
+    let (scene, base, name) = load_scene(a.scene.as_deref())?;
+    let fps = a.fps.unwrap_or(scene.fps);
+    if !(fps.is_finite() && fps > 0.0) {
+        return Err(fail(2, format!("--fps: must be a positive number, got {fps}")));
+    }
+    let range = frame_range(a.frames.as_deref(), &scene, fps)?;
+    let leaves = SceneLeaves::build(&scene, &base).map_err(|e| fail(2, format!("{name}: {e}")))?;
+    let frames: Vec<serde_json::Value> = range
+        .clone()
+        .map(|k| {
+            let t = k as f64 / fps;
+            let sprites: Vec<serde_json::Value> = leafsong::render::raster::sprites_at(&leaves, t)
+                .iter()
+                .map(|s| {
+                    serde_json::json!({
+                        "origin": [s.pose.origin.x, s.pose.origin.y],
+                        "points": s.pose.points.iter().map(|p| [p.x, p.y]).collect::<Vec<_>>(),
+                        "flipped": s.pose.flipped,
+                        "opacity": s.opacity,
+                        "scale": s.scale,
+                        "color": [s.color.0, s.color.1, s.color.2],
+                        "leaf": s.drawing.name,
+                    })
+                })
+                .collect();
+            serde_json::json!({"frame": k, "t": t, "leaves": sprites})
+        })
+        .collect();
+    let doc = serde_json::json!({"fps": fps, "frames": frames});
+    leafsong::files::write_atomic(&a.output, doc.to_string().as_bytes())
+        .map_err(|e| fail(1, format!("{}: cannot write: {e}", a.output.display())))?;
+    println!("exported {} frames of {name} -> {}", range.len(), a.output.display());
+    Ok(())
+}
+
+/// Renders a scene's frames as PNGs.
+pub fn run(a: RenderArgs) -> Result<(), Failure> {
+    let (scene, base, name) = load_scene(a.scene.as_deref())?;
     let fps = a.fps.unwrap_or(scene.fps);
     if !(fps.is_finite() && fps > 0.0) {
         return Err(fail(2, format!("--fps: must be a positive number, got {fps}")));
     }
     let mut size = scene.canvas.size;
     if let Some(s) = &a.size {
-        let (w, h) = parse_pair(s, 'x', "--size")?;
+        let (w, h) = parse_size(s)?;
         if w == 0 || h == 0 || w > 16384 || h > 16384 {
             return Err(fail(2, format!("--size: 1 to 16384 pixels each way, got {s}")));
         }
@@ -79,30 +165,7 @@ pub fn run(a: RenderArgs) -> Result<(), Failure> {
     if a.preview {
         size = ((size.0 / 2).max(1), (size.1 / 2).max(1));
     }
-    let total = (scene.duration * fps).round() as usize;
-    let range = match &a.frames {
-        Some(r) => {
-            let (s, e) = parse_pair(r, '.', "--frames").or_else(|_| {
-                let (s, e) = r
-                    .split_once("..")
-                    .ok_or_else(|| fail(2, format!("--frames: expected A..B, got `{r}`")))?;
-                let p = |x: &str| {
-                    x.parse::<u64>()
-                        .map_err(|_| fail(2, format!("--frames: `{x}` is not a whole number")))
-                };
-                Ok::<_, Failure>((p(s)?, p(e)?))
-            })?;
-            let (s, e) = (s as usize, e as usize);
-            if s >= e || e > total {
-                return Err(fail(
-                    2,
-                    format!("--frames: {r} is empty or past the last frame ({total} frames)"),
-                ));
-            }
-            s..e
-        }
-        None => 0..total,
-    };
+    let range = frame_range(a.frames.as_deref(), &scene, fps)?;
     if !a.force {
         let clash = range.clone().find(|k| a.output.join(render::frame_name(*k)).exists());
         if let Some(k) = clash {
@@ -119,7 +182,12 @@ pub fn run(a: RenderArgs) -> Result<(), Failure> {
     let leaves = SceneLeaves::build(&scene, &base).map_err(|e| fail(2, format!("{name}: {e}")))?;
     let done = AtomicUsize::new(0);
     let count = range.len();
-    let files = render::render_pngs(&leaves, &scene.canvas, size, fps, range.clone(), &a.output, &|| {
+    let settings = render::FrameSettings {
+        size,
+        fps,
+        transparent: a.transparent,
+    };
+    let files = render::render_pngs(&leaves, &scene.canvas, &settings, range.clone(), &a.output, &|| {
         let n = done.fetch_add(1, Ordering::Relaxed) + 1;
         if n.is_multiple_of(60) || n == count {
             eprint!("\rrendered {n}/{count} frames");
