@@ -23,6 +23,7 @@
 #![warn(missing_docs)]
 
 pub mod anim;
+pub mod audio;
 pub mod example;
 pub mod files;
 pub mod leaf;

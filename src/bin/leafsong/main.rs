@@ -1,5 +1,6 @@
 //! The `leafsong` command line: synthesize, plot and (with no subcommand) run the main job on the embedded default.
 
+mod analyze;
 mod check;
 mod examples;
 mod render;
@@ -27,6 +28,8 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Analyse music: onsets, beats and the tempo curve of an audio file (WAV, FLAC, MP3, Ogg Vorbis).
+    Analyze(analyze::AnalyzeArgs),
     /// Render a scene to PNG frames (default: the embedded calm_drift scene).
     Render(render::RenderArgs),
     /// Write every leaf's pose per frame as JSON, for other tools.
@@ -139,6 +142,7 @@ fn main() -> ExitCode {
 
 fn run(cli: Cli) -> Result<(), Failure> {
     match cli.command {
+        Some(Command::Analyze(args)) => analyze::run(args),
         Some(Command::Check { scene }) => check::run(scene),
         Some(Command::Render(args)) => render::run(args),
         Some(Command::Export(args)) => render::export(args),

@@ -1,0 +1,210 @@
+//! [`MusicAnalysis`], the result, and the pipeline that streams samples through the STFT and onset strength into it.
+
+use serde::{Deserialize, Serialize};
+
+use super::filterbank::Filterbank;
+use super::onset::{self, SuperFlux};
+use super::params::AnalysisParams;
+use super::stft::Stft;
+use super::{ANALYSER_VERSION, beats, peaks, tempo};
+
+/// Rate of the waveform overview, in buckets per second (enough for a plot several thousand pixels wide of a
+/// long song, small enough to cache).
+pub const WAVEFORM_RATE: f64 = 50.0;
+
+/// One detected onset.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Onset {
+    /// Time in seconds.
+    pub time: f64,
+    /// The onset envelope at the onset (summed log10 spectral flux).
+    pub strength: f32,
+}
+
+/// The tempo at one time.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TempoPoint {
+    /// Time in seconds.
+    pub time: f64,
+    /// Tempo in beats per minute.
+    pub bpm: f64,
+}
+
+/// The signal's range per bucket of 1 / [`WAVEFORM_RATE`] seconds, for plots.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct Waveform {
+    /// Buckets per second.
+    pub rate: f64,
+    /// Smallest sample of each bucket.
+    pub min: Vec<f32>,
+    /// Largest sample of each bucket.
+    pub max: Vec<f32>,
+}
+
+/// What the music analysis found in one piece of audio. Times are in seconds from the first sample.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MusicAnalysis {
+    /// [`ANALYSER_VERSION`] of the code that made it.
+    pub analyser_version: u32,
+    /// Duration of the decoded signal, seconds.
+    pub duration: f64,
+    /// Sample rate of the source, Hz.
+    pub sample_rate: u32,
+    /// Channels of the source (analysed as their mean).
+    pub channels: u16,
+    /// Seconds between onset envelope frames (frame k is at k * hop).
+    pub hop: f64,
+    /// Onset strength per frame (SuperFlux).
+    pub onset_envelope: Vec<f32>,
+    /// Onsets, in time order.
+    pub onsets: Vec<Onset>,
+    /// Beat times, in order.
+    pub beats: Vec<f64>,
+    /// The tempo curve over the music (between the first and last onset), one point per tempo step.
+    pub tempo: Vec<TempoPoint>,
+    /// Waveform overview.
+    pub waveform: Waveform,
+}
+
+impl MusicAnalysis {
+    /// The median tempo over the song, BPM; `None` where there is no music (silence, no onsets).
+    pub fn tempo_bpm(&self) -> Option<f64> {
+        let mut bpm: Vec<f64> = self.tempo.iter().map(|p| p.bpm).collect();
+        if bpm.is_empty() {
+            return None;
+        }
+        bpm.sort_by(f64::total_cmp);
+        let m = bpm.len() / 2;
+        Some(if bpm.len() % 2 == 1 {
+            bpm[m]
+        } else {
+            0.5 * (bpm[m - 1] + bpm[m])
+        })
+    }
+
+    /// Onset times in seconds.
+    pub fn onset_times(&self) -> Vec<f64> {
+        self.onsets.iter().map(|o| o.time).collect()
+    }
+}
+
+/// The streaming part of the analysis: mono blocks in, onset envelope and waveform overview out.
+pub(crate) struct Pipeline {
+    rate: u32,
+    fps: f64,
+    stft: Stft,
+    flux: SuperFlux,
+    samples: u64,
+    waveform: Waveform,
+    /// First sample after the waveform's current bucket.
+    bucket_end: u64,
+}
+
+impl Pipeline {
+    /// A pipeline for a signal at `rate` Hz whose largest absolute sample is `peak` (for the normalisation).
+    pub(crate) fn new(rate: u32, peak: f32, params: &AnalysisParams) -> Self {
+        let s = &params.spectrum;
+        let gain = if s.peak_normalize && peak > 0.0 {
+            (1.0 / peak as f64).min(10f64.powf(s.max_gain_db / 20.0))
+        } else {
+            1.0
+        };
+        let stft = Stft::new(rate, s.fps, s.frame_s, gain);
+        let filterbank = Filterbank::new(stft.bins(), stft.frame_len(), rate, s.bands_per_octave, s.fmin, s.fmax);
+        let lag = onset::diff_frames(stft.window(), rate as f64 / s.fps, s.diff_ratio);
+        Self {
+            rate,
+            fps: s.fps,
+            flux: SuperFlux::new(filterbank, s.log_mul, s.max_bins, lag),
+            stft,
+            samples: 0,
+            bucket_end: 0,
+            waveform: Waveform {
+                rate: WAVEFORM_RATE,
+                min: vec![],
+                max: vec![],
+            },
+        }
+    }
+
+    pub(crate) fn push(&mut self, block: &[f32]) {
+        let flux = &mut self.flux;
+        self.stft.push(block, &mut |m| flux.push(m));
+        // Waveform overview: bucket b holds samples floor(b * rate / 50) up to the next bucket's first.
+        let w = &mut self.waveform;
+        let per = self.rate as f64 / WAVEFORM_RATE;
+        let mut i = 0;
+        while i < block.len() {
+            let at = self.samples + i as u64;
+            if w.min.is_empty() || at >= self.bucket_end {
+                w.min.push(f32::INFINITY);
+                w.max.push(f32::NEG_INFINITY);
+                self.bucket_end = ((w.min.len() as f64 * per).floor() as u64).max(at + 1);
+            }
+            let run = ((self.bucket_end - at) as usize).min(block.len() - i);
+            let (lo, hi) = block[i..i + run]
+                .iter()
+                .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &x| {
+                    // Comparisons rather than f32::min/max, which must handle NaN (there is none) and so do not
+                    // vectorize.
+                    (if x < lo { x } else { lo }, if x > hi { x } else { hi })
+                });
+            let b = w.min.len() - 1;
+            w.min[b] = w.min[b].min(lo);
+            w.max[b] = w.max[b].max(hi);
+            i += run;
+        }
+        self.samples += block.len() as u64;
+    }
+
+    pub(crate) fn finish(mut self, channels: u16, params: &AnalysisParams) -> MusicAnalysis {
+        let flux = &mut self.flux;
+        self.stft.finish(&mut |m| flux.push(m));
+        let envelope = self.flux.finish();
+        let fps = self.fps;
+        let onsets: Vec<Onset> = peaks::pick(&envelope, fps, &params.peaks)
+            .into_iter()
+            .map(|f| Onset {
+                time: f as f64 / fps,
+                strength: envelope[f],
+            })
+            .collect();
+        let (beats, tempo) = match (onsets.first(), onsets.last()) {
+            (Some(first), Some(last)) => {
+                let curve = tempo::tempo_curve(&envelope, fps, &params.tempo);
+                let edge = params.beats.edge_s;
+                let (from, to) = (first.time - edge, last.time + edge);
+                // The tracker keeps time through anything; beats and tempo are only reported where music plays.
+                let beats = beats::track(&envelope, &curve, &params.beats)
+                    .into_iter()
+                    .map(|f| f as f64 / fps)
+                    .filter(|t| (from..=to).contains(t))
+                    .collect();
+                let tempo = curve
+                    .frames
+                    .iter()
+                    .zip(&curve.periods)
+                    .map(|(f, p)| TempoPoint {
+                        time: *f as f64 / fps,
+                        bpm: 60.0 * fps / p,
+                    })
+                    .filter(|p| (first.time..=last.time).contains(&p.time))
+                    .collect();
+                (beats, tempo)
+            }
+            _ => (vec![], vec![]),
+        };
+        MusicAnalysis {
+            analyser_version: ANALYSER_VERSION,
+            duration: self.samples as f64 / self.rate as f64,
+            sample_rate: self.rate,
+            channels,
+            hop: 1.0 / fps,
+            onset_envelope: envelope,
+            onsets,
+            beats,
+            tempo,
+            waveform: self.waveform,
+        }
+    }
+}

@@ -1,0 +1,244 @@
+//! Decoding with symphonia (WAV, FLAC, MP3, Ogg Vorbis; any rate, any channel count), mixed to mono f32 packet by
+//! packet: the caller receives each packet's mono samples as they are decoded, so no copy of the song is held here.
+
+use std::io::{Read, Seek, SeekFrom};
+use std::panic::{AssertUnwindSafe, catch_unwind};
+
+use symphonia::core::audio::{AudioBuffer, AudioBufferRef, Signal};
+use symphonia::core::codecs::{CODEC_TYPE_NULL, DecoderOptions};
+use symphonia::core::conv::IntoSample;
+use symphonia::core::errors::Error as SymphoniaError;
+use symphonia::core::formats::FormatOptions;
+use symphonia::core::io::{MediaSource, MediaSourceStream};
+use symphonia::core::meta::MetadataOptions;
+use symphonia::core::probe::Hint;
+use symphonia::core::sample::Sample;
+
+use super::{AudioError, MAX_SAMPLE_RATE, MIN_SAMPLE_RATE};
+
+/// What the decoder found, once the stream is done.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct DecodeInfo {
+    /// Sample rate in Hz.
+    pub sample_rate: u32,
+    /// Channels of the source (mixed to one).
+    pub channels: u16,
+    /// Sample frames decoded (per channel).
+    pub frames: u64,
+}
+
+/// Rejects sample rates outside 8-192 kHz.
+pub fn check_rate(rate: u32) -> Result<(), AudioError> {
+    if (MIN_SAMPLE_RATE..=MAX_SAMPLE_RATE).contains(&rate) {
+        Ok(())
+    } else {
+        Err(AudioError::SampleRate(rate))
+    }
+}
+
+/// A `Read + Seek` value as a symphonia media source (symphonia only implements it for files and cursors).
+struct Source<R> {
+    inner: R,
+    len: Option<u64>,
+}
+
+impl<R: Read> Read for Source<R> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        self.inner.read(buf)
+    }
+}
+
+impl<R: Seek> Seek for Source<R> {
+    fn seek(&mut self, pos: SeekFrom) -> std::io::Result<u64> {
+        self.inner.seek(pos)
+    }
+}
+
+impl<R: Read + Seek + Send + Sync> MediaSource for Source<R> {
+    fn is_seekable(&self) -> bool {
+        true
+    }
+    fn byte_len(&self) -> Option<u64> {
+        self.len
+    }
+}
+
+/// Decodes the first audio track of `source`, calling `on_block(sample_rate, mono)` with each packet's samples
+/// mixed to mono (the mean of the channels, so a mono file and its copy in every channel give the same signal).
+///
+/// A damaged packet is skipped, as symphonia recommends; a stream that ends early (a truncated file) ends the
+/// signal there. Only a stream of which nothing decodes is an error.
+pub fn decode<R, F>(mut source: R, extension: Option<&str>, mut on_block: F) -> Result<DecodeInfo, AudioError>
+where
+    R: Read + Seek + Send + Sync + 'static,
+    F: FnMut(u32, &[f32]),
+{
+    let len = source.seek(SeekFrom::End(0))?;
+    source.seek(SeekFrom::Start(0))?;
+    if len == 0 {
+        return Err(AudioError::Empty);
+    }
+    let stream = MediaSourceStream::new(
+        Box::new(Source {
+            inner: source,
+            len: Some(len),
+        }),
+        Default::default(),
+    );
+    // Symphonia is written to return errors on bad data, but its decoders are large; a panic inside one on a
+    // hostile file must still come out as an error, never as a crash of the caller.
+    catch_unwind(AssertUnwindSafe(|| decode_stream(stream, extension, &mut on_block))).unwrap_or_else(|_| {
+        Err(AudioError::Decode(
+            "the decoder failed on this data (internal decoder error)".into(),
+        ))
+    })
+}
+
+fn decode_stream<F>(
+    stream: MediaSourceStream,
+    extension: Option<&str>,
+    on_block: &mut F,
+) -> Result<DecodeInfo, AudioError>
+where
+    F: FnMut(u32, &[f32]),
+{
+    let mut hint = Hint::new();
+    if let Some(ext) = extension {
+        hint.with_extension(ext);
+    }
+    // Gapless trimming removes MP3/Vorbis encoder delay and padding, which would otherwise shift every onset.
+    let format_options = FormatOptions {
+        enable_gapless: true,
+        ..FormatOptions::default()
+    };
+    let probed = symphonia::default::get_probe()
+        .format(&hint, stream, &format_options, &MetadataOptions::default())
+        .map_err(|e| {
+            AudioError::Unsupported(match e {
+                // The probe read to the end without finding a header it knows.
+                SymphoniaError::IoError(_) => "no WAV, FLAC, MP3 or Ogg header found in its bytes".into(),
+                other => other.to_string(),
+            })
+        })?;
+    let mut format = probed.format;
+    let track = format
+        .tracks()
+        .iter()
+        .find(|t| t.codec_params.codec != CODEC_TYPE_NULL)
+        .ok_or_else(|| AudioError::NoTrack("the container has no audio track".into()))?;
+    let track_id = track.id;
+    if let Some(rate) = track.codec_params.sample_rate {
+        check_rate(rate)?;
+    }
+    // A well-formed file with no samples (a WAV with an empty data chunk) is an empty signal, not an error.
+    let empty = track.codec_params.sample_rate.map(|rate| DecodeInfo {
+        sample_rate: rate,
+        channels: track.codec_params.channels.map_or(1, |c| c.count().max(1) as u16),
+        frames: 0,
+    });
+    let mut decoder = symphonia::default::get_codecs()
+        .make(&track.codec_params, &DecoderOptions::default())
+        .map_err(|e| AudioError::NoTrack(e.to_string()))?;
+
+    let mut info: Option<DecodeInfo> = None;
+    let mut mono = Vec::new();
+    let mut last_error: Option<String> = None;
+    loop {
+        let packet = match format.next_packet() {
+            Ok(p) => p,
+            // The normal end of a stream, and the end of a truncated one.
+            Err(SymphoniaError::IoError(e)) if e.kind() == std::io::ErrorKind::UnexpectedEof => break,
+            // A new chained stream: one analysis covers the first.
+            Err(SymphoniaError::ResetRequired) => break,
+            Err(e) => {
+                // The demuxer cannot go on; what was decoded so far is the signal.
+                last_error = Some(e.to_string());
+                break;
+            }
+        };
+        if packet.track_id() != track_id {
+            continue;
+        }
+        let decoded = match decoder.decode(&packet) {
+            Ok(d) => d,
+            Err(SymphoniaError::DecodeError(e)) => {
+                last_error = Some(e.to_string());
+                continue;
+            }
+            Err(SymphoniaError::IoError(e)) => {
+                last_error = Some(e.to_string());
+                continue;
+            }
+            Err(e) => return Err(AudioError::Decode(e.to_string())),
+        };
+        let spec = *decoded.spec();
+        let channels = spec.channels.count();
+        if channels == 0 {
+            return Err(AudioError::Decode("a packet has no channels".into()));
+        }
+        let info = match &mut info {
+            Some(i) => {
+                if i.sample_rate != spec.rate {
+                    return Err(AudioError::SampleRateChange(i.sample_rate, spec.rate));
+                }
+                i
+            }
+            None => {
+                check_rate(spec.rate)?;
+                info.insert(DecodeInfo {
+                    sample_rate: spec.rate,
+                    channels: channels as u16,
+                    frames: 0,
+                })
+            }
+        };
+        mix_to_mono(&decoded, &mut mono);
+        if let Some(i) = mono.iter().position(|s| !s.is_finite()) {
+            return Err(AudioError::NonFinite(info.frames + i as u64));
+        }
+        info.frames += mono.len() as u64;
+        if !mono.is_empty() {
+            on_block(info.sample_rate, &mono);
+        }
+    }
+    match (info, last_error, empty) {
+        (Some(i), _, _) => Ok(i),
+        (None, None, Some(empty)) => Ok(empty),
+        (None, error, _) => Err(AudioError::Decode(
+            error.unwrap_or_else(|| "the stream holds no audio samples".into()),
+        )),
+    }
+}
+
+/// Mixes one decoded packet to mono in `out` (replacing its contents).
+fn mix_to_mono(decoded: &AudioBufferRef<'_>, out: &mut Vec<f32>) {
+    match decoded {
+        AudioBufferRef::U8(b) => mix(b, out),
+        AudioBufferRef::U16(b) => mix(b, out),
+        AudioBufferRef::U24(b) => mix(b, out),
+        AudioBufferRef::U32(b) => mix(b, out),
+        AudioBufferRef::S8(b) => mix(b, out),
+        AudioBufferRef::S16(b) => mix(b, out),
+        AudioBufferRef::S24(b) => mix(b, out),
+        AudioBufferRef::S32(b) => mix(b, out),
+        AudioBufferRef::F32(b) => mix(b, out),
+        AudioBufferRef::F64(b) => mix(b, out),
+    }
+}
+
+fn mix<S: Sample + IntoSample<f32>>(buf: &AudioBuffer<S>, out: &mut Vec<f32>) {
+    let channels = buf.spec().channels.count();
+    out.clear();
+    out.extend(buf.chan(0).iter().map(|&s| s.into_sample()));
+    for c in 1..channels {
+        for (o, &s) in out.iter_mut().zip(buf.chan(c)) {
+            *o += IntoSample::<f32>::into_sample(s);
+        }
+    }
+    if channels > 1 {
+        let scale = 1.0 / channels as f32;
+        for o in out.iter_mut() {
+            *o *= scale;
+        }
+    }
+}

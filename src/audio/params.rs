@@ -1,0 +1,262 @@
+//! The analysis parameters, with the published defaults they come from (`docs/audio.md` has the reasoning).
+
+use serde::{Deserialize, Serialize};
+
+use super::AudioError;
+
+/// Every parameter of the analysis. The defaults are the anchors' published ones; nothing here was fitted to the
+/// evaluation songs.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct AnalysisParams {
+    /// Framing, spectrum and onset strength.
+    pub spectrum: SpectrumParams,
+    /// Onset peak picking.
+    pub peaks: PeakParams,
+    /// Tempo curve.
+    pub tempo: TempoParams,
+    /// Beat tracking.
+    pub beats: BeatParams,
+}
+
+/// Framing, spectrum and onset strength: SuperFlux (Böck & Widmer, "Maximum filter vibrato suppression for onset
+/// detection", DAFx 2013), with madmom's defaults.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SpectrumParams {
+    /// Envelope frames per second (SuperFlux: 200).
+    pub fps: f64,
+    /// Frame length in seconds (SuperFlux: 2048 samples at 44.1 kHz = 46.4 ms); at other rates the frame keeps
+    /// this duration, so every rate sees the same time-frequency tiling.
+    pub frame_s: f64,
+    /// Filterbank bands per octave (SuperFlux: 24, quarter tones, which the 3-band maximum filter needs).
+    pub bands_per_octave: f64,
+    /// Lowest filterbank frequency in Hz (30).
+    pub fmin: f64,
+    /// Highest filterbank frequency in Hz (17 000, or the Nyquist frequency if lower).
+    pub fmax: f64,
+    /// Multiplier inside the logarithm, log10(mul * S + 1) (madmom: 1, on magnitudes of a signal in [-1, 1]).
+    pub log_mul: f32,
+    /// Width of the maximum filter across frequency, in bands (SuperFlux: 3).
+    pub max_bins: usize,
+    /// The difference is taken to the frame where the window has fallen to this ratio of its peak (0.5: 2 frames
+    /// back at 200 fps).
+    pub diff_ratio: f64,
+    /// Scale the signal so its peak is at full scale before the spectrum (madmom's `--norm`), so the threshold
+    /// means the same for a quietly and a loudly mastered song. Costs a second decoding pass over a file.
+    pub peak_normalize: bool,
+    /// The most the normalisation amplifies, dB: it levels mastering, it does not turn hiss into music.
+    pub max_gain_db: f64,
+}
+
+impl Default for SpectrumParams {
+    fn default() -> Self {
+        Self {
+            fps: 200.0,
+            frame_s: 2048.0 / 44_100.0,
+            bands_per_octave: 24.0,
+            fmin: 30.0,
+            fmax: 17_000.0,
+            log_mul: 1.0,
+            max_bins: 3,
+            diff_ratio: 0.5,
+            peak_normalize: true,
+            max_gain_db: 30.0,
+        }
+    }
+}
+
+/// Onset peak picking (Böck, Krebs & Schedl, "Evaluating the online capabilities of onset detection methods",
+/// ISMIR 2012), with SuperFlux's defaults.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PeakParams {
+    /// A peak must exceed the moving average by this much (SuperFlux: 1.1, in units of summed log10 flux).
+    pub threshold: f32,
+    /// The peak is the maximum over this many seconds before it (0.01) ...
+    pub pre_max: f64,
+    /// ... and this many after it (0.05).
+    pub post_max: f64,
+    /// The moving average runs over this many seconds before the frame (0.15) ...
+    pub pre_avg: f64,
+    /// ... and this many after it (0).
+    pub post_avg: f64,
+    /// A detection within this many seconds of the previous one is dropped (0.03).
+    pub combine: f64,
+}
+
+impl Default for PeakParams {
+    fn default() -> Self {
+        Self {
+            threshold: 1.1,
+            pre_max: 0.01,
+            post_max: 0.05,
+            pre_avg: 0.15,
+            post_avg: 0.0,
+            combine: 0.03,
+        }
+    }
+}
+
+/// Tempo curve: a tempogram (Grosche & Müller, "Extracting predominant local pulse information from music
+/// recordings", IEEE TASLP 2011) weighted by a log-normal tempo prior (Ellis, "Beat tracking by dynamic
+/// programming", JNMR 2007), followed by a Viterbi path so the tempo can drift and ramp but not jitter.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TempoParams {
+    /// Slowest tempo considered, BPM (madmom's DBN beat tracker: 55).
+    pub min_bpm: f64,
+    /// Fastest tempo considered, BPM (madmom: 215).
+    pub max_bpm: f64,
+    /// Centre of the log-normal tempo prior, BPM (Ellis 2007, librosa: 120).
+    pub prior_bpm: f64,
+    /// Width of the prior, octaves (librosa: 1.0).
+    pub prior_octaves: f64,
+    /// Autocorrelation window, seconds (8 s: several beats at the slowest tempo, short enough to follow a ramp).
+    pub window_s: f64,
+    /// Step of the tempo curve, seconds.
+    pub hop_s: f64,
+    /// Standard deviation of the tempo change per step, octaves (0.1: about 7% per half second).
+    pub change_octaves: f64,
+}
+
+impl Default for TempoParams {
+    fn default() -> Self {
+        Self {
+            min_bpm: 55.0,
+            max_bpm: 215.0,
+            prior_bpm: 120.0,
+            prior_octaves: 1.0,
+            window_s: 8.0,
+            hop_s: 0.5,
+            change_octaves: 0.1,
+        }
+    }
+}
+
+/// Beat tracking by dynamic programming (Ellis 2007) along the tempo curve.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BeatParams {
+    /// Weight of the squared log deviation of each beat interval from the local period (librosa: 100, on an
+    /// envelope scaled to unit standard deviation).
+    pub tightness: f64,
+    /// Beats more than this many seconds before the first onset or after the last are dropped: the tracker would
+    /// otherwise keep time through leading noise and the reverb tail.
+    pub edge_s: f64,
+}
+
+impl Default for BeatParams {
+    fn default() -> Self {
+        Self {
+            tightness: 100.0,
+            edge_s: 0.05,
+        }
+    }
+}
+
+impl AnalysisParams {
+    /// Checks that every parameter is in range, so the analysis itself never meets a degenerate value.
+    pub fn validate(&self) -> Result<(), AudioError> {
+        let s = &self.spectrum;
+        let p = &self.peaks;
+        let t = &self.tempo;
+        let b = &self.beats;
+        let checks: [(bool, &str); 19] = [
+            (
+                s.fps.is_finite() && (10.0..=1000.0).contains(&s.fps),
+                "spectrum.fps must be 10-1000",
+            ),
+            (
+                s.frame_s.is_finite() && (0.005..=0.5).contains(&s.frame_s),
+                "spectrum.frame_s must be 0.005-0.5 s",
+            ),
+            (
+                s.bands_per_octave.is_finite() && (1.0..=96.0).contains(&s.bands_per_octave),
+                "spectrum.bands_per_octave must be 1-96",
+            ),
+            (
+                s.fmin.is_finite() && s.fmin > 0.0 && s.fmax > s.fmin,
+                "spectrum needs 0 < fmin < fmax",
+            ),
+            (
+                s.log_mul.is_finite() && s.log_mul > 0.0,
+                "spectrum.log_mul must be positive",
+            ),
+            ((1..=15).contains(&s.max_bins), "spectrum.max_bins must be 1-15"),
+            (
+                s.diff_ratio.is_finite() && (0.0..1.0).contains(&s.diff_ratio),
+                "spectrum.diff_ratio must be in [0, 1)",
+            ),
+            (
+                s.max_gain_db.is_finite() && (0.0..=120.0).contains(&s.max_gain_db),
+                "spectrum.max_gain_db must be 0-120",
+            ),
+            (
+                p.threshold.is_finite() && p.threshold >= 0.0,
+                "peaks.threshold must be >= 0",
+            ),
+            (
+                [p.pre_max, p.post_max, p.pre_avg, p.post_avg, p.combine]
+                    .iter()
+                    .all(|v| v.is_finite() && (0.0..=5.0).contains(v)),
+                "peaks windows must be 0-5 s",
+            ),
+            (
+                t.min_bpm.is_finite() && t.min_bpm >= 10.0,
+                "tempo.min_bpm must be >= 10",
+            ),
+            (
+                t.max_bpm.is_finite() && t.max_bpm <= 1000.0 && t.max_bpm > t.min_bpm,
+                "tempo needs min_bpm < max_bpm <= 1000",
+            ),
+            (
+                // The Viterbi path is quadratic in the number of periods it weighs.
+                60.0 * s.fps / t.min_bpm.max(1.0) - 60.0 * s.fps / t.max_bpm.max(1.0) <= 4000.0,
+                "tempo range too wide for the frame rate (more than 4000 periods)",
+            ),
+            (
+                t.prior_bpm.is_finite() && t.prior_bpm > 0.0,
+                "tempo.prior_bpm must be positive",
+            ),
+            (
+                t.prior_octaves.is_finite() && t.prior_octaves > 0.0,
+                "tempo.prior_octaves must be positive",
+            ),
+            (
+                t.window_s.is_finite() && (1.0..=60.0).contains(&t.window_s),
+                "tempo.window_s must be 1-60 s",
+            ),
+            (
+                t.hop_s.is_finite() && t.hop_s > 0.0 && t.hop_s <= t.window_s,
+                "tempo.hop_s must be positive and at most window_s",
+            ),
+            (
+                t.change_octaves.is_finite() && t.change_octaves > 0.0,
+                "tempo.change_octaves must be positive",
+            ),
+            (
+                b.tightness.is_finite() && b.tightness >= 0.0 && b.edge_s.is_finite() && b.edge_s >= 0.0,
+                "beats.tightness and beats.edge_s must be >= 0",
+            ),
+        ];
+        match checks.iter().find(|(ok, _)| !ok) {
+            Some((_, why)) => Err(AudioError::Params((*why).to_string())),
+            None => Ok(()),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_valid_and_nonsense_is_not() {
+        assert!(AnalysisParams::default().validate().is_ok());
+        let mut p = AnalysisParams::default();
+        p.spectrum.fps = f64::NAN;
+        assert!(p.validate().is_err());
+        let mut p = AnalysisParams::default();
+        p.tempo.min_bpm = 300.0;
+        assert!(p.validate().unwrap_err().to_string().contains("min_bpm < max_bpm"));
+        let mut p = AnalysisParams::default();
+        (p.spectrum.fps, p.tempo.min_bpm) = (1000.0, 10.0);
+        assert!(p.validate().unwrap_err().to_string().contains("too wide"));
+    }
+}

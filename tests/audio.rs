@@ -1,0 +1,552 @@
+//! Music analysis: decoding every kind of file, the accuracy targets on the shared songs, bad input, sample-rate
+//! and channel independence, the cache, and the `analyze` command's contract.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use leafsong::audio::{
+    self, AnalysisParams, AnalyzeOptions, AudioError, CacheOutcome, CachePolicy, MusicAnalysis, eval, testsong,
+};
+
+/// The shared test data, if this checkout has it beside it.
+fn shared_data() -> Option<PathBuf> {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data");
+    p.is_dir().then_some(p)
+}
+
+#[derive(Clone, Copy)]
+enum Format {
+    I16,
+    I24,
+    F32,
+}
+
+/// Writes channels (each the same length) as a WAV file.
+fn write_wav(path: &Path, rate: u32, channels: &[Vec<f32>], format: Format) {
+    let (bits, sample_format) = match format {
+        Format::I16 => (16, hound::SampleFormat::Int),
+        Format::I24 => (24, hound::SampleFormat::Int),
+        Format::F32 => (32, hound::SampleFormat::Float),
+    };
+    let spec = hound::WavSpec {
+        channels: channels.len() as u16,
+        sample_rate: rate,
+        bits_per_sample: bits,
+        sample_format,
+    };
+    let mut w = hound::WavWriter::create(path, spec).unwrap();
+    for i in 0..channels[0].len() {
+        for c in channels {
+            let x = c[i];
+            match format {
+                Format::I16 => w
+                    .write_sample((x * 32767.0).round().clamp(-32768.0, 32767.0) as i16)
+                    .unwrap(),
+                Format::I24 => w.write_sample((x * 8_388_607.0).round() as i32).unwrap(),
+                Format::F32 => w.write_sample(x).unwrap(),
+            }
+        }
+    }
+    w.finalize().unwrap();
+}
+
+fn no_cache(path: &Path) -> Result<MusicAnalysis, AudioError> {
+    audio::analyze(
+        path,
+        &AnalyzeOptions {
+            cache: CachePolicy::Off,
+            ..AnalyzeOptions::default()
+        },
+    )
+}
+
+/// Everything a consumer may rely on, whatever the input.
+fn assert_well_formed(a: &MusicAnalysis) {
+    assert!(a.duration.is_finite() && a.duration >= 0.0);
+    assert!(a.hop > 0.0);
+    let frames = (a.duration / a.hop).ceil() as usize;
+    assert!(
+        a.onset_envelope.len().abs_diff(frames) <= 1,
+        "{} vs {frames}",
+        a.onset_envelope.len()
+    );
+    assert!(a.onset_envelope.iter().all(|v| v.is_finite() && *v >= 0.0));
+    let end = a.duration + a.hop;
+    assert!(a.onsets.windows(2).all(|w| w[0].time < w[1].time));
+    assert!(
+        a.onsets
+            .iter()
+            .all(|o| (0.0..=end).contains(&o.time) && o.strength.is_finite())
+    );
+    assert!(a.beats.windows(2).all(|w| w[0] < w[1]));
+    assert!(a.beats.iter().all(|b| (0.0..=end).contains(b)));
+    assert!(
+        a.tempo
+            .iter()
+            .all(|p| (50.0..=230.0).contains(&p.bpm) && (0.0..=end).contains(&p.time))
+    );
+    assert!(a.waveform.min.iter().zip(&a.waveform.max).all(|(lo, hi)| lo <= hi));
+    if let Some(bpm) = a.tempo_bpm() {
+        assert!(bpm.is_finite());
+    }
+}
+
+/// Beat lists that agree: the same count and every beat within `tolerance` seconds.
+fn assert_same_beats(a: &[f64], b: &[f64], tolerance: f64) {
+    assert_eq!(a.len(), b.len(), "\n{a:?}\n{b:?}");
+    for (x, y) in a.iter().zip(b) {
+        assert!((x - y).abs() <= tolerance, "{x} vs {y}\n{a:?}\n{b:?}");
+    }
+}
+
+#[test]
+fn accuracy_targets_on_the_shared_songs() {
+    let Some(data) = shared_data() else {
+        eprintln!("skipped the accuracy targets: ../shared/data is absent");
+        return;
+    };
+    let params = AnalysisParams::default();
+    // (song, onset F target, beat F target); the madmom sample's scores are reported, with regression floors.
+    let targets = [
+        ("songs/steady_118.wav", 0.98, 0.95),
+        ("songs/ramp_hard_96_128.wav", 0.85, 0.95),
+        ("madmom-sample/sample.wav", 0.8, 0.0),
+    ];
+    let songs = eval::find_annotated(&data);
+    for (name, onset_target, beat_target) in targets {
+        let Some(song) = songs.iter().find(|s| s.audio.ends_with(name)) else {
+            eprintln!("skipped {name}: not in ../shared/data");
+            continue;
+        };
+        let score = eval::evaluate(song, &params).unwrap();
+        let (on, beat) = (score.onsets.unwrap(), score.beats.unwrap());
+        eprintln!(
+            "{name}: onsets P {:.3} R {:.3} F {:.3}; beats F {:.3} ({} of {})",
+            on.precision, on.recall, on.f_measure, beat.f_measure, beat.estimated, beat.reference
+        );
+        assert!(
+            on.f_measure >= onset_target,
+            "{name}: onset F {:.3} < {onset_target}",
+            on.f_measure
+        );
+        assert!(
+            beat.f_measure >= beat_target,
+            "{name}: beat F {:.3} < {beat_target}",
+            beat.f_measure
+        );
+    }
+}
+
+#[test]
+fn decodes_the_madmom_stereo_flac() {
+    let Some(data) = shared_data() else {
+        eprintln!("skipped the shared FLAC: ../shared/data is absent");
+        return;
+    };
+    let a = no_cache(&data.join("madmom-sample/stereo_sample.flac")).unwrap();
+    assert_eq!((a.sample_rate, a.channels), (44_100, 2));
+    assert!((a.duration - 182_919.0 / 44_100.0).abs() < 1e-9, "{}", a.duration);
+    assert!(!a.onsets.is_empty());
+    assert_well_formed(&a);
+}
+
+#[test]
+fn synthetic_song_is_found_exactly() {
+    let song = testsong::song(44_100, 20.0, 100.0, 100.0);
+    let a = audio::analyze_samples(&song.mono(), 44_100, &AnalysisParams::default()).unwrap();
+    assert_well_formed(&a);
+    let onsets = eval::f_measure(&song.onsets, &a.onset_times(), eval::ONSET_WINDOW);
+    let beats = eval::f_measure(&song.beats, &a.beats, eval::BEAT_WINDOW);
+    assert!(onsets.f_measure >= 0.95, "{onsets:?}");
+    assert!(beats.f_measure >= 0.98, "{beats:?}");
+    let bpm = a.tempo_bpm().unwrap();
+    assert!((bpm - 100.0).abs() < 2.0, "{bpm}");
+}
+
+#[test]
+fn a_tempo_ramp_is_followed() {
+    let song = testsong::song(22_050, 40.0, 90.0, 135.0);
+    let a = audio::analyze_samples(&song.mono(), 22_050, &AnalysisParams::default()).unwrap();
+    let beats = eval::f_measure(&song.beats, &a.beats, eval::BEAT_WINDOW);
+    assert!(beats.f_measure >= 0.95, "{beats:?}");
+    let first = a.tempo.iter().find(|p| p.time > 5.0).unwrap().bpm;
+    let last = a.tempo.iter().rev().find(|p| p.time < 35.0).unwrap().bpm;
+    assert!(first < 105.0 && last > 120.0, "{first} -> {last}");
+}
+
+#[test]
+fn multichannel_96k_gives_the_beats_of_its_44k_stereo_downmix() {
+    let dir = tempfile::tempdir().unwrap();
+    let seconds = 16.0;
+    let hi = testsong::song(96_000, seconds, 104.0, 104.0);
+    let hi_path = dir.path().join("six.wav");
+    write_wav(&hi_path, 96_000, &hi.stems, Format::I24);
+    // The stereo downmix of the same music at 44.1 kHz: L = mean of stems 0-2, R = mean of stems 3-5, so the mean
+    // of L and R is the mean of the six.
+    let lo = testsong::song(44_100, seconds, 104.0, 104.0);
+    let mix = |range: std::ops::Range<usize>| -> Vec<f32> {
+        (0..lo.stems[0].len())
+            .map(|i| range.clone().map(|c| lo.stems[c][i]).sum::<f32>() / 3.0)
+            .collect()
+    };
+    let lo_path = dir.path().join("stereo.wav");
+    write_wav(&lo_path, 44_100, &[mix(0..3), mix(3..6)], Format::I16);
+
+    let a = no_cache(&hi_path).unwrap();
+    let b = no_cache(&lo_path).unwrap();
+    assert_eq!((a.sample_rate, a.channels), (96_000, 6));
+    assert_eq!((b.sample_rate, b.channels), (44_100, 2));
+    assert!((a.duration - b.duration).abs() < 1e-4);
+    // The same beats, to the envelope frame (5 ms).
+    assert_same_beats(&a.beats, &b.beats, a.hop + 1e-9);
+    assert_eq!(a.onsets.len(), b.onsets.len());
+    let on = eval::f_measure(&b.onset_times(), &a.onset_times(), 0.006);
+    assert_eq!(on.matched, a.onsets.len(), "{on:?}");
+    let beats = eval::f_measure(&hi.beats, &a.beats, eval::BEAT_WINDOW);
+    assert!(beats.f_measure >= 0.98, "{beats:?}");
+}
+
+#[test]
+fn every_rate_and_channel_count_is_analysed() {
+    let dir = tempfile::tempdir().unwrap();
+    let reference = {
+        let s = testsong::song(44_100, 10.0, 112.0, 112.0);
+        audio::analyze_samples(&s.mono(), 44_100, &AnalysisParams::default()).unwrap()
+    };
+    for (rate, channels, format) in [
+        (8_000u32, 1usize, Format::I16),
+        (11_025, 2, Format::I16),
+        (22_050, 3, Format::F32),
+        (48_000, 4, Format::I24),
+        (88_200, 5, Format::I16),
+        (192_000, 8, Format::F32),
+    ] {
+        let song = testsong::song(rate, 10.0, 112.0, 112.0);
+        let mono = song.mono();
+        // The same mono signal in every channel.
+        let path = dir.path().join(format!("{rate}-{channels}.wav"));
+        write_wav(&path, rate, &vec![mono.clone(); channels], format);
+        let a = no_cache(&path).unwrap_or_else(|e| panic!("{rate} Hz x {channels}: {e}"));
+        assert_eq!((a.sample_rate, a.channels as usize), (rate, channels));
+        assert!((a.duration - 10.0).abs() < 1.0 / rate as f64 + 1e-9);
+        assert_well_formed(&a);
+        let beats = eval::f_measure(&song.beats, &a.beats, eval::BEAT_WINDOW);
+        assert!(beats.f_measure >= 0.95, "{rate} Hz: {beats:?}");
+        if rate >= 32_000 {
+            // Full band (the song has nothing above 16 kHz): the beats of the 44.1 kHz analysis, to 10 ms.
+            assert_same_beats(&a.beats, &reference.beats, 0.0101);
+        }
+    }
+}
+
+#[test]
+fn a_file_and_its_samples_give_the_same_bits() {
+    let dir = tempfile::tempdir().unwrap();
+    let song = testsong::song(44_100, 6.0, 120.0, 120.0);
+    let mono = song.mono();
+    let path = dir.path().join("mono.wav");
+    write_wav(&path, 44_100, std::slice::from_ref(&mono), Format::F32);
+    let from_file = no_cache(&path).unwrap();
+    let from_samples = audio::analyze_samples(&mono, 44_100, &AnalysisParams::default()).unwrap();
+    assert_eq!(from_file, from_samples);
+    assert_eq!(from_file, no_cache(&path).unwrap());
+}
+
+#[test]
+fn compressed_formats_give_the_wav_s_beats() {
+    let dir = tempfile::tempdir().unwrap();
+    let song = testsong::song(44_100, 12.0, 110.0, 110.0);
+    let mono = song.mono();
+    let wav = dir.path().join("song.wav");
+    write_wav(&wav, 44_100, &[mono.clone(), mono], Format::I16);
+    let reference = no_cache(&wav).unwrap();
+    let encoders: [(&str, &str, &[&str]); 3] = [
+        ("flac", "flac", &["--silent", "-o"]),
+        ("lame", "mp3", &["--quiet", "-b", "192"]),
+        ("oggenc", "ogg", &["--quiet", "-q", "6", "-o"]),
+    ];
+    for (tool, ext, flags) in encoders {
+        let out = dir.path().join(format!("song.{ext}"));
+        let mut cmd = Command::new(tool);
+        cmd.args(flags);
+        // lame takes `in out`; flac and oggenc take `-o out in`.
+        if tool == "lame" {
+            cmd.arg(&wav).arg(&out);
+        } else {
+            cmd.arg(&out).arg(&wav);
+        }
+        match cmd.status() {
+            Ok(s) if s.success() => {}
+            _ => {
+                eprintln!("skipped {ext}: `{tool}` is not installed (.ci/run installs it)");
+                continue;
+            }
+        }
+        let a = no_cache(&out).unwrap_or_else(|e| panic!("{ext}: {e}"));
+        assert_eq!((a.sample_rate, a.channels), (44_100, 2), "{ext}");
+        assert!((a.duration - 12.0).abs() < 0.03, "{ext}: {}", a.duration);
+        // Lossy codecs move transients by a frame or two at most (gapless trimming removes the encoder delay).
+        let tolerance = if ext == "flac" { 1e-9 } else { 0.0101 };
+        assert_same_beats(&a.beats, &reference.beats, tolerance);
+    }
+}
+
+#[test]
+fn bad_input_is_an_error_or_an_empty_result_never_a_panic() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+
+    let empty = d.join("empty.wav");
+    std::fs::write(&empty, b"").unwrap();
+    assert!(matches!(no_cache(&empty), Err(AudioError::Empty)));
+    // The cache path (hashing first) says the same.
+    let cached = audio::analyze(
+        &empty,
+        &AnalyzeOptions {
+            cache: CachePolicy::Dir(d.join("cache")),
+            ..Default::default()
+        },
+    );
+    assert!(matches!(cached, Err(AudioError::Empty)));
+
+    let missing = no_cache(&d.join("missing.wav")).unwrap_err();
+    assert!(matches!(missing, AudioError::Io(_)), "{missing}");
+
+    // A WAV cut in the middle of its samples: the part that is there.
+    let song = testsong::song(44_100, 4.0, 120.0, 120.0);
+    let full = d.join("full.wav");
+    write_wav(&full, 44_100, std::slice::from_ref(&song.mono()), Format::I16);
+    let bytes = std::fs::read(&full).unwrap();
+    let cut = d.join("cut.wav");
+    std::fs::write(&cut, &bytes[..44 + 2 * 44_100 + 1]).unwrap();
+    let a = no_cache(&cut).unwrap();
+    assert!((a.duration - 1.0).abs() < 0.01, "{}", a.duration);
+    assert_well_formed(&a);
+    // Cut inside the header: not audio.
+    let header = d.join("header.wav");
+    std::fs::write(&header, &bytes[..30]).unwrap();
+    let e = no_cache(&header).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            AudioError::Unsupported(_) | AudioError::NoTrack(_) | AudioError::Decode(_)
+        ),
+        "{e}"
+    );
+
+    // Random bytes named .mp3 (and .wav, .flac, .ogg, and no extension).
+    let mut x = 0x2545_f491_4f6c_dd1du64;
+    let noise: Vec<u8> = (0..65_536)
+        .map(|_| {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 24) as u8
+        })
+        .collect();
+    for name in ["random.mp3", "random.wav", "random.flac", "random.ogg", "random"] {
+        let p = d.join(name);
+        std::fs::write(&p, &noise).unwrap();
+        match no_cache(&p) {
+            Ok(a) => assert_well_formed(&a),
+            Err(e) => assert!(!e.to_string().is_empty()),
+        }
+    }
+
+    // A 0.1 s clip: a well-formed, nearly empty result.
+    let clip = d.join("clip.wav");
+    write_wav(
+        &clip,
+        44_100,
+        &[song.mono()[22_000..22_000 + 4_410].to_vec()],
+        Format::I16,
+    );
+    let a = no_cache(&clip).unwrap();
+    assert!((a.duration - 0.1).abs() < 1e-9);
+    assert_well_formed(&a);
+    assert!(a.beats.len() <= 1, "{:?}", a.beats);
+
+    // A valid WAV without samples: an empty analysis.
+    let no_samples = d.join("no-samples.wav");
+    write_wav(&no_samples, 44_100, &[vec![]], Format::I16);
+    let a = no_cache(&no_samples).unwrap();
+    assert_eq!(a.duration, 0.0);
+    assert!(a.onset_envelope.is_empty() && a.onsets.is_empty() && a.beats.is_empty());
+    assert_well_formed(&a);
+
+    // Digital silence: nothing at all.
+    let silence = d.join("silence.wav");
+    write_wav(
+        &silence,
+        48_000,
+        &[vec![0.0; 5 * 48_000], vec![0.0; 5 * 48_000]],
+        Format::I16,
+    );
+    let a = no_cache(&silence).unwrap();
+    assert_well_formed(&a);
+    assert!(a.onsets.is_empty() && a.beats.is_empty() && a.tempo.is_empty());
+    assert_eq!(a.tempo_bpm(), None);
+    assert!(a.onset_envelope.iter().all(|v| *v == 0.0));
+
+    // Outside 8-192 kHz.
+    let slow = d.join("4k.wav");
+    write_wav(&slow, 4_000, &[vec![0.1; 4_000]], Format::I16);
+    assert!(matches!(no_cache(&slow), Err(AudioError::SampleRate(4_000))));
+
+    // Not-a-number samples in a float file, and in memory.
+    let nan = d.join("nan.wav");
+    let mut samples = vec![0.0f32; 1_000];
+    samples[500] = f32::NAN;
+    write_wav(&nan, 44_100, &[samples.clone()], Format::F32);
+    assert!(matches!(no_cache(&nan), Err(AudioError::NonFinite(500))));
+    assert!(matches!(
+        audio::analyze_samples(&samples, 44_100, &AnalysisParams::default()),
+        Err(AudioError::NonFinite(500))
+    ));
+    // No samples at all, in memory.
+    let a = audio::analyze_samples(&[], 44_100, &AnalysisParams::default()).unwrap();
+    assert!(a.onset_envelope.is_empty() && a.beats.is_empty());
+}
+
+#[test]
+fn the_cache_is_keyed_by_content_and_never_beside_the_audio() {
+    let audio_dir = tempfile::tempdir().unwrap();
+    let cache_dir = tempfile::tempdir().unwrap();
+    let song = testsong::song(44_100, 5.0, 120.0, 120.0);
+    let path = audio_dir.path().join("song.wav");
+    write_wav(&path, 44_100, std::slice::from_ref(&song.mono()), Format::I16);
+    let options = AnalyzeOptions {
+        cache: CachePolicy::Dir(cache_dir.path().join("nested")),
+        ..AnalyzeOptions::default()
+    };
+
+    let (first, outcome) = audio::analyze_cached(&path, &options).unwrap();
+    let CacheOutcome::Stored(file) = outcome else {
+        panic!("first analysis not stored: {outcome:?}");
+    };
+    assert!(
+        file.starts_with(cache_dir.path()) && file.is_file(),
+        "{}",
+        file.display()
+    );
+    let (second, outcome) = audio::analyze_cached(&path, &options).unwrap();
+    assert_eq!(outcome, CacheOutcome::Hit(file.clone()));
+    assert_eq!(first, second);
+    // Nothing was written beside the audio.
+    let beside: Vec<_> = std::fs::read_dir(audio_dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(beside, vec![std::ffi::OsString::from("song.wav")]);
+
+    // A hit really reads the file: an edited cache entry comes back as edited.
+    let mut cached: serde_json::Value = serde_json::from_slice(&std::fs::read(&file).unwrap()).unwrap();
+    cached["duration"] = serde_json::json!(123.5);
+    std::fs::write(&file, serde_json::to_vec(&cached).unwrap()).unwrap();
+    assert_eq!(audio::analyze(&path, &options).unwrap().duration, 123.5);
+
+    // The key is the content: a copy elsewhere hits, a changed file misses.
+    let copy = audio_dir.path().join("copy.wav");
+    std::fs::copy(&path, &copy).unwrap();
+    assert_eq!(
+        audio::analyze_cached(&copy, &options).unwrap().1,
+        CacheOutcome::Hit(file.clone())
+    );
+    let mut bytes = std::fs::read(&path).unwrap();
+    let last = bytes.len() - 1;
+    bytes[last] ^= 1;
+    std::fs::write(&copy, &bytes).unwrap();
+    assert!(matches!(audio::analyze_cached(&copy, &options).unwrap().1, CacheOutcome::Stored(f) if f != file));
+
+    // Other parameters, another entry.
+    let mut other = options.clone();
+    other.params.peaks.threshold = 2.0;
+    assert!(matches!(audio::analyze_cached(&path, &other).unwrap().1, CacheOutcome::Stored(f) if f != file));
+
+    // A damaged cache entry is a miss, and is rewritten.
+    std::fs::write(&file, b"{ not json").unwrap();
+    let (again, outcome) = audio::analyze_cached(&path, &options).unwrap();
+    assert_eq!(outcome, CacheOutcome::Stored(file.clone()));
+    assert_eq!(again, first);
+    // Off means off.
+    let off = AnalyzeOptions {
+        cache: CachePolicy::Off,
+        ..AnalyzeOptions::default()
+    };
+    assert_eq!(audio::analyze_cached(&path, &off).unwrap().1, CacheOutcome::Off);
+}
+
+fn leafsong(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_leafsong"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn analyze_command_prints_the_json_contract_and_plots() {
+    let dir = tempfile::tempdir().unwrap();
+    let song = testsong::song(44_100, 8.0, 120.0, 120.0);
+    let path = dir.path().join("song.wav");
+    write_wav(&path, 44_100, std::slice::from_ref(&song.mono()), Format::I16);
+    let cache = dir.path().join("cache");
+    let png = dir.path().join("chart.png");
+    let args = [
+        "analyze",
+        path.to_str().unwrap(),
+        "--json",
+        "--cache-dir",
+        cache.to_str().unwrap(),
+        "--plot",
+        png.to_str().unwrap(),
+    ];
+    let out = leafsong(&args);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let keys: Vec<&str> = v.as_object().unwrap().keys().map(String::as_str).collect();
+    assert_eq!(keys, ["beats_s", "duration_s", "onsets_s", "tempo_bpm"]);
+    assert_eq!(v["duration_s"].as_f64().unwrap(), 8.0);
+    assert!((v["tempo_bpm"].as_f64().unwrap() - 120.0).abs() < 2.0);
+    let beats: Vec<f64> = v["beats_s"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|b| b.as_f64().unwrap())
+        .collect();
+    assert!(eval::f_measure(&song.beats, &beats, eval::BEAT_WINDOW).f_measure >= 0.95);
+    assert!(v["onsets_s"].as_array().unwrap().len() >= 20);
+    assert_eq!(&std::fs::read(&png).unwrap()[..8], b"\x89PNG\r\n\x1a\n");
+    assert!(std::fs::read_dir(&cache).unwrap().count() == 1);
+    // The second run reads the cache and prints the same bytes.
+    assert_eq!(leafsong(&args).stdout, out.stdout);
+
+    // The summary, without the cache.
+    let out = leafsong(&["analyze", path.to_str().unwrap(), "--no-cache"]);
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("BPM") && text.contains("cache: off"), "{text}");
+
+    // Silence: tempo_bpm is null, the lists empty.
+    let silence = dir.path().join("silence.wav");
+    write_wav(&silence, 44_100, &[vec![0.0; 44_100]], Format::I16);
+    let out = leafsong(&["analyze", silence.to_str().unwrap(), "--json", "--no-cache"]);
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(v["tempo_bpm"].is_null() && v["beats_s"].as_array().unwrap().is_empty());
+}
+
+#[test]
+fn analyze_command_exits_2_on_bad_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let empty = dir.path().join("empty.wav");
+    std::fs::write(&empty, b"").unwrap();
+    let junk = dir.path().join("junk.mp3");
+    std::fs::write(&junk, b"this is not an mp3 file at all, just some text").unwrap();
+    let missing = dir.path().join("missing.flac");
+    for p in [&empty, &junk, &missing] {
+        let out = leafsong(&["analyze", p.to_str().unwrap(), "--json", "--no-cache"]);
+        assert_eq!(out.status.code(), Some(2), "{}", p.display());
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(p.to_str().unwrap()), "{err}");
+        assert!(out.stdout.is_empty());
+    }
+}
