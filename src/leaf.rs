@@ -51,6 +51,18 @@ pub enum DrawingError {
     ZeroMidrib,
 }
 
+/// The closed outline of a point list in topology order: base, one margin side, tip, the other side.
+pub fn outline(parts: &Parts, points: &[DVec2]) -> Vec<DVec2> {
+    let mid = &points[parts.midrib.0..parts.midrib.1];
+    let margin = &points[parts.margin.0..parts.margin.1];
+    let half = margin.len() / 2;
+    let mut o = vec![mid[0]];
+    o.extend_from_slice(&margin[..half]);
+    o.push(mid[mid.len() - 1]);
+    o.extend_from_slice(&margin[half..]);
+    o
+}
+
 /// Names of the built-in drawings.
 pub const BUILTIN_NAMES: [&str; 6] = ["maple", "oak", "ginkgo", "birch", "willow", "elm"];
 
@@ -86,15 +98,18 @@ impl LeafDrawing {
 
     /// The closed outline of a point list laid out like this drawing: base, one margin side, tip, the other side.
     pub fn outline_of(&self, points: &[DVec2]) -> Vec<DVec2> {
-        let p = self.parts;
-        let mid = &points[p.midrib.0..p.midrib.1];
-        let margin = &points[p.margin.0..p.margin.1];
-        let half = margin.len() / 2;
-        let mut o = vec![mid[0]];
-        o.extend_from_slice(&margin[..half]);
-        o.push(mid[mid.len() - 1]);
-        o.extend_from_slice(&margin[half..]);
-        o
+        outline(&self.parts, points)
+    }
+
+    /// A clip's rest leaf as a drawing (no veins): the layout for drawing its frames.
+    pub fn of_clip(clip: &crate::example::ExampleClip) -> Self {
+        Self {
+            name: clip.name.clone(),
+            parts: clip.parts,
+            points: clip.rest.clone(),
+            veins: vec![],
+            color: default_color(),
+        }
     }
 
     /// Reads and validates a drawing file.

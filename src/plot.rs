@@ -171,17 +171,12 @@ fn draw_panel(pm: &mut Pixmap, panel: &Panel, x0: f32, w: f32, h: f32) {
     }
 }
 
-/// The leaf outline (stalk, then around the blade) of a drawn point list, for silhouettes.
+/// The leaf outline of a drawn point list of the library's clip, placed at `at`, for silhouettes.
 fn outline(lib: &UnitLibrary, points: &[DVec2], at: DVec2) -> Vec<DVec2> {
-    let p = lib.clip.parts;
-    let mid = &points[p.midrib.0..p.midrib.1];
-    let margin = &points[p.margin.0..p.margin.1];
-    let half = margin.len() / 2;
-    let mut o = vec![mid[0]];
-    o.extend_from_slice(&margin[..half]);
-    o.push(mid[mid.len() - 1]);
-    o.extend_from_slice(&margin[half..]);
-    o.into_iter().map(|q| q + at).collect()
+    crate::leaf::outline(&lib.clip.parts, points)
+        .into_iter()
+        .map(|q| q + at)
+        .collect()
 }
 
 /// Figure 5 of the paper as four panels: the example trajectory T' (with its trend D' and leaf silhouettes), the
@@ -341,13 +336,7 @@ pub fn posture_sheet(
     frames.sort_unstable();
     frames.dedup();
     let leaf = clip.leaf_length();
-    let example_layout = crate::leaf::LeafDrawing {
-        name: clip.name.clone(),
-        parts: clip.parts,
-        points: clip.rest.clone(),
-        veins: vec![],
-        color: (0, 0, 0),
-    };
+    let example_layout = crate::leaf::LeafDrawing::of_clip(clip);
     let mut panel = Panel::default();
     let (r, g, b) = drawing.color;
     for (col, &f) in frames.iter().enumerate() {
@@ -374,13 +363,7 @@ pub fn posture_sheet(
 
 /// A contact sheet of a clip: its frames along its path (every `every`-th frame as a leaf, the path of O(t) in grey).
 pub fn clip_sheet(clip: &crate::example::ExampleClip, every: usize) -> Pixmap {
-    let layout = crate::leaf::LeafDrawing {
-        name: clip.name.clone(),
-        parts: clip.parts,
-        points: clip.rest.clone(),
-        veins: vec![],
-        color: (0, 0, 0),
-    };
+    let layout = crate::leaf::LeafDrawing::of_clip(clip);
     let mut panel = Panel::default();
     let origins = clip.origins();
     panel.lines.push(Line {
