@@ -78,6 +78,8 @@ where
     if len == 0 {
         return Err(AudioError::Empty);
     }
+    check_flac_comments(&mut source)?;
+    source.seek(SeekFrom::Start(0))?;
     let stream = MediaSourceStream::new(
         Box::new(Source {
             inner: source,
@@ -92,6 +94,68 @@ where
             "the decoder failed on this data (internal decoder error)".into(),
         ))
     })
+}
+
+/// Checks the Vorbis comment block of a FLAC file before symphonia reads it. Symphonia sizes each comment's buffer
+/// from its length field before checking it against the block, so a damaged length of up to 4 GiB becomes an
+/// allocation that large (found by the fuzzer); a comment that claims more bytes than its block holds is an error
+/// here instead. Files that are not FLAC are left alone.
+fn check_flac_comments<R: Read + Seek>(source: &mut R) -> Result<(), AudioError> {
+    let mut magic = [0u8; 4];
+    if source.read_exact(&mut magic).is_err() || &magic != b"fLaC" {
+        return Ok(());
+    }
+    let damaged = |what: String| AudioError::Decode(format!("FLAC metadata is damaged: {what}"));
+    loop {
+        let mut header = [0u8; 4];
+        if source.read_exact(&mut header).is_err() {
+            return Ok(()); // Truncated: symphonia reports what it can.
+        }
+        let (last, kind) = (header[0] & 0x80 != 0, header[0] & 0x7f);
+        let block_len = u32::from_be_bytes([0, header[1], header[2], header[3]]) as u64;
+        if kind == 4 {
+            // VORBIS_COMMENT: vendor length and string, comment count, then length-prefixed comments, all
+            // little-endian u32 lengths (Vorbis I spec, section 5).
+            let mut left = block_len;
+            let take_u32 = |source: &mut R, left: &mut u64| -> Result<Option<u64>, AudioError> {
+                if *left < 4 {
+                    return Ok(None);
+                }
+                let mut b = [0u8; 4];
+                source.read_exact(&mut b)?;
+                *left -= 4;
+                Ok(Some(u32::from_le_bytes(b) as u64))
+            };
+            let Some(vendor) = take_u32(source, &mut left)? else {
+                return Err(damaged("the comment block is too short".into()));
+            };
+            if vendor > left {
+                return Err(damaged(format!(
+                    "the vendor string claims {vendor} bytes, the block holds {left}"
+                )));
+            }
+            source.seek(SeekFrom::Current(vendor as i64))?;
+            left -= vendor;
+            let Some(count) = take_u32(source, &mut left)? else {
+                return Err(damaged("the comment block has no comment count".into()));
+            };
+            for k in 0..count {
+                let Some(n) = take_u32(source, &mut left)? else {
+                    return Err(damaged(format!("comment {k} of {count} is missing")));
+                };
+                if n > left {
+                    return Err(damaged(format!("comment {k} claims {n} bytes, the block holds {left}")));
+                }
+                source.seek(SeekFrom::Current(n as i64))?;
+                left -= n;
+            }
+            return Ok(());
+        }
+        source.seek(SeekFrom::Current(block_len as i64))?;
+        if last {
+            return Ok(());
+        }
+    }
 }
 
 fn decode_stream<F>(
@@ -240,5 +304,22 @@ fn mix<S: Sample + IntoSample<f32>>(buf: &AudioBuffer<S>, out: &mut Vec<f32>) {
         for o in out.iter_mut() {
             *o *= scale;
         }
+    }
+}
+
+#[cfg(test)]
+mod flac_comment_tests {
+    use super::*;
+
+    #[test]
+    fn a_flac_comment_longer_than_its_block_is_an_error_not_an_allocation() {
+        // fLaC, then a last VORBIS_COMMENT block of 12 bytes: vendor length 0, one comment claiming 4 GiB.
+        let mut bytes = b"fLaC".to_vec();
+        bytes.extend_from_slice(&[0x84, 0, 0, 12]);
+        bytes.extend_from_slice(&0u32.to_le_bytes());
+        bytes.extend_from_slice(&1u32.to_le_bytes());
+        bytes.extend_from_slice(&u32::MAX.to_le_bytes());
+        let err = decode(std::io::Cursor::new(bytes), Some("flac"), |_, _| {}).unwrap_err();
+        assert!(err.to_string().contains("comment 0 claims 4294967295 bytes"), "{err}");
     }
 }
