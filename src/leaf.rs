@@ -70,13 +70,7 @@ impl LeafDrawing {
     /// Checks the structure.
     pub fn validate(&self) -> Result<(), DrawingError> {
         let p = self.parts;
-        let ok = p.stalk.0 == 0
-            && p.stalk.1 >= p.stalk.0
-            && p.midrib.0 == p.stalk.1
-            && p.midrib.1 >= p.midrib.0 + 2
-            && p.margin.0 == p.midrib.1
-            && p.margin.1 >= p.margin.0 + 2
-            && p.margin.1 <= self.points.len();
+        let ok = p.tiles(2) && p.margin.1 <= self.points.len();
         if !ok {
             return Err(DrawingError::BadParts);
         }

@@ -62,6 +62,17 @@ impl Parts {
     pub fn point_count(&self) -> usize {
         self.margin.1
     }
+
+    /// Whether stalk, midrib and margin are consecutive ranges from 0, the midrib with 2+ points and the margin with
+    /// `min_margin`+ points.
+    pub fn tiles(&self, min_margin: usize) -> bool {
+        self.stalk.0 == 0
+            && self.stalk.1 >= self.stalk.0
+            && self.midrib.0 == self.stalk.1
+            && self.midrib.1 >= self.midrib.0 + 2
+            && self.margin.0 == self.midrib.1
+            && self.margin.1 >= self.margin.0 + min_margin
+    }
 }
 
 /// Why a clip cannot be used. Each message names the field it is about.
@@ -143,13 +154,7 @@ impl ExampleClip {
             return Err(ClipError::TooFewFrames(self.frames.len()));
         }
         let p = self.parts;
-        let tiled = p.stalk.0 == 0
-            && p.stalk.1 >= p.stalk.0
-            && p.midrib.0 == p.stalk.1
-            && p.midrib.1 >= p.midrib.0 + 2
-            && p.margin.0 == p.midrib.1
-            && p.margin.1 >= p.margin.0;
-        if !tiled {
+        if !p.tiles(0) {
             return Err(ClipError::BadParts(format!("{p:?}")));
         }
         let n = p.point_count();
