@@ -391,3 +391,100 @@ pub fn clip_sheet(clip: &crate::example::ExampleClip, every: usize) -> Pixmap {
     let h = 900u32;
     render(&[panel], ((h as f64 * aspect) as u32).max(300), h)
 }
+
+/// The music sync chart: the beat grid (downbeats darker) above the leaf's lateral position x over time, with the
+/// accents found in the output motion marked (green on a beat within `tolerance`, red off it). Times are music
+/// seconds; the leaf starts at `start`.
+pub fn sync_chart(
+    lib: &UnitLibrary,
+    plan: &Plan,
+    rhythm: &crate::sync::Rhythm,
+    start: f64,
+    accents: &[f64],
+    tolerance: f64,
+) -> Pixmap {
+    let (w, h) = (1400u32, 420u32);
+    let mut pm = Pixmap::new(w, h).unwrap_or_else(|| panic!("plot size {w}x{h}"));
+    pm.fill(Color::from_rgba8(BACKGROUND[0], BACKGROUND[1], BACKGROUND[2], 255));
+    let (margin, grid_h) = (30.0f32, 70.0f32);
+    let (t0, t1) = (start, start + plan.duration.max(1e-3));
+    let tx = |t: f64| margin + ((t - t0) / (t1 - t0)) as f32 * (w as f32 - 2.0 * margin);
+    let stroke = |width: f32| Stroke {
+        width,
+        ..Stroke::default()
+    };
+    let line = |pm: &mut Pixmap, a: (f32, f32), b: (f32, f32), c: [u8; 4], width: f32| {
+        let mut pb = PathBuilder::new();
+        pb.move_to(a.0, a.1);
+        pb.line_to(b.0, b.1);
+        if let Some(p) = pb.finish() {
+            pm.stroke_path(&p, &paint(c), &stroke(width), Transform::identity(), None);
+        }
+    };
+    // Beat grid.
+    for (i, &b) in rhythm.beats.iter().enumerate() {
+        if b < t0 || b > t1 {
+            continue;
+        }
+        let down = rhythm.downbeats.binary_search(&i).is_ok();
+        let (c, top) = if down {
+            (FRAME, margin)
+        } else {
+            ([150, 150, 150, 255], margin + 25.0)
+        };
+        line(
+            &mut pm,
+            (tx(b), top),
+            (tx(b), margin + grid_h),
+            c,
+            if down { 2.5 } else { 1.5 },
+        );
+        line(
+            &mut pm,
+            (tx(b), margin + grid_h + 10.0),
+            (tx(b), h as f32 - margin),
+            GRID,
+            1.0,
+        );
+    }
+    // Lateral position over time.
+    let fps = 60.0;
+    let n = plan.frame_count(fps);
+    let xs: Vec<f64> = (0..n)
+        .map(|k| plan.origin_at(lib, Plan::frame_time(k, fps)).x)
+        .collect();
+    let (lo, hi) = xs
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+    let (y0, y1) = (margin + grid_h + 20.0, h as f32 - margin);
+    let ty = |x: f64| y1 - ((x - lo) / (hi - lo).max(1e-9)) as f32 * (y1 - y0);
+    let mut pb = PathBuilder::new();
+    for (k, &x) in xs.iter().enumerate() {
+        let p = (tx(start + Plan::frame_time(k, fps)), ty(x));
+        if k == 0 {
+            pb.move_to(p.0, p.1);
+        } else {
+            pb.line_to(p.0, p.1);
+        }
+    }
+    if let Some(p) = pb.finish() {
+        pm.stroke_path(&p, &paint(DRAWN), &stroke(2.0), Transform::identity(), None);
+    }
+    // Accents.
+    for &a in accents {
+        let near = rhythm.beats.iter().map(|b| (b - a).abs()).fold(f64::INFINITY, f64::min);
+        let c = if near <= tolerance { [40, 160, 60, 255] } else { TREND };
+        let x = plan.origin_at(lib, a - start).x;
+        if let Some(circle) = PathBuilder::from_circle(tx(a), ty(x), 5.0) {
+            pm.fill_path(&circle, &paint(c), FillRule::Winding, Transform::identity(), None);
+        }
+        line(
+            &mut pm,
+            (tx(a), margin + grid_h - 12.0),
+            (tx(a), margin + grid_h + 4.0),
+            c,
+            3.0,
+        );
+    }
+    pm
+}

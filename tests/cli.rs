@@ -318,3 +318,82 @@ fn posture_sheet_shows_example_above_and_the_leaf_below() {
     assert!(count(h / 2..h, ginkgo) > 2000, "ginkgo leaves below");
     assert_eq!(count(h / 2..h, key_red), 0);
 }
+
+#[test]
+fn synth_with_music_adds_accents_and_rates_and_plots_the_beat_grid() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let song = leafsong::audio::testsong::song(22_050, 20.0, 118.0, 118.0);
+    let wav = dir.path().join("song.wav");
+    let spec = hound::WavSpec {
+        channels: 1,
+        sample_rate: song.rate,
+        bits_per_sample: 16,
+        sample_format: hound::SampleFormat::Int,
+    };
+    let mut w = hound::WavWriter::create(&wav, spec).expect("wav");
+    for s in song.mono() {
+        w.write_sample((s.clamp(-1.0, 1.0) * 32767.0) as i16).expect("sample");
+    }
+    w.finalize().expect("wav");
+    let out = leafsong(
+        &[
+            "synth", "--trend", "straight", "--music", "song.wav", "--fps", "30", "--json",
+        ],
+        dir.path(),
+    );
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    let accents: Vec<f64> = v["accents_s"]
+        .as_array()
+        .expect("accents_s")
+        .iter()
+        .filter_map(|a| a.as_f64())
+        .collect();
+    let units = v["units"].as_array().expect("units");
+    assert_eq!(accents.len(), units.len());
+    let beats: Vec<f64> = v["music"]["beats_s"]
+        .as_array()
+        .expect("beats")
+        .iter()
+        .filter_map(|b| b.as_f64())
+        .collect();
+    // While the music plays (up to its last second of beats), the accents are on its detected beats; every rate is inside the default bounds.
+    let last = beats.last().copied().expect("beats");
+    let during: Vec<f64> = accents.iter().copied().filter(|a| *a <= last - 1.0).collect();
+    let on = during
+        .iter()
+        .filter(|a| beats.iter().any(|b| (*b - **a).abs() < 1e-6))
+        .count();
+    assert!(
+        during.len() >= 10 && on as f64 >= 0.95 * during.len() as f64,
+        "{on} of {} on beats",
+        during.len()
+    );
+    for u in units {
+        let r = u["rate"].as_f64().expect("rate");
+        assert!((0.7..=1.4).contains(&r), "rate {r}");
+    }
+    // One leaf, whose last accents may fall after the music: the many-leaf target is checked in tests/sync.rs.
+    let share = v["music"]["on_beat_share"].as_f64().expect("share");
+    assert!(share >= 0.9, "{share}");
+
+    let out = leafsong(
+        &["plot", "--trend", "straight", "--music", "song.wav", "-o", "sync.png"],
+        dir.path(),
+    );
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let png = image_size(&dir.path().join("sync.png"));
+    assert_eq!(png, (1400, 420));
+
+    let out = leafsong(&["synth", "--music", "song.wav", "--tempo", "fast"], dir.path());
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--tempo"));
+}
+
+/// Width and height of a PNG, from its IHDR chunk.
+fn image_size(path: &Path) -> (u32, u32) {
+    let bytes = std::fs::read(path).expect("png");
+    assert_eq!(&bytes[1..4], b"PNG");
+    let be = |i: usize| u32::from_be_bytes([bytes[i], bytes[i + 1], bytes[i + 2], bytes[i + 3]]);
+    (be(16), be(20))
+}

@@ -48,9 +48,9 @@ impl Animation {
     /// caller decides what a leaf does outside its plan (waits, lands, fades).
     pub fn pose_at(&self, t: f64) -> LeafPose {
         let local = t - self.start;
-        let (i, f) = self.plan.locate(local);
+        let (i, f, origin) = self.plan.place(&self.library, local);
         let unit = &self.plan.units[i];
-        let origin = self.plan.unit_origin_at(&self.library, i, f) * self.scale;
+        let origin = origin * self.scale;
         let frames = &self.posture.frames;
         let last = frames.len() - 1;
         let f = f.clamp(0.0, last as f64);

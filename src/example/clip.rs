@@ -121,6 +121,16 @@ pub enum ClipError {
     /// The midrib runs from tip to base.
     #[error("field `rest`: the midrib must start at the leaf base, next to the stalk (it is listed tip first)")]
     MidribReversed,
+    /// An accent frame outside the clip, or accents out of order.
+    #[error("field `accents[{index}]`: frame {frame} is not inside the clip (0..{frames}) after the previous accent")]
+    BadAccent {
+        /// Position in the list.
+        index: usize,
+        /// The frame given.
+        frame: usize,
+        /// Frames in the clip.
+        frames: usize,
+    },
 }
 
 /// An example falling-leaf clip: N points per frame in topology order (leafstalk, midrib, margin).
@@ -139,6 +149,10 @@ pub struct ExampleClip {
     pub rest: Vec<DVec2>,
     /// L(t): the drawn leaf, one point list per frame, scene units, y up.
     pub frames: Vec<Vec<DVec2>>,
+    /// Accent frames set by hand, increasing (music sync lands accents on beats). Each unit that contains one uses
+    /// it instead of the turning point found in the motion.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub accents: Option<Vec<usize>>,
 }
 
 /// The fraction of midrib arc length, from the stalk, where the local origin O(t) sits (paper section III).
@@ -187,6 +201,17 @@ impl ExampleClip {
         }
         if self.leaf_length() <= 1e-12 {
             return Err(ClipError::ZeroLeafLength);
+        }
+        let mut prev = None;
+        for (index, &frame) in self.accents.iter().flatten().enumerate() {
+            if frame >= self.frames.len() || prev.is_some_and(|p| frame <= p) {
+                return Err(ClipError::BadAccent {
+                    index,
+                    frame,
+                    frames: self.frames.len(),
+                });
+            }
+            prev = Some(frame);
         }
         if p.stalk.1 > p.stalk.0 {
             let joint = self.rest[p.stalk.1 - 1];

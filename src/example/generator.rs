@@ -144,6 +144,7 @@ impl Recipe {
             parts: leaf.parts,
             rest: leaf.rest,
             frames,
+            accents: None,
         }
     }
 
@@ -292,6 +293,7 @@ impl Recipe {
             parts: leaf.parts,
             rest: leaf.rest.clone(),
             frames: frames.to_vec(),
+            accents: None,
         };
         let origins = clip(frames).origins();
         let period = dominant_period(&origins).unwrap_or(self.fps);

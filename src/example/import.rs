@@ -221,6 +221,7 @@ fn build(path: &Path, mut frames: Vec<Vec<DVec2>>, o: &ImportOptions) -> Result<
         parts,
         rest: frames[o.rest_frame].clone(),
         frames,
+        accents: None,
     };
     clip.validate().map_err(|e| FileError::new(path, e.to_string()))?;
     if o.kind.is_none() {

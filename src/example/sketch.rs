@@ -92,6 +92,7 @@ impl Sketch {
             parts: leaf.parts,
             rest: leaf.rest.clone(),
             frames,
+            accents: None,
         };
         SketchClip { clip, true_trend }
     }

@@ -14,12 +14,15 @@ pub const TREND_SAMPLES: usize = 5;
 const MIN_TREND_LEN: f64 = 0.05;
 
 /// Weights of the seam measures (Kovar et al. 2002 style transition cost): tangent angle (radians), speed ratio
-/// (|ln|), posture jump (leaf lengths, RMS), and reuse of the previous unit's source (variety).
+/// (|ln|), posture jump (leaf lengths, RMS), reuse of the previous unit's source (variety), and a swing that runs
+/// the same way as the one before it (swings alternate in every oscillating example; two the same way jump the
+/// detail across the trend and hide the accent between them, so they are kept for trends that need the drift).
 const SEAM_WEIGHTS: SeamWeights = SeamWeights {
     angle: 1.0,
     speed: 0.5,
     posture: 4.0,
     repeat: 0.3,
+    same_way: 1.5,
 };
 
 struct SeamWeights {
@@ -27,6 +30,7 @@ struct SeamWeights {
     speed: f64,
     posture: f64,
     repeat: f64,
+    same_way: f64,
 }
 
 /// One way to use an example unit: as it is, or mirrored about the Y axis.
@@ -40,6 +44,8 @@ pub struct Candidate {
     pub start_frame: usize,
     /// Example frames the motion spans, minus one (its duration in example frames).
     pub len_frames: usize,
+    /// Example frames from its start to its accent (the turning point that ends it, unless the clip sets one).
+    pub accent_frames: usize,
     /// Detail at the start, T' - D', mirrored as the candidate is.
     pub start_detail: DVec2,
     /// Origin displacement from the first to the last frame of the motion.
@@ -66,6 +72,10 @@ pub struct UnitLibrary {
     follows: Vec<bool>,
     /// Median trend length of the candidates.
     pub median_trend_len: f64,
+    /// Arc length of the example trend D' from frame 0 to each frame.
+    trend_arc: Vec<f64>,
+    /// Which way each candidate swings (see [`UnitLibrary::swing_way`]).
+    ways: Vec<f64>,
 }
 
 impl UnitLibrary {
@@ -97,6 +107,7 @@ impl UnitLibrary {
                     mirrored,
                     start_frame: span.start,
                     len_frames: span.len() - 1,
+                    accent_frames: (unit.accent - span.start).clamp(1, span.len() - 1),
                     start_detail: mirror(trajectory.detail(span.start), mirrored),
                     end_offset: mirror(
                         trajectory.origins[span.end - 1] - trajectory.origins[span.start],
@@ -120,7 +131,17 @@ impl UnitLibrary {
             seam: Vec::new(),
             follows: Vec::new(),
             median_trend_len,
+            trend_arc: Vec::new(),
+            ways: Vec::new(),
         };
+        lib.ways = lib.swing_ways();
+        let mut arc = 0.0;
+        lib.trend_arc = std::iter::once(0.0)
+            .chain(lib.trajectory.trend.windows(2).map(|w| {
+                arc += w[0].distance(w[1]);
+                arc
+            }))
+            .collect();
         lib.seam = lib.seam_matrix();
         lib.follows = lib.follows_matrix();
         Ok(lib)
@@ -136,6 +157,21 @@ impl UnitLibrary {
     #[inline]
     pub fn follows(&self, a: usize, b: usize) -> bool {
         self.follows[a * self.candidates.len() + b]
+    }
+
+    /// Arc length of the example trend D' from frame 0 to frame position `f` (fractional, clamped).
+    pub fn trend_arc_at(&self, f: f64) -> f64 {
+        let last = self.trend_arc.len() - 1;
+        let f = f.clamp(0.0, last as f64);
+        let i = (f.floor() as usize).min(last.saturating_sub(1));
+        let j = (i + 1).min(last);
+        self.trend_arc[i] + (self.trend_arc[j] - self.trend_arc[i]) * (f - i as f64)
+    }
+
+    /// Which way candidate `c` swings: +1 or -1 (the sign of its lateral detail change), 0 where units are not
+    /// cut at lateral turning points. Consecutive swings the same way have no turning point between them.
+    pub fn swing_way(&self, c: usize) -> f64 {
+        self.ways[c]
     }
 
     /// The leaf length of the example.
@@ -177,6 +213,7 @@ impl UnitLibrary {
     fn seam_matrix(&self) -> Vec<f64> {
         let n = self.candidates.len();
         let leaf = self.leaf_length();
+        let way = &self.ways;
         let mut m = vec![0.0; n * n];
         for (a, ca) in self.candidates.iter().enumerate() {
             let end = ca.start_frame + ca.len_frames;
@@ -190,6 +227,11 @@ impl UnitLibrary {
                     + SEAM_WEIGHTS.posture * rms_distance(&shape_in, &shape_out) / leaf
                     + if ca.source == cb.source {
                         SEAM_WEIGHTS.repeat
+                    } else {
+                        0.0
+                    }
+                    + if way[a] != 0.0 && way[a] == way[b] {
+                        SEAM_WEIGHTS.same_way
                     } else {
                         0.0
                     };
@@ -222,6 +264,27 @@ impl UnitLibrary {
             }
         }
         out
+    }
+}
+
+impl UnitLibrary {
+    /// Which way each candidate swings: the sign of its lateral detail change, start to end; 0 where units are not
+    /// cut at lateral turning points (tumbles, fixed cuts).
+    fn swing_ways(&self) -> Vec<f64> {
+        let traj = &self.trajectory;
+        let detail: Vec<DVec2> = (0..traj.frame_count()).map(|f| traj.detail(f)).collect();
+        let swings = traj.cut_rule == CutRule::LateralTurns
+            && !crate::trajectory::units::lateral_turning_points(&detail, traj.leaf_length).is_empty();
+        self.candidates
+            .iter()
+            .map(|c| {
+                if !swings {
+                    return 0.0;
+                }
+                let end = traj.detail(c.start_frame + c.len_frames);
+                mirror(end - traj.detail(c.start_frame), c.mirrored).x.signum()
+            })
+            .collect()
     }
 }
 

@@ -17,6 +17,7 @@ use serde::{Deserialize, Serialize};
 use super::SynthError;
 use super::library::{TREND_SAMPLES, UnitLibrary};
 use super::plan::Plan;
+use crate::sync::rhythm::{GridState, RhythmTrack};
 use crate::trajectory::{ArcPath, UniformPath};
 
 /// Which matcher to run.
@@ -88,6 +89,11 @@ impl TrendTrack {
         Self { path, stop_at }
     }
 
+    /// D, sampled.
+    pub fn path(&self) -> &UniformPath {
+        &self.path
+    }
+
     /// D at arc length `s`.
     #[inline]
     pub fn at(&self, s: f64) -> DVec2 {
@@ -107,6 +113,50 @@ struct Head {
     end: Option<DVec2>,
     arc: f64,
     last: Option<usize>,
+    /// Where the chain stands on the beat grid (music sync only).
+    grid: GridState,
+}
+
+impl Head {
+    const START: Self = Self {
+        end: None,
+        arc: 0.0,
+        last: None,
+        grid: GridState::START,
+    };
+}
+
+/// One chosen unit: the candidate, the arc length of D where its trend starts, and the grid point its accent
+/// lands on (music sync only).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Pick {
+    pub(crate) candidate: usize,
+    pub(crate) arc_start: f64,
+    pub(crate) landed: Option<usize>,
+}
+
+/// The landing choices for a candidate after `head`: one free choice without a rhythm track.
+fn landings(
+    lib: &UnitLibrary,
+    rhythm: Option<&RhythmTrack>,
+    head: &Head,
+    c: usize,
+) -> Vec<(f64, GridState, Option<usize>)> {
+    match rhythm {
+        None => vec![(0.0, head.grid, None)],
+        Some(r) => {
+            // A swing the same way as the one before leaves no turning point at the seam: the accent landed there
+            // is lost to the eye, so it costs what a miss costs.
+            let lost = head
+                .last
+                .is_some_and(|p| lib.swing_way(p) != 0.0 && lib.swing_way(p) == lib.swing_way(c));
+            let extra = if lost { RhythmTrack::MISS } else { 0.0 };
+            r.landings(&head.grid, c)
+                .into_iter()
+                .map(|l| (r.options().weight * (l.cost + extra), l.state, l.point))
+                .collect()
+        }
+    }
 }
 
 /// Per-step jitter, drawn in step order from one seeded stream so both modes see the same values.
@@ -194,12 +244,57 @@ impl UnitLibrary {
 
     /// Plans one leaf along the drawn trend.
     pub fn plan(&self, trend: &TrendTrack, options: &SynthOptions, edits: &Edits) -> Result<Plan, SynthError> {
-        let picks = match options.mode {
-            MatchMode::Paper => self.greedy(trend, options, edits)?,
-            MatchMode::Global => self.beam(trend, options, edits)?,
-        };
-        let start = trend.at(0.0) + self.candidates[picks[0].0].start_detail;
+        let picks = self.picks(trend, options, edits, None)?;
+        let start = trend.at(0.0) + self.candidates[picks[0].candidate].start_detail;
         Ok(Plan::chain(self, &picks, start))
+    }
+
+    /// Plans one leaf along the drawn trend in time with its beat grid: the match gains the rhythm term of
+    /// [`crate::sync::rhythm`], and the plan is retimed so each landed accent falls on its grid point.
+    pub fn plan_synced(
+        &self,
+        trend: &TrendTrack,
+        options: &SynthOptions,
+        edits: &Edits,
+        rhythm: &RhythmTrack,
+    ) -> Result<Plan, SynthError> {
+        let o = SynthOptions {
+            beam_width: rhythm.options().beam_width.max(options.beam_width),
+            ..options.clone()
+        };
+        let picks = self.picks(trend, &o, edits, Some(rhythm))?;
+        let start = trend.at(0.0) + self.candidates[picks[0].candidate].start_detail;
+        let mut plan = Plan::chain(self, &picks, start);
+        let fps = self.trajectory.fps;
+        let mut knots = vec![(0.0, 0.0)];
+        for (u, p) in plan.units.iter().zip(&picks) {
+            if let Some(j) = p.landed {
+                let nominal = u.nominal_start + rhythm.accent_offset(p.candidate);
+                knots.push((rhythm.grid()[j].time, nominal));
+            }
+        }
+        // After the last landed accent the rest plays at rate 1, so leaves leave the music's grid gently.
+        if let Some(&(t, u)) = knots.last() {
+            let end = plan.nominal_duration();
+            if end > u + 0.5 / fps {
+                knots.push((t + (end - u), end));
+            }
+        }
+        plan.retime(&knots, rhythm.options().rate);
+        Ok(plan)
+    }
+
+    fn picks(
+        &self,
+        trend: &TrendTrack,
+        options: &SynthOptions,
+        edits: &Edits,
+        rhythm: Option<&RhythmTrack>,
+    ) -> Result<Vec<Pick>, SynthError> {
+        match options.mode {
+            MatchMode::Paper => self.greedy(trend, options, edits, rhythm),
+            MatchMode::Global => self.beam(trend, options, edits, rhythm),
+        }
     }
 
     /// Plans many leaves in parallel, leaf `i` along `trends[i]` with seed `options.seed + i`. Each leaf is planned
@@ -220,18 +315,20 @@ impl UnitLibrary {
             .collect()
     }
 
-    fn greedy(&self, track: &TrendTrack, o: &SynthOptions, edits: &Edits) -> Result<Vec<(usize, f64)>, SynthError> {
+    fn greedy(
+        &self,
+        track: &TrendTrack,
+        o: &SynthOptions,
+        edits: &Edits,
+        rhythm: Option<&RhythmTrack>,
+    ) -> Result<Vec<Pick>, SynthError> {
         let mut jitter = Jitter::new(o.seed, o.variety, self.candidates.len());
-        let mut head = Head {
-            end: None,
-            arc: 0.0,
-            last: None,
-        };
+        let mut head = Head::START;
         let mut picks = Vec::new();
         for step in 0..MAX_UNITS {
             let allowed = self.allowed(step, edits)?;
             let jit = jitter.step(step);
-            let mut best: Option<(f64, usize, DVec2, f64)> = None;
+            let mut best: Option<(f64, usize, DVec2, f64, GridState, Option<usize>)> = None;
             for c in allowed.iter(self.candidates.len()) {
                 if matches!(allowed, Allowed::AllBut) && self.is_excluded(c, edits) {
                     continue;
@@ -241,18 +338,25 @@ impl UnitLibrary {
                 }
                 let bound = best.map_or(f64::INFINITY, |b| b.0 - jit[c]);
                 if let Some((cost, end, arc)) = self.match_cost(c, &head, track, bound) {
-                    let cost = cost + jit[c];
-                    if best.is_none_or(|b| cost < b.0) {
-                        best = Some((cost, c, end, arc));
+                    for (extra, grid, landed) in landings(self, rhythm, &head, c) {
+                        let cost = cost + jit[c] + extra;
+                        if best.is_none_or(|b| cost < b.0) {
+                            best = Some((cost, c, end, arc, grid, landed));
+                        }
                     }
                 }
             }
-            let (_, c, end, arc) = best.ok_or(SynthError::AllExcluded)?;
-            picks.push((c, head.arc));
+            let (_, c, end, arc, grid, landed) = best.ok_or(SynthError::AllExcluded)?;
+            picks.push(Pick {
+                candidate: c,
+                arc_start: head.arc,
+                landed,
+            });
             head = Head {
                 end: Some(end),
                 arc,
                 last: Some(c),
+                grid,
             };
             if arc >= track.stop_at {
                 break;
@@ -261,12 +365,19 @@ impl UnitLibrary {
         Ok(picks)
     }
 
-    fn beam(&self, track: &TrendTrack, o: &SynthOptions, edits: &Edits) -> Result<Vec<(usize, f64)>, SynthError> {
+    fn beam(
+        &self,
+        track: &TrendTrack,
+        o: &SynthOptions,
+        edits: &Edits,
+        rhythm: Option<&RhythmTrack>,
+    ) -> Result<Vec<Pick>, SynthError> {
         struct Node {
             head: Head,
             cost: f64,
             parent: usize,
             arc_start: f64,
+            landed: Option<usize>,
         }
         const ROOT: usize = usize::MAX;
         let n = self.candidates.len();
@@ -285,14 +396,7 @@ impl UnitLibrary {
             kept.items.clear();
             for &b in &beam {
                 let (head, cost0) = if b == ROOT {
-                    (
-                        Head {
-                            end: None,
-                            arc: 0.0,
-                            last: None,
-                        },
-                        0.0,
-                    )
+                    (Head::START, 0.0)
                 } else {
                     (arena[b].head, arena[b].cost)
                 };
@@ -319,25 +423,30 @@ impl UnitLibrary {
                         continue;
                     };
                     // Match integrated over the arc length it covers, so sequences of different unit counts compare.
-                    let cost = fixed + (m + jit[c]) * weight;
-                    arena.push(Node {
-                        head: Head {
-                            end: Some(end),
-                            arc,
-                            last: Some(c),
-                        },
-                        cost,
-                        parent: b,
-                        arc_start: head.arc,
-                    });
-                    let id = arena.len() - 1;
-                    if arc >= track.stop_at {
-                        if best_done.is_none_or(|d| cost < d.0) {
-                            best_done = Some((cost, id));
+                    let matched = fixed + (m + jit[c]) * weight;
+                    for (extra, grid, landed) in landings(self, rhythm, &head, c) {
+                        let cost = matched + extra * weight;
+                        arena.push(Node {
+                            head: Head {
+                                end: Some(end),
+                                arc,
+                                last: Some(c),
+                                grid,
+                            },
+                            cost,
+                            parent: b,
+                            arc_start: head.arc,
+                            landed,
+                        });
+                        let id = arena.len() - 1;
+                        if arc >= track.stop_at {
+                            if best_done.is_none_or(|d| cost < d.0) {
+                                best_done = Some((cost, id));
+                            }
+                        } else {
+                            // Rank partial chains by cost per arc length covered.
+                            kept.offer(cost / arc.max(1e-9), id);
                         }
-                    } else {
-                        // Rank partial chains by cost per arc length covered.
-                        kept.offer(cost / arc.max(1e-9), id);
                     }
                 }
             }
@@ -356,7 +465,11 @@ impl UnitLibrary {
         let mut picks = Vec::new();
         while id != ROOT {
             let node = &arena[id];
-            picks.push((node.head.last.unwrap_or_default(), node.arc_start));
+            picks.push(Pick {
+                candidate: node.head.last.unwrap_or_default(),
+                arc_start: node.arc_start,
+                landed: node.landed,
+            });
             id = node.parent;
         }
         picks.reverse();

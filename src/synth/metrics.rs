@@ -96,8 +96,9 @@ impl Metrics {
         let leaf = lib.leaf_length();
         let fps = traj.fps;
         let dt = 1.0 / fps;
-        // Sample at the example's rate and re-extract the trend with the example's own operator and period.
-        let t_path = plan.sample(lib, fps);
+        // Sample at the example's rate in nominal time (the same places along the path whatever the music's time
+        // warp: these statistics are spatial) and re-extract the trend with the example's operator and period.
+        let t_path = plan.sample_nominal(lib, fps);
         let t_trend = traj.operator.extract(&t_path, traj.period_frames);
         let to_d = t_trend.iter().map(|p| trend.distance_to(*p));
         let trend_mean = to_d.clone().sum::<f64>() / t_trend.len() as f64 / leaf;

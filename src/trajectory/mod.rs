@@ -56,7 +56,10 @@ impl ExampleTrajectory {
             )
         };
         let fallback = (0.5 * period_frames).round().max(2.0) as usize;
-        let units = units::cut(&turns, origins.len(), fallback);
+        let mut units = units::cut(&turns, origins.len(), fallback);
+        if let Some(accents) = &clip.accents {
+            units::override_accents(&mut units, accents, origins.len());
+        }
         Self {
             fps: clip.fps,
             leaf_length,

@@ -163,6 +163,17 @@ pub fn cut(turns: &[usize], frame_count: usize, fallback_len: usize) -> Vec<Unit
     units
 }
 
+/// Replaces each unit's accent by the first hand-set accent frame inside its motion (after its first frame, up to
+/// the frame that ends it), where there is one.
+pub fn override_accents(units: &mut [Unit], accents: &[usize], frame_count: usize) {
+    for u in units {
+        let span = u.span(frame_count);
+        if let Some(&a) = accents.iter().find(|&&a| a > span.start && a < span.end) {
+            u.accent = a;
+        }
+    }
+}
+
 /// Mirror of an offset about the Y axis through the unit's start: x -> -x. Negation is exact, so mirroring twice
 /// gives back the same bits.
 #[inline]

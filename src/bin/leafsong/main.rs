@@ -15,6 +15,7 @@ use leafsong::leaf::{self, LeafDrawing};
 use leafsong::plot;
 use leafsong::posture::{FitModel, KeyChoice, PostureFit, Retarget};
 use leafsong::prelude::*;
+use leafsong::sync::{self, MusicSync, Rhythm, SyncOptions};
 use leafsong::trajectory::curve;
 use serde_json::json;
 
@@ -105,6 +106,18 @@ struct SynthArgs {
     /// Output frame rate (default: the example's).
     #[arg(long)]
     fps: Option<f64>,
+    /// Move in time with this music (WAV, FLAC, MP3, Ogg Vorbis): accents land on its beats.
+    #[arg(long)]
+    music: Option<PathBuf>,
+    /// Music time at which the leaf starts, seconds.
+    #[arg(long, default_value_t = 0.0, requires = "music")]
+    music_start: f64,
+    /// Beat or marker file overriding the detected beats (one time a line, or Audacity labels).
+    #[arg(long, requires = "music", conflicts_with = "tempo")]
+    beats: Option<PathBuf>,
+    /// A fixed tempo overriding the detected beats: BPM, or BPM@OFFSET (first beat, seconds).
+    #[arg(long, requires = "music")]
+    tempo: Option<String>,
 }
 
 /// A failure, with the exit code it maps to: 2 for bad input, 1 for anything else.
@@ -247,6 +260,40 @@ struct Synthesis {
     plan: Plan,
     metrics: Metrics,
     fps: f64,
+    music: Option<Music>,
+}
+
+/// The music a synthesis moved with, and where the leaf started in it.
+struct Music {
+    sync: MusicSync,
+    start: f64,
+}
+
+/// The rhythm of `--music`, with `--beats` or `--tempo` applied.
+fn load_rhythm(a: &SynthArgs, path: &Path) -> Result<Rhythm, Failure> {
+    let options = leafsong::audio::AnalyzeOptions::default();
+    let (analysis, _) =
+        leafsong::audio::analyze_cached(path, &options).map_err(|e| fail(2, format!("{}: {e}", path.display())))?;
+    let rhythm = Rhythm::from_analysis(&analysis);
+    let rhythm = if let Some(beats) = &a.beats {
+        let markers = leafsong::sync::grid::read_markers(beats)?;
+        rhythm
+            .with_beats(markers.iter().map(|m| m.time).collect())
+            .map_err(|e| fail(2, format!("{}: {e}", beats.display())))?
+    } else if let Some(tempo) = &a.tempo {
+        let (bpm, offset) = tempo.split_once('@').unwrap_or((tempo, "0"));
+        let num = |v: &str| {
+            v.trim()
+                .parse::<f64>()
+                .map_err(|_| fail(2, format!("--tempo: `{tempo}` is not BPM or BPM@OFFSET")))
+        };
+        rhythm
+            .with_tempo(num(bpm)?, num(offset)?)
+            .map_err(|e| fail(2, format!("--tempo: {e}")))?
+    } else {
+        rhythm
+    };
+    Ok(rhythm)
 }
 
 impl Synthesis {
@@ -266,9 +313,18 @@ impl Synthesis {
             ..SynthOptions::default()
         };
         let track = TrendTrack::new(&drawn, &lib);
-        let plan = lib
-            .plan(&track, &options, &Edits::default())
-            .map_err(|e| fail(2, e.to_string()))?;
+        let music = match &a.music {
+            Some(path) => Some(Music {
+                sync: MusicSync::new(load_rhythm(a, path)?, SyncOptions::default()),
+                start: a.music_start,
+            }),
+            None => None,
+        };
+        let plan = match &music {
+            Some(m) => m.sync.plan(&lib, &track, &options, &Edits::default(), m.start),
+            None => lib.plan(&track, &options, &Edits::default()),
+        }
+        .map_err(|e| fail(2, e.to_string()))?;
         let metrics = Metrics::measure(&lib, &plan, &drawn);
         Ok(Self {
             lib,
@@ -276,7 +332,21 @@ impl Synthesis {
             plan,
             metrics,
             fps,
+            music,
         })
+    }
+
+    /// Output times (plan seconds) of every unit's accent.
+    fn accents(&self) -> Vec<f64> {
+        self.plan
+            .units
+            .iter()
+            .map(|u| {
+                let c = &self.lib.candidates[u.candidate];
+                self.plan
+                    .output_time(u.nominal_start + c.accent_frames as f64 / self.plan.example_fps)
+            })
+            .collect()
     }
 
     fn json(&self) -> serde_json::Value {
@@ -292,15 +362,38 @@ impl Synthesis {
             .units
             .iter()
             .zip(self.plan.unit_frames(self.fps))
-            .map(|(u, r)| json!({"source": u.source, "mirrored": u.mirrored, "start_frame": r.start, "end_frame": r.end}))
+            .map(|(u, r)| {
+                json!({"source": u.source, "mirrored": u.mirrored, "start_frame": r.start, "end_frame": r.end,
+                       "rate": u.rate})
+            })
             .collect();
-        json!({
+        let mut out = json!({
             "fps": self.fps,
             "leaf_length": self.lib.leaf_length(),
             "frames": frames,
             "units": units,
             "metrics": self.metrics,
-        })
+        });
+        if let Some(m) = &self.music {
+            // Accents as planned, and as found again in the output motion, both in music seconds.
+            let accents: Vec<f64> = self.accents().iter().map(|a| a + m.start).collect();
+            let found: Vec<f64> = sync::output_accents(&self.lib, &self.plan, self.fps)
+                .iter()
+                .map(|a| a + m.start)
+                .collect();
+            let mut report = sync::SyncReport::new();
+            report.add(&found, &m.sync.rhythm.beats, 1.0 / self.fps, &self.plan);
+            out["accents_s"] = json!(accents);
+            out["music"] = json!({
+                "start_s": m.start,
+                "beats_s": m.sync.rhythm.beats,
+                "output_accents_s": found,
+                "on_beat_share": report.share(),
+                "mean_abs_ln_rate": report.mean_abs_ln_rate,
+                "rate_range": [report.rate_min, report.rate_max],
+            });
+        }
+        out
     }
 
     fn print_summary(&self) {
@@ -342,7 +435,16 @@ impl Synthesis {
     }
 
     fn plot(&self, output: &Path) -> Result<(), Failure> {
-        let pm = plot::figure5(&self.lib, &self.plan, &self.drawn);
+        let pm = match &self.music {
+            Some(m) => {
+                let found: Vec<f64> = sync::output_accents(&self.lib, &self.plan, self.fps)
+                    .iter()
+                    .map(|a| a + m.start)
+                    .collect();
+                plot::sync_chart(&self.lib, &self.plan, &m.sync.rhythm, m.start, &found, 1.0 / self.fps)
+            }
+            None => plot::figure5(&self.lib, &self.plan, &self.drawn),
+        };
         plot::save_png(&pm, output).map_err(|e| fail(1, format!("{}: cannot write: {e}", output.display())))
     }
 }

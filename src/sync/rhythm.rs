@@ -1,0 +1,251 @@
+//! The rhythm term of the unit match (the paper's future work: "improve the match function for rate curve and
+//! rhythm of background music").
+//!
+//! The matcher extends a chain unit by unit; with a [`RhythmTrack`] each extension also decides where the new
+//! unit's accent lands: on a grid point j (a beat, or a half-beat where allowed) or nowhere ("free", a penalty).
+//! Landing on j fixes the mean playback rate of the stretch since the previous landed accent,
+//! `r = (nominal seconds since that accent) / (t_j - t_prev)`, which must lie in the rate bounds. The cost of the
+//! choice is
+//!
+//! `w_rate ln(r)^2 + w_smooth (ln r - ln r_prev)^2 + level(j) + w_span [span != preferred] + w_phase [odd phase]`
+//!
+//! so units whose own duration fits a whole number of beats at a rate near 1 win, the rate changes slowly, and each
+//! leaf keeps to its own seeded subdivision and phase (leaves share the grid without moving in lockstep).
+
+use serde::{Deserialize, Serialize};
+
+use super::grid::{GridPoint, Level};
+use crate::synth::UnitLibrary;
+
+/// Settings of the rhythm term and the time warp.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RhythmOptions {
+    /// Slowest and fastest playback rate (example seconds per output second).
+    pub rate: (f64, f64),
+    /// Weight of the rhythm cost against the trend match of eq. (1).
+    pub weight: f64,
+    /// Let accents land on half-beats where whole beats cannot fit the units (slow music, quick units).
+    pub half_beats: bool,
+    /// Most beats one unit may span.
+    pub max_span: usize,
+    /// Partial chains the beam search keeps (the rhythm multiplies the choices, so it keeps more).
+    pub beam_width: usize,
+}
+
+impl Default for RhythmOptions {
+    fn default() -> Self {
+        Self {
+            rate: (0.7, 1.4),
+            weight: 0.05,
+            half_beats: true,
+            max_span: 4,
+            beam_width: 12,
+        }
+    }
+}
+
+/// Cost weights of a landing choice (see the module docs). A free accent costs `MISS`; every landing costs less.
+const W_RATE: f64 = 1.0;
+const W_SMOOTH: f64 = 2.0;
+const W_SPAN: f64 = 0.02;
+const W_PHASE: f64 = 0.01;
+const LEVEL_COST: [f64; 3] = [0.0, 0.005, 0.3];
+
+/// Landing options kept per extension (the best few; the beam sorts them out).
+const OPTIONS_KEPT: usize = 3;
+
+/// Where a chain stands on the grid.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GridState {
+    /// Leaf time of the last landed accent (0 before the first).
+    pub time: f64,
+    /// Grid index of the last landed accent.
+    pub last: Option<usize>,
+    /// Nominal seconds played since it.
+    pub pending: f64,
+    /// Mean rate of the stretch that ended there (0 before the first).
+    pub rate: f64,
+}
+
+impl GridState {
+    /// A chain that has not started.
+    pub const START: Self = Self {
+        time: 0.0,
+        last: None,
+        pending: 0.0,
+        rate: 0.0,
+    };
+}
+
+/// One way to land a unit's accent.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Landing {
+    /// Rhythm cost (before the weight).
+    pub cost: f64,
+    /// The chain's state after the unit.
+    pub state: GridState,
+    /// Grid index the accent lands on; `None` for a free accent.
+    pub point: Option<usize>,
+}
+
+/// One leaf's rhythm: its grid, its seeded preferences, and each candidate's accent timing.
+#[derive(Debug, Clone)]
+pub struct RhythmTrack {
+    grid: Vec<GridPoint>,
+    options: RhythmOptions,
+    /// Per candidate: nominal seconds from its start to its accent, and its nominal length.
+    accents: Vec<(f64, f64)>,
+    /// Beats per accent this leaf prefers.
+    span: usize,
+    /// Preferred parity of the beat index of its accents (for even spans).
+    phase: usize,
+}
+
+impl RhythmTrack {
+    /// Cost of an accent that does not land on the grid.
+    pub const MISS: f64 = 1.0;
+
+    /// The rhythm of one leaf of `lib` on `grid` (its own time). `seed` picks the leaf's subdivision among those
+    /// that fit the units at a rate near 1, and its phase.
+    pub fn new(lib: &UnitLibrary, grid: Vec<GridPoint>, options: &RhythmOptions, seed: u64) -> Self {
+        let fps = lib.trajectory.fps;
+        let accents: Vec<(f64, f64)> = lib
+            .candidates
+            .iter()
+            .map(|c| (c.accent_frames as f64 / fps, c.len_frames as f64 / fps))
+            .collect();
+        let beats: Vec<f64> = grid
+            .iter()
+            .filter(|p| p.level != Level::HalfBeat)
+            .map(|p| p.time)
+            .collect();
+        let period = median_step(&beats).unwrap_or(0.5);
+        let mut lens: Vec<f64> = accents.iter().map(|a| a.1).collect();
+        lens.sort_by(f64::total_cmp);
+        let unit = lens.get(lens.len() / 2).copied().unwrap_or(period);
+        // Spans whose rate at the median unit is inside the bounds, best first; the seed picks the best or, one
+        // time in three, the runner-up when it is close to 1 as well.
+        let (lo, hi) = options.rate;
+        let mut spans: Vec<(f64, usize)> = (1..=options.max_span.max(1))
+            .map(|k| ((unit / (k as f64 * period)).ln().abs(), k))
+            .filter(|&(l, _)| l.exp() <= hi / lo)
+            .collect();
+        spans.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mix = splitmix(seed);
+        let span = match spans.as_slice() {
+            [] => 1,
+            [only] => only.1,
+            [best, next, ..] => {
+                if mix.is_multiple_of(3) && next.0 < 0.2 {
+                    next.1
+                } else {
+                    best.1
+                }
+            }
+        };
+        Self {
+            grid,
+            options: options.clone(),
+            accents,
+            span,
+            phase: ((mix >> 8) % 2) as usize,
+        }
+    }
+
+    /// The leaf's grid.
+    pub fn grid(&self) -> &[GridPoint] {
+        &self.grid
+    }
+
+    /// Settings.
+    pub fn options(&self) -> &RhythmOptions {
+        &self.options
+    }
+
+    /// Nominal seconds from candidate `c`'s start to its accent.
+    pub fn accent_offset(&self, c: usize) -> f64 {
+        self.accents[c].0
+    }
+
+    /// The leaf's preferred beats per accent.
+    pub fn preferred_span(&self) -> usize {
+        self.span
+    }
+
+    /// The ways to land candidate `c`'s accent after `state`, cheapest first: up to a few grid points, and the free
+    /// accent.
+    pub fn landings(&self, state: &GridState, c: usize) -> Vec<Landing> {
+        let (a, len) = self.accents[c];
+        let seg = state.pending + a;
+        let (lo, hi) = self.options.rate;
+        let mut out: Vec<Landing> = Vec::with_capacity(OPTIONS_KEPT + 1);
+        if seg > 0.0 {
+            let earliest = state.time + seg / hi;
+            let latest = state.time + seg / lo;
+            let from = self.grid.partition_point(|p| p.time < earliest - 1e-9);
+            let last_beat = state.last.map(|j| self.grid[j].beat);
+            for (j, p) in self.grid.iter().enumerate().skip(from) {
+                if p.time > latest + 1e-9 {
+                    break;
+                }
+                if state.last.is_some_and(|l| j <= l) || p.time <= state.time {
+                    continue;
+                }
+                let r = seg / (p.time - state.time);
+                let mut cost = W_RATE * r.ln().powi(2) + LEVEL_COST[p.level as usize];
+                if state.rate > 0.0 {
+                    cost += W_SMOOTH * (r.ln() - state.rate.ln()).powi(2);
+                }
+                if p.level != Level::HalfBeat {
+                    if let Some(b) = last_beat
+                        && p.beat.saturating_sub(b) != self.span
+                    {
+                        cost += W_SPAN;
+                    }
+                    if self.span.is_multiple_of(2) && p.beat % 2 != self.phase {
+                        cost += W_PHASE;
+                    }
+                }
+                out.push(Landing {
+                    cost,
+                    state: GridState {
+                        time: p.time,
+                        last: Some(j),
+                        pending: len - a,
+                        rate: r,
+                    },
+                    point: Some(j),
+                });
+            }
+        }
+        out.sort_by(|x, y| x.cost.total_cmp(&y.cost));
+        out.truncate(OPTIONS_KEPT);
+        out.push(Landing {
+            cost: Self::MISS,
+            state: GridState {
+                pending: seg + (len - a),
+                ..*state
+            },
+            point: None,
+        });
+        out
+    }
+}
+
+fn median_step(times: &[f64]) -> Option<f64> {
+    let mut d: Vec<f64> = times.windows(2).map(|w| w[1] - w[0]).collect();
+    if d.is_empty() {
+        return None;
+    }
+    d.sort_by(f64::total_cmp);
+    Some(d[d.len() / 2])
+}
+
+/// SplitMix64: a well-mixed 64-bit value from a seed, for the leaf's few discrete choices.
+fn splitmix(seed: u64) -> u64 {
+    let mut z = seed.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}

@@ -1,0 +1,188 @@
+//! Music sync on real inputs: the shared songs (decoded and analysed), and a synthesized song with a tempo ramp.
+//! Accents are found again in the output motion (not read from the plan) and must sit on the detected beats, at
+//! playback rates near 1, without changing the trend fidelity or the swing statistics.
+
+use std::path::{Path, PathBuf};
+
+use leafsong::audio::{self, AnalysisParams, testsong};
+use leafsong::sync::{MusicSync, Rhythm, SyncOptions, detect, output_accents};
+use leafsong::synth::{Edits, SynthOptions, TrendTrack, UnitLibrary};
+use leafsong::trajectory::{TrendOperator, curve};
+
+/// The shared test songs, if this checkout has them beside it.
+fn shared_songs() -> Vec<PathBuf> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/songs");
+    let mut songs: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .map(|d| {
+            d.flatten()
+                .map(|e| e.path())
+                .filter(|p| p.extension().is_some_and(|x| x == "wav"))
+                .collect()
+        })
+        .unwrap_or_default();
+    songs.sort();
+    if songs.is_empty() {
+        eprintln!("SKIPPED: no shared songs under {}", dir.display());
+    }
+    songs
+}
+
+fn library(name: &str) -> UnitLibrary {
+    UnitLibrary::new(
+        leafsong::example::builtin(name).expect("built-in clip"),
+        TrendOperator::default(),
+    )
+    .expect("plans")
+}
+
+/// Leaves spawned every 1.5 s over the first half of a song.
+fn starts(duration: f64) -> Vec<f64> {
+    (0..)
+        .map(|k| k as f64 * 1.5)
+        .take_while(|t| *t < 0.5 * duration)
+        .collect()
+}
+
+fn check(song: &str, clip: &str, e: &detect::Evaluation) {
+    let (s, p) = (&e.synced_style, &e.plain_style);
+    eprintln!(
+        "{song} {clip}: {} accents, {:.1}% on beat (plain {:.1}%), mean |ln r| {:.3}, rate {:.3}..{:.3}, trend {:.3} vs {:.3}, swing {:.3} vs {:.3}, swings/len {:.3} vs {:.3}",
+        e.synced.accents,
+        100.0 * e.synced.share(),
+        100.0 * e.plain.share(),
+        e.synced.mean_abs_ln_rate,
+        e.synced.rate_min,
+        e.synced.rate_max,
+        s.trend_mean,
+        p.trend_mean,
+        s.swing_amplitude,
+        p.swing_amplitude,
+        s.swings_per_length,
+        p.swings_per_length
+    );
+    assert!(e.synced.accents >= 10, "{song} {clip}: too few accents to judge");
+    assert!(
+        e.synced.share() >= 0.95,
+        "{song} {clip}: {:.3} of accents on a beat",
+        e.synced.share()
+    );
+    assert!(
+        e.plain.share() < 0.5,
+        "{song} {clip}: without sync accents should not sit on beats by chance"
+    );
+    assert!(
+        e.synced.mean_abs_ln_rate <= 0.15,
+        "{song} {clip}: mean |ln rate| {}",
+        e.synced.mean_abs_ln_rate
+    );
+    assert!(
+        e.synced.rate_min >= 0.7 - 1e-6 && e.synced.rate_max <= 1.4 + 1e-6,
+        "{song} {clip}: rates out of bounds"
+    );
+    let within = |a: f64, b: f64, what: &str| {
+        assert!(
+            (a - b).abs() <= 0.1 * b.abs().max(1e-3),
+            "{song} {clip}: {what} {a:.4} vs {b:.4} without music"
+        );
+    };
+    within(s.trend_mean, p.trend_mean, "trend fidelity");
+    within(s.swing_amplitude, p.swing_amplitude, "swing amplitude");
+    within(s.swings_per_length, p.swings_per_length, "swings per leaf length");
+}
+
+#[test]
+fn accents_land_on_the_beats_of_every_shared_song() {
+    let drawn = curve::builtin("straight").expect("built-in").to_path().expect("valid");
+    for song in shared_songs() {
+        let analysis = audio::analyze_file(&song, &AnalysisParams::default()).expect("shared songs decode");
+        let sync = MusicSync::new(Rhythm::from_analysis(&analysis), SyncOptions::default());
+        let name = song
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        for clip in ["flutter_sketch", "flutter_swoop", "tumble_steady", "tumble_cartoon"] {
+            let lib = library(clip);
+            let e = detect::evaluate(
+                &lib,
+                &drawn,
+                &sync,
+                &SynthOptions::default(),
+                &starts(analysis.duration),
+                30.0,
+            )
+            .expect("plans");
+            check(&name, clip, &e);
+        }
+    }
+}
+
+#[test]
+fn a_tempo_ramp_without_shared_data() {
+    // 100 -> 130 BPM over 40 s, synthesized: runs everywhere.
+    let s = testsong::song(22_050, 40.0, 100.0, 130.0);
+    let analysis = audio::analyze_samples(&s.mono(), s.rate, &AnalysisParams::default()).expect("analyses");
+    let sync = MusicSync::new(Rhythm::from_analysis(&analysis), SyncOptions::default());
+    let drawn = curve::builtin("straight").expect("built-in").to_path().expect("valid");
+    let e = detect::evaluate(
+        &library("flutter_sketch"),
+        &drawn,
+        &sync,
+        &SynthOptions::default(),
+        &starts(40.0),
+        30.0,
+    )
+    .expect("plans");
+    check("ramp_100_130", "flutter_sketch", &e);
+}
+
+#[test]
+fn same_music_and_seed_give_the_same_plan_and_poses_depend_on_time_only() {
+    let s = testsong::song(22_050, 20.0, 118.0, 118.0);
+    let analysis = audio::analyze_samples(&s.mono(), s.rate, &AnalysisParams::default()).expect("analyses");
+    let lib = library("flutter_sketch");
+    let drawn = curve::builtin("s_curve").expect("built-in").to_path().expect("valid");
+    let track = TrendTrack::new(&drawn, &lib);
+    let plan = |seed| {
+        let sync = MusicSync::new(Rhythm::from_analysis(&analysis), SyncOptions::default());
+        let o = SynthOptions {
+            seed,
+            ..SynthOptions::default()
+        };
+        sync.plan(&lib, &track, &o, &Edits::default(), 1.25).expect("plans")
+    };
+    let (a, b) = (plan(7), plan(7));
+    assert_eq!(a, b);
+    assert!(a.warp.is_some() && a.intensity.is_some());
+    // The same instant sampled from a 30 fps and a 60 fps frame grid gives the same bits.
+    for k in 0..200 {
+        let t30 = k as f64 / 30.0;
+        let t60 = (2 * k) as f64 / 60.0;
+        assert_eq!(a.origin_at(&lib, t30), a.origin_at(&lib, t60));
+    }
+    // Different seeds: different subdivisions or phases somewhere, so leaves do not move in lockstep.
+    let accents = |p| output_accents(&lib, p, 30.0);
+    let others: Vec<_> = (0..6).map(plan).collect();
+    let firsts: std::collections::BTreeSet<i64> =
+        others.iter().map(|p| (accents(p)[0] * 1000.0).round() as i64).collect();
+    assert!(
+        firsts.len() >= 2,
+        "six seeds all put their first accent at the same time: {firsts:?}"
+    );
+}
+
+#[test]
+fn a_tempo_override_moves_the_accents_onto_its_grid() {
+    let s = testsong::song(22_050, 30.0, 118.0, 118.0);
+    let analysis = audio::analyze_samples(&s.mono(), s.rate, &AnalysisParams::default()).expect("analyses");
+    // 90 BPM from 0.2 s: not the song's tempo, so the accents must follow the override.
+    let rhythm = Rhythm::from_analysis(&analysis)
+        .with_tempo(90.0, 0.2)
+        .expect("valid tempo");
+    let beats = rhythm.beats.clone();
+    let sync = MusicSync::new(rhythm, SyncOptions::default());
+    let lib = library("flutter_sketch");
+    let drawn = curve::builtin("straight").expect("built-in").to_path().expect("valid");
+    let e = detect::evaluate(&lib, &drawn, &sync, &SynthOptions::default(), &[0.0, 2.0, 4.0], 30.0).expect("plans");
+    assert!(e.synced.share() >= 0.95, "{}", e.synced.share());
+    assert!((beats[1] - beats[0] - 60.0 / 90.0).abs() < 1e-12);
+}
