@@ -111,3 +111,97 @@ fn same_scene_same_leaves_on_any_thread_count() {
         }
     }
 }
+
+/// Writes a synthesized song (known tempo) as a 16-bit WAV.
+fn write_song(path: &Path, seconds: f64, bpm: f64) {
+    let song = leafsong::audio::testsong::song(22_050, seconds, bpm, bpm);
+    let spec = hound::WavSpec {
+        channels: 1,
+        sample_rate: song.rate,
+        bits_per_sample: 16,
+        sample_format: hound::SampleFormat::Int,
+    };
+    let mut w = hound::WavWriter::create(path, spec).unwrap();
+    for s in song.mono() {
+        w.write_sample((s.clamp(-1.0, 1.0) * 32767.0) as i16).unwrap();
+    }
+    w.finalize().unwrap();
+}
+
+#[test]
+fn a_music_scene_spawns_on_beats_and_markers_and_moves_on_the_beat() {
+    let dir = tempfile::tempdir().unwrap();
+    write_song(&dir.path().join("song.wav"), 24.0, 112.0);
+    std::fs::write(
+        dir.path().join("cues.txt"),
+        "# label track\n3.0\t3.0\tburst\n9.5\t9.5\tburst\n5.0 gust\n",
+    )
+    .unwrap();
+    let text = r#"(
+        duration: 16.0,
+        music: Some((path: "song.wav", offset: 1.0, markers: Some("cues.txt"), bar: Some((4, 0)))),
+        groups: [
+            (example: "flutter_swoop", trend: (kind: Polyline, points: [(0.0, 8.0), (0.0, -30.0)]),
+             spawn: Beats(every: 8, first: 1), count: 1),
+            (example: "tumble_steady", spawn: Markers("burst"), count: 2),
+        ],
+    )"#;
+    let scene = Scene::parse(text, &dir.path().join("music.ron")).unwrap();
+    assert!(
+        scene.problems(dir.path()).is_empty(),
+        "{:?}",
+        scene.problems(dir.path())
+    );
+    let sync = leafsong::scene::load_music(&scene, dir.path()).unwrap().unwrap();
+    let beats: Vec<f64> = sync
+        .rhythm
+        .beats
+        .iter()
+        .map(|b| b - 1.0)
+        .filter(|b| (0.0..16.0).contains(b))
+        .collect();
+    let leaves = SceneLeaves::build(&scene, dir.path()).unwrap();
+    let spawns = |g: usize| -> Vec<f64> {
+        leaves
+            .leaves
+            .iter()
+            .filter(|l| l.group == g)
+            .map(|l| l.animation.start)
+            .collect()
+    };
+    // Every 8th beat from the second one in the scene; two leaves at each `burst` marker (music time - offset).
+    let expected: Vec<f64> = beats.iter().copied().skip(1).step_by(8).collect();
+    assert_eq!(spawns(0), expected);
+    assert_eq!(spawns(1), vec![2.0, 2.0, 8.5, 8.5]);
+    // Each flutter leaf's accents, found in its motion, sit on the music's beats while the music plays.
+    let mut report = leafsong::sync::SyncReport::new();
+    for leaf in leaves.leaves.iter().filter(|l| l.group == 0) {
+        let a = &leaf.animation;
+        assert!(a.plan.warp.is_some(), "a synced leaf has a time warp");
+        let found: Vec<f64> = leafsong::sync::output_accents(&a.library, &a.plan, 30.0)
+            .iter()
+            .map(|t| t + a.start + 1.0)
+            .collect();
+        report.add(&found, &sync.rhythm.beats, 1.0 / 30.0, &a.plan);
+    }
+    assert!(report.accents >= 10 && report.share() >= 0.9, "{report:?}");
+
+    // Bad music settings are named, with the field.
+    let bad = text.replace("bar: Some((4, 0))", "bar: Some((0, 0)), tempo: Some((-3.0, 0.0))");
+    let problems: Vec<String> = Scene::parse(&bad, &dir.path().join("bad.ron"))
+        .unwrap()
+        .problems(dir.path())
+        .iter()
+        .map(|p| p.to_string())
+        .collect();
+    assert!(problems.iter().any(|p| p.contains("music.bar")), "{problems:?}");
+    assert!(problems.iter().any(|p| p.contains("music.tempo")), "{problems:?}");
+    let no_music = text.replace(
+        r#"music: Some((path: "song.wav", offset: 1.0, markers: Some("cues.txt"), bar: Some((4, 0)))),"#,
+        "",
+    );
+    let problems = Scene::parse(&no_music, &dir.path().join("nm.ron"))
+        .unwrap()
+        .problems(dir.path());
+    assert_eq!(problems.len(), 2, "{problems:?}");
+}

@@ -17,6 +17,7 @@ use crate::example::ExampleClip;
 use crate::files::FileError;
 use crate::leaf::LeafDrawing;
 use crate::posture::{FitModel, KeyChoice, PostureFit, Retarget};
+use crate::sync::{MusicSync, Rhythm};
 use crate::synth::{Edits, SynthError, SynthOptions, TrendTrack, UnitLibrary};
 use crate::trajectory::{TrendCurve, TrendOperator};
 
@@ -29,6 +30,9 @@ pub enum SceneError {
     /// A file the scene names cannot be read.
     #[error(transparent)]
     File(#[from] FileError),
+    /// The music cannot be read or its rhythm overrides are unusable.
+    #[error("music: {0}")]
+    Music(String),
     /// A group's example cannot be planned.
     #[error("groups[{group}]: {source}")]
     Synth {
@@ -82,6 +86,9 @@ impl SceneLeaves {
         if !problems.is_empty() {
             return Err(SceneError::Problems(problems));
         }
+        let music = load_music(scene, base)?;
+        let sync = music.as_ref().filter(|_| scene.music.as_ref().is_some_and(|m| m.sync));
+        let offset = scene.music.as_ref().map_or(0.0, |m| m.offset);
         let mut motion: HashMap<String, (Arc<UnitLibrary>, Arc<PostureFit>)> = HashMap::new();
         let mut drawings: HashMap<String, Arc<LeafDrawing>> = HashMap::new();
         let mut retargets: HashMap<(String, String), Arc<Retarget>> = HashMap::new();
@@ -109,7 +116,7 @@ impl SceneLeaves {
                     posture,
                 )));
             }
-            specs.extend(group_specs(scene, gi));
+            specs.extend(group_specs(scene, gi, music.as_ref().map(|m| m.rhythm.as_ref())));
         }
         let leaves: Result<Vec<LeafInstance>, SceneError> = specs
             .into_par_iter()
@@ -128,9 +135,12 @@ impl SceneLeaves {
                     seed: s.seed,
                     ..SynthOptions::default()
                 };
-                let plan = lib
-                    .plan(&TrendTrack::new(&path, lib), &options, &Edits::default())
-                    .map_err(|source| SceneError::Synth { group: s.group, source })?;
+                let track = TrendTrack::new(&path, lib);
+                let plan = match sync {
+                    Some(m) => m.plan(lib, &track, &options, &Edits::default(), offset + s.spawn),
+                    None => lib.plan(&track, &options, &Edits::default()),
+                }
+                .map_err(|source| SceneError::Synth { group: s.group, source })?;
                 Ok(LeafInstance {
                     group: s.group,
                     index: s.index,
@@ -152,16 +162,66 @@ impl SceneLeaves {
     }
 }
 
+/// The scene's music, analysed (cached) with its overrides applied, ready for sync; `None` without music.
+pub fn load_music(scene: &Scene, base: &Path) -> Result<Option<MusicSync>, SceneError> {
+    let Some(m) = &scene.music else {
+        return Ok(None);
+    };
+    let path = resolve(base, &m.path);
+    let (analysis, _) = crate::audio::analyze_cached(&path, &crate::audio::AnalyzeOptions::default())
+        .map_err(|e| SceneError::Music(format!("{}: {e}", path.display())))?;
+    let mut rhythm = Rhythm::from_analysis(&analysis);
+    let bad = |what: &str, e: &dyn std::fmt::Display| SceneError::Music(format!("{what}: {e}"));
+    if let Some(file) = &m.beats {
+        let times = crate::sync::grid::read_markers(&resolve(base, file))?;
+        rhythm = rhythm
+            .with_beats(times.iter().map(|t| t.time).collect())
+            .map_err(|e| bad(file, &e))?;
+    }
+    if let Some((bpm, first)) = m.tempo {
+        rhythm = rhythm.with_tempo(bpm, first).map_err(|e| bad("tempo", &e))?;
+    }
+    if let Some((per_bar, first)) = m.bar {
+        rhythm = rhythm.with_bar(per_bar, first).map_err(|e| bad("bar", &e))?;
+    }
+    if let Some(file) = &m.markers {
+        rhythm = rhythm.with_markers(crate::sync::grid::read_markers(&resolve(base, file))?);
+    }
+    Ok(Some(MusicSync::new(rhythm, m.settings.clone())))
+}
+
 /// The seeded choices of one group's leaves.
-fn group_specs(scene: &Scene, gi: usize) -> Vec<Spec> {
+fn group_specs(scene: &Scene, gi: usize, rhythm: Option<&Rhythm>) -> Vec<Spec> {
     let g = &scene.groups[gi];
+    let offset = scene.music.as_ref().map_or(0.0, |m| m.offset);
+    // Music times in scene time, from the scene's start to its end.
+    let in_scene = |music: &mut dyn Iterator<Item = f64>| -> Vec<f64> {
+        music
+            .map(|t| t - offset)
+            .filter(|t| (0.0..scene.duration).contains(t))
+            .collect()
+    };
+    let burst = |at: Vec<f64>| -> Vec<f64> { at.iter().flat_map(|t| std::iter::repeat_n(*t, g.count)).collect() };
     let times: Vec<f64> = match &g.spawn {
         Spawn::AtStart => vec![0.0; g.count],
         Spawn::Rate(r) => (0..g.count).map(|k| k as f64 / r).collect(),
         Spawn::Times(ts) => ts.clone(),
+        Spawn::Beats { every, first } => {
+            let beats = in_scene(&mut rhythm.map_or(&[][..], |r| &r.beats[..]).iter().copied());
+            burst(beats.into_iter().skip(*first).step_by((*every).max(1)).collect())
+        }
+        Spawn::Markers(label) => burst(in_scene(
+            &mut rhythm
+                .map_or(&[][..], |r| &r.markers[..])
+                .iter()
+                .filter(|m| &m.label == label)
+                .map(|m| m.time),
+        )),
     };
-    // A looping group starts over after its last spawn (one spawn interval later) until the scene ends.
+    // A looping group starts over after its last spawn (one spawn interval later) until the scene ends; groups
+    // spawned by the music follow it instead.
     let period = match (&g.spawn, times.last()) {
+        (Spawn::Beats { .. } | Spawn::Markers(_), _) => scene.duration,
         (Spawn::Rate(r), Some(last)) => last + 1.0 / r,
         (_, Some(last)) if *last > 0.0 => *last + times.first().copied().unwrap_or(0.0).max(0.5),
         _ => scene.duration,

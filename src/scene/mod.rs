@@ -4,7 +4,7 @@
 
 mod build;
 
-pub use build::{LeafInstance, SceneError, SceneLeaves};
+pub use build::{LeafInstance, SceneError, SceneLeaves, load_music};
 
 use std::path::{Path, PathBuf};
 
@@ -88,6 +88,22 @@ pub struct Music {
     /// Move the leaves with the music's rhythm.
     #[serde(default = "yes")]
     pub sync: bool,
+    /// Sync settings: rate bounds, rhythm weight, swing gain, gusts.
+    #[serde(default)]
+    pub settings: crate::sync::SyncOptions,
+    /// A beat file replacing the detected beats (one time a line, or Audacity labels), relative to the scene.
+    #[serde(default)]
+    pub beats: Option<String>,
+    /// A fixed tempo replacing the detected beats: (bpm, first beat in seconds).
+    #[serde(default)]
+    pub tempo: Option<(f64, f64)>,
+    /// Beats per bar, and the index of the first downbeat among the beats.
+    #[serde(default)]
+    pub bar: Option<(usize, usize)>,
+    /// A marker file (times with labels: `gust` pushes the leaves, any label can spawn a group), relative to the
+    /// scene.
+    #[serde(default)]
+    pub markers: Option<String>,
 }
 
 /// Where a group's leaves come from over time.
@@ -99,6 +115,16 @@ pub enum Spawn {
     Rate(f64),
     /// At these times, seconds (one leaf each; `count` is ignored).
     Times(Vec<f64>),
+    /// On the music's beats: `count` leaves on every `every`-th beat from beat `first` (needs music).
+    Beats {
+        /// Beats between spawns.
+        every: usize,
+        /// First beat (index into the beats after the scene's start).
+        #[serde(default)]
+        first: usize,
+    },
+    /// A burst of `count` leaves at each music marker with this label (needs `music.markers`).
+    Markers(String),
 }
 
 /// What a leaf does when its trend ends.
@@ -271,13 +297,51 @@ impl Scene {
                 format!("must be positive, got {}", self.canvas.view_height),
             );
         }
-        if let Some(m) = &self.music
-            && !resolve(base, &m.path).exists()
-        {
-            bad(
-                "music.path".into(),
-                format!("no such file: {}", resolve(base, &m.path).display()),
-            );
+        if let Some(m) = &self.music {
+            if !resolve(base, &m.path).exists() {
+                bad(
+                    "music.path".into(),
+                    format!("no such file: {}", resolve(base, &m.path).display()),
+                );
+            }
+            for (field, file) in [("music.beats", &m.beats), ("music.markers", &m.markers)] {
+                if let Some(f) = file
+                    && !resolve(base, f).exists()
+                {
+                    bad(field.into(), format!("no such file: {}", resolve(base, f).display()));
+                }
+            }
+            if m.beats.is_some() && m.tempo.is_some() {
+                bad("music.tempo".into(), "give `beats` or `tempo`, not both".into());
+            }
+            if let Some((bpm, first)) = m.tempo
+                && !(bpm.is_finite() && bpm > 0.0 && first.is_finite())
+            {
+                bad(
+                    "music.tempo".into(),
+                    format!("must be (bpm > 0, first beat seconds), got {:?}", m.tempo),
+                );
+            }
+            if m.bar.is_some_and(|b| b.0 == 0) {
+                bad("music.bar".into(), "a bar needs at least one beat".into());
+            }
+            let (lo, hi) = m.settings.rhythm.rate;
+            if !(lo > 0.0 && lo <= 1.0 && hi >= 1.0 && hi.is_finite()) {
+                bad(
+                    "music.settings.rhythm.rate".into(),
+                    format!(
+                        "must be (slowest <= 1, fastest >= 1), both positive, got {:?}",
+                        (lo, hi)
+                    ),
+                );
+            }
+            let i = &m.settings.intensity;
+            if !((0.0..=0.9).contains(&i.swing) && i.gust >= 0.0 && i.gust.is_finite()) {
+                bad(
+                    "music.settings.intensity".into(),
+                    "swing must be 0 to 0.9 and gust a non-negative number".into(),
+                );
+            }
         }
         if self.groups.is_empty() {
             bad("groups".into(), "a scene needs at least one group".into());
@@ -319,6 +383,13 @@ impl Scene {
                     bad(field("spawn"), "times must be non-negative seconds".into())
                 }
                 Spawn::Times(ts) if ts.is_empty() => bad(field("spawn"), "no spawn times".into()),
+                Spawn::Beats { every: 0, .. } => bad(field("spawn"), "`every` must be at least 1 beat".into()),
+                Spawn::Beats { .. } if self.music.is_none() => {
+                    bad(field("spawn"), "spawning on beats needs `music`".into())
+                }
+                Spawn::Markers(_) if self.music.as_ref().is_none_or(|m| m.markers.is_none()) => {
+                    bad(field("spawn"), "spawning on markers needs `music.markers`".into())
+                }
                 _ => {}
             }
             if g.count == 0 && !matches!(g.spawn, Spawn::Times(_)) {

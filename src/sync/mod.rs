@@ -65,7 +65,8 @@ impl MusicSync {
         RhythmTrack::new(lib, grid, &self.options.rhythm, seed)
     }
 
-    /// Plans a leaf of `lib` along `trend` that starts at music time `music_start`, in time with the music.
+    /// Plans a leaf of `lib` along `trend` that starts at music time `music_start`, in time with the music: its
+    /// accents land on the beats (see [`rhythm`]) and its swing and gusts follow the dynamics (see [`intensity`]).
     pub fn plan(
         &self,
         lib: &UnitLibrary,
@@ -74,8 +75,13 @@ impl MusicSync {
         edits: &Edits,
         music_start: f64,
     ) -> Result<Plan, SynthError> {
-        let track = self.track(lib, music_start, options.seed);
-        let mut plan = lib.plan_synced(trend, options, edits, &track)?;
+        // A clip without accents (a swingless sway cut at fixed lengths) has nothing to land: it keeps its timing
+        // and only the intensity follows the music.
+        let mut plan = if lib.has_accents() {
+            lib.plan_synced(trend, options, edits, &self.track(lib, music_start, options.seed))?
+        } else {
+            lib.plan(trend, options, edits)?
+        };
         let o = &self.options.intensity;
         if o.swing > 0.0 || o.gust > 0.0 {
             plan.intensity = Some(LeafIntensity {

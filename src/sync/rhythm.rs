@@ -53,7 +53,7 @@ const W_PHASE: f64 = 0.01;
 const LEVEL_COST: [f64; 3] = [0.0, 0.005, 0.3];
 
 /// Landing options kept per extension (the best few; the beam sorts them out).
-const OPTIONS_KEPT: usize = 3;
+const OPTIONS_KEPT: usize = 1;
 
 /// Where a chain stands on the grid.
 #[derive(Debug, Clone, Copy, PartialEq)]

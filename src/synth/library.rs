@@ -174,6 +174,12 @@ impl UnitLibrary {
         self.ways[c]
     }
 
+    /// Whether the units carry accents to land on beats: cut at turning points of the detail or at half-turns.
+    /// Fixed cuts of a swingless clip mark nothing the eye can see.
+    pub fn has_accents(&self) -> bool {
+        self.trajectory.cut_rule == CutRule::HalfTurns || self.ways.iter().any(|w| *w != 0.0)
+    }
+
     /// The leaf length of the example.
     pub fn leaf_length(&self) -> f64 {
         self.trajectory.leaf_length
