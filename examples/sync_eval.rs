@@ -2,7 +2,7 @@
 //! share of output accents within one frame (30 fps) of a detected beat, playback rates, and the style statistics.
 //!
 //! ```sh
-//! cargo run --release --example sync_eval [-- DIR] [--clips a,b] [--trend NAME] [--no-intensity] [--no-gusts] [--json]
+//! cargo run --release --example sync_eval [-- DIR] [--clips a,b] [--trend NAME] [--no-intensity] [--no-gusts] [--plot DIR] [--json]
 //! ```
 
 use std::path::PathBuf;
@@ -78,6 +78,24 @@ fn main() -> ExitCode {
             };
             let lib = UnitLibrary::new(clip, TrendOperator::default()).expect("built-in clips plan");
             let e = detect::evaluate(&lib, &drawn, &sync, &SynthOptions::default(), &starts, 30.0).expect("plans");
+            if let Some(dir) = value("--plot") {
+                // The first leaf with and without sync, on the same chart layout.
+                let track = leafsong::synth::TrendTrack::new(&drawn, &lib);
+                let edits = leafsong::synth::Edits::default();
+                let o = SynthOptions::default();
+                let synced = sync.plan(&lib, &track, &o, &edits, 0.0).expect("plans");
+                let plain = lib.plan(&track, &o, &edits).expect("plans");
+                let stem = song.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+                for (tag, plan) in [("sync", &synced), ("plain", &plain)] {
+                    let found = detect::output_accents(&lib, plan, 30.0);
+                    let pm = leafsong::plot::sync_chart(&lib, plan, &sync.rhythm, 0.0, &found, 1.0 / 30.0);
+                    let out = PathBuf::from(&dir).join(format!("sync-{stem}-{name}-{tag}.png"));
+                    if let Err(e) = leafsong::plot::save_png(&pm, &out) {
+                        eprintln!("sync_eval: {}: {e}", out.display());
+                        return ExitCode::FAILURE;
+                    }
+                }
+            }
             let song_name = song
                 .file_stem()
                 .map(|s| s.to_string_lossy().into_owned())
