@@ -45,5 +45,38 @@ fn bench(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench);
+/// Music sync: 1,000 leaves planned in time with a 60 s synthesized song (118 BPM), each spawned at its own time,
+/// rhythm term and time warp included. The analysis is done once, outside the timing, as a scene does it.
+fn bench_sync(c: &mut Criterion) {
+    use leafsong::sync::{MusicSync, Rhythm, SyncOptions};
+    use rayon::prelude::*;
+    let clip = leafsong::example::builtin("flutter_sketch").unwrap();
+    let lib = UnitLibrary::new(clip, TrendOperator::default()).unwrap();
+    let song = leafsong::audio::testsong::song(22_050, 60.0, 118.0, 118.0);
+    let analysis =
+        leafsong::audio::analyze_samples(&song.mono(), song.rate, &leafsong::audio::AnalysisParams::default()).unwrap();
+    let sync = MusicSync::new(Rhythm::from_analysis(&analysis), SyncOptions::default());
+    let tracks: Vec<TrendTrack> = trends(&lib).into_iter().take(1000).collect();
+    let plan_all = || -> Vec<Plan> {
+        tracks
+            .par_iter()
+            .enumerate()
+            .map(|(i, t)| {
+                let o = SynthOptions {
+                    seed: i as u64,
+                    ..SynthOptions::default()
+                };
+                sync.plan(&lib, t, &o, &Edits::default(), (i % 40) as f64).unwrap()
+            })
+            .collect()
+    };
+    let plans = plan_all();
+    eprintln!("sync: {} units in the first plan", plans[0].units.len());
+    let mut group = c.benchmark_group("plan_1000_leaves_synced");
+    group.sample_size(10);
+    group.bench_function("global_with_music", |b| b.iter(plan_all));
+    group.finish();
+}
+
+criterion_group!(benches, bench, bench_sync);
 criterion_main!(benches);
