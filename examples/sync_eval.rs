@@ -35,15 +35,7 @@ fn main() -> ExitCode {
         return ExitCode::FAILURE;
     };
     let drawn = trend.to_path().expect("built-in trends are valid");
-    let mut songs: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .map(|d| {
-            d.flatten()
-                .map(|e| e.path())
-                .filter(|p| p.extension().is_some_and(|x| x == "wav"))
-                .collect()
-        })
-        .unwrap_or_default();
-    songs.sort();
+    let songs: Vec<PathBuf> = audio::eval::find_annotated(&dir).into_iter().map(|s| s.audio).collect();
     if songs.is_empty() {
         eprintln!("sync_eval: no songs under {} (skipped)", dir.display());
         return ExitCode::SUCCESS;
@@ -85,7 +77,10 @@ fn main() -> ExitCode {
                 let o = SynthOptions::default();
                 let synced = sync.plan(&lib, &track, &o, &edits, 0.0).expect("plans");
                 let plain = lib.plan(&track, &o, &edits).expect("plans");
-                let stem = song.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+                let stem = song
+                    .file_stem()
+                    .map(|s| s.to_string_lossy().into_owned())
+                    .unwrap_or_default();
                 for (tag, plan) in [("sync", &synced), ("plain", &plain)] {
                     let found = detect::output_accents(&lib, plan, 30.0);
                     let pm = leafsong::plot::sync_chart(&lib, plan, &sync.rhythm, 0.0, &found, 1.0 / 30.0);

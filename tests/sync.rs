@@ -12,15 +12,7 @@ use leafsong::trajectory::{TrendOperator, curve};
 /// The shared test songs, if this checkout has them beside it.
 fn shared_songs() -> Vec<PathBuf> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/songs");
-    let mut songs: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .map(|d| {
-            d.flatten()
-                .map(|e| e.path())
-                .filter(|p| p.extension().is_some_and(|x| x == "wav"))
-                .collect()
-        })
-        .unwrap_or_default();
-    songs.sort();
+    let songs: Vec<PathBuf> = audio::eval::find_annotated(&dir).into_iter().map(|s| s.audio).collect();
     if songs.is_empty() {
         eprintln!("SKIPPED: no shared songs under {}", dir.display());
     }
