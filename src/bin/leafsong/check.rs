@@ -12,19 +12,28 @@ pub fn run(path: PathBuf) -> Result<(), Failure> {
     let base = path.parent().map(|p| p.to_path_buf()).unwrap_or_default();
     let problems = scene.problems(&base);
     if problems.is_empty() {
+        use leafsong::scene::Spawn;
+        let by_music = |g: &&leafsong::scene::Group| matches!(g.spawn, Spawn::Beats { .. } | Spawn::Markers(_));
         let leaves: usize = scene
             .groups
             .iter()
+            .filter(|g| !by_music(g))
             .map(|g| match &g.spawn {
-                leafsong::scene::Spawn::Times(t) => t.len(),
+                Spawn::Times(t) => t.len(),
                 _ => g.count,
             })
             .sum();
+        let music = scene.groups.iter().filter(by_music).count();
         println!(
-            "{}: ok ({} groups, {} leaves before looping, {} s at {} fps)",
+            "{}: ok ({} groups, {} leaves before looping{}, {} s at {} fps)",
             path.display(),
             scene.groups.len(),
             leaves,
+            if music > 0 {
+                format!(", {music} groups spawned on the music's beats or markers")
+            } else {
+                String::new()
+            },
             scene.duration,
             scene.fps
         );
