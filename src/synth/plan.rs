@@ -175,7 +175,7 @@ impl Plan {
         // they change mid-swing and never move a turning point off its beat.
         let u = &self.units[i];
         let arc = u.arc_start + lib.trend_arc_at(f) - lib.trend_arc_at(u.example_start as f64);
-        let d = x.trend.at(arc);
+        let d = x.trend.at_extended(arc);
         let end = self.units.get(i + 1).map_or(self.duration, |n| n.start_time);
         let (m0, m1) = (x.music_start + u.start_time, x.music_start + end);
         let s = ((f - u.example_start as f64) / u.example_frames.max(1) as f64).clamp(0.0, 1.0);

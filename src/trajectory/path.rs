@@ -122,6 +122,21 @@ impl UniformPath {
         }
         self.points[i].lerp(self.points[i + 1], x - i as f64)
     }
+
+    /// The point at arc length `s`, continued along the end tangents beyond either end (a chain may run a little
+    /// past its trend).
+    pub fn at_extended(&self, s: f64) -> DVec2 {
+        let last = self.points.len() - 1;
+        if last == 0 || self.step <= 0.0 || (0.0..=self.length()).contains(&s) {
+            return self.at(s);
+        }
+        let (a, b, from) = if s < 0.0 {
+            (self.points[1], self.points[0], 0.0)
+        } else {
+            (self.points[last - 1], self.points[last], self.length())
+        };
+        b + (b - a) / self.step * (s - from).abs()
+    }
 }
 
 /// Distance from `p` to the nearest point of a polyline.
@@ -168,5 +183,9 @@ mod tests {
         assert!((u.length() - 7.0).abs() < 1e-12);
         assert!(u.at(5.0).distance(DVec2::new(3.0, -2.0)) < 1e-12);
         assert!((p.distance_to(DVec2::new(1.0, 2.0)) - 2.0).abs() < 1e-12);
+        // Continued along the end tangents: down past the end, left before the start.
+        assert!(u.at_extended(8.0).distance(DVec2::new(3.0, -5.0)) < 1e-9);
+        assert!(u.at_extended(-2.0).distance(DVec2::new(-2.0, 0.0)) < 1e-9);
+        assert_eq!(u.at_extended(5.0), u.at(5.0));
     }
 }
