@@ -178,3 +178,58 @@ fn a_tempo_override_moves_the_accents_onto_its_grid() {
     assert!(e.synced.share() >= 0.95, "{}", e.synced.share());
     assert!((beats[1] - beats[0] - 60.0 / 90.0).abs() < 1e-12);
 }
+
+#[test]
+fn loud_music_swings_wider_than_quiet_music_within_the_bounds() {
+    use leafsong::sync::grid::Loudness;
+    // 40 s at 118 BPM: quiet for 20 s, then four times louder.
+    let beats: Vec<f64> = (0..80).map(|k| k as f64 * 60.0 / 118.0).collect();
+    let values = (0..2000).map(|k| if k < 1000 { 0.1 } else { 0.4 }).collect();
+    let rhythm = Rhythm {
+        beats,
+        downbeats: Vec::new(),
+        markers: Vec::new(),
+        onsets: Vec::new(),
+        loudness: Loudness { rate: 50.0, values },
+        duration: 40.0,
+    };
+    let lib = library("flutter_sketch");
+    // A long straight fall so the leaf hears both halves.
+    let trend = leafsong::trajectory::TrendCurve {
+        kind: leafsong::trajectory::CurveKind::Polyline,
+        points: vec![glam::DVec2::new(0.0, 0.0), glam::DVec2::new(0.0, -44.0)],
+    };
+    let track = TrendTrack::new(&trend.to_path().expect("valid"), &lib);
+    let plan_with = |swing: f64| {
+        let mut o = SyncOptions::default();
+        o.intensity.swing = swing;
+        MusicSync::new(rhythm.clone(), o)
+            .plan(&lib, &track, &SynthOptions::default(), &Edits::default(), 0.0)
+            .expect("plans")
+    };
+    // Mean |x| at the lateral extremes (the trend is x = 0), before and after the music gets loud.
+    let swing = |plan: &leafsong::synth::Plan| {
+        let xs: Vec<(f64, f64)> = (0..plan.frame_count(30.0))
+            .map(|k| (k as f64 / 30.0, plan.origin_at(&lib, k as f64 / 30.0).x))
+            .collect();
+        let (mut quiet, mut loud) = (Vec::new(), Vec::new());
+        for w in xs.windows(3) {
+            if (w[1].1 - w[0].1) * (w[2].1 - w[1].1) < 0.0 {
+                if w[1].0 < 19.0 {
+                    quiet.push(w[1].1.abs())
+                } else if w[1].0 > 21.0 {
+                    loud.push(w[1].1.abs())
+                }
+            }
+        }
+        let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+        assert!(quiet.len() >= 5 && loud.len() >= 5, "{} {}", quiet.len(), loud.len());
+        (mean(&quiet), mean(&loud))
+    };
+    let (q0, l0) = swing(&plan_with(0.0));
+    let (q1, l1) = swing(&plan_with(0.15));
+    // Without gain the halves swing alike (the same units); with it the loud half swings at least 10% wider
+    // relative to the quiet one, and no more than the bounds (0.85..1.15) allow.
+    let ratio = (l1 / q1) / (l0 / q0);
+    assert!(ratio > 1.1 && ratio < 1.15 / 0.85 + 0.05, "gain ratio {ratio}");
+}
