@@ -30,7 +30,7 @@ struct Cli {
 enum Command {
     /// Analyse music: onsets, beats and the tempo curve of an audio file (WAV, FLAC, MP3, Ogg Vorbis).
     Analyze(analyze::AnalyzeArgs),
-    /// Render a scene to PNG frames (default: the embedded calm_drift scene).
+    /// Render a scene to a video with its music (ffmpeg), or PNG frames (default: the embedded calm_drift scene).
     Render(render::RenderArgs),
     /// Write every leaf's pose per frame as JSON, for other tools.
     Export(render::ExportArgs),
@@ -229,16 +229,14 @@ fn run(cli: Cli) -> Result<(), Failure> {
     }
 }
 
-/// The main job on the embedded default: render the calm_drift scene to PNG frames in `out/render`. (The music
-/// video, with its music, arrives with the music-sync and video stages.)
+/// The main job on the embedded default: render the calm_drift scene and its music to `out/render/calm_drift.mp4`
+/// (with ffmpeg; without it, PNG frames and an animated preview in `out/render`).
 fn main_job() -> Result<(), Failure> {
     render::run(render::RenderArgs {
         output: PathBuf::from("out/render"),
         force: true,
         ..Default::default()
-    })?;
-    println!("(PNG frames of the default scene; music and MP4 output arrive in a later release)");
-    Ok(())
+    })
 }
 
 struct Synthesis {

@@ -1,26 +1,59 @@
-//! `leafsong render`: a scene to PNG frames (and the main job on the embedded default scene).
+//! `leafsong render`: a scene to a video with its music (through ffmpeg), or to PNG frames and an animated preview;
+//! and the main job on the embedded default scene.
 
+use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
-use clap::Args;
-use leafsong::render;
-use leafsong::scene::{Scene, SceneLeaves};
+use clap::{Args, ValueEnum};
+use indicatif::{ProgressBar, ProgressStyle};
+use leafsong::render::video::{self, AudioTrack, Codec, Pending, VideoError, VideoSpec};
+use leafsong::render::{self, Shot};
+use leafsong::scene::{self, Scene, SceneLeaves};
 
 use super::{Failure, fail};
 
 /// The default scene, embedded so the main job runs from any folder.
 pub const DEFAULT_SCENE: &str = include_str!("../../../scenes/calm_drift.ron");
+/// The default scene's music (`assets/music/LICENSE`: CC0-1.0), embedded with it.
+const DEFAULT_MUSIC: &[u8] = include_bytes!("../../../assets/music/falling_light.ogg");
+
+/// Set by the Ctrl-C handler; every render loop checks it and stops, removing its temporary files.
+static CANCEL: AtomicBool = AtomicBool::new(false);
+
+/// What `render` writes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Default)]
+pub enum Format {
+    /// A video when ffmpeg is on the PATH (MP4, or MOV with `--transparent`), else PNG frames and a preview.
+    #[default]
+    Auto,
+    /// H.264 MP4 with the music as AAC (needs ffmpeg).
+    Mp4,
+    /// ProRes 4444 MOV with alpha and the music (needs ffmpeg; for compositing).
+    Mov,
+    /// PNG frames, plus an animated preview (`preview.png`, APNG) for a full run.
+    Png,
+}
 
 /// Options of `render`.
 #[derive(Args, Clone, Default)]
 pub struct RenderArgs {
     /// Scene file (default: the embedded calm_drift scene).
     pub scene: Option<PathBuf>,
-    /// Output folder for the frames.
+    /// Output folder (frames; a video is named after the scene), or a video file ending in .mp4 or .mov.
     #[arg(short, long, default_value = "out/render")]
     pub output: PathBuf,
+    /// Output kind: auto (a video with ffmpeg, else PNG frames and a preview), mp4, mov or png. `--frames` always
+    /// writes PNG frames.
+    #[arg(long, value_enum, default_value_t = Format::Auto)]
+    pub format: Format,
+    /// Motion blur: average N sub-frame samples over a half-frame shutter (0 or 1: off; N times slower).
+    #[arg(long, default_value_t = 0)]
+    pub motion_blur: u32,
+    /// No progress bar (it is also off when stderr is not a terminal).
+    #[arg(short, long)]
+    pub quiet: bool,
     /// Frames to render, half-open `A..B` (default: all).
     #[arg(long)]
     pub frames: Option<String>,
@@ -53,20 +86,68 @@ fn parse_size(s: &str) -> Result<(u64, u64), Failure> {
     Ok((p(a)?, p(b)?))
 }
 
-/// The scene named on the command line, or the embedded default: the scene, the folder its paths are relative to,
-/// and a name for messages.
-fn load_scene(path: Option<&Path>) -> Result<(Scene, PathBuf, String), Failure> {
+/// A scene ready to render.
+struct Loaded {
+    scene: Scene,
+    /// The folder its paths are relative to.
+    base: PathBuf,
+    /// For messages.
+    name: String,
+    /// For file names: the scene file's stem.
+    stem: String,
+    /// The music's file name, for messages.
+    music_name: Option<String>,
+    /// The embedded music written to a temporary file (removed when this is dropped), for the default scene.
+    _music: Option<Pending>,
+}
+
+fn file_name_of(path: &str) -> String {
+    Path::new(path)
+        .file_name()
+        .map_or_else(|| path.to_string(), |n| n.to_string_lossy().into_owned())
+}
+
+/// The scene named on the command line, or the embedded default (its music written to a temporary file, since
+/// ffmpeg reads files).
+fn load_scene(path: Option<&Path>) -> Result<Loaded, Failure> {
     Ok(match path {
         Some(path) => {
             let scene = Scene::load(path)?;
             let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
-            (scene, base, path.display().to_string())
+            let stem = path
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "render".into());
+            Loaded {
+                music_name: scene.music.as_ref().map(|m| file_name_of(&m.path)),
+                scene,
+                base,
+                name: path.display().to_string(),
+                stem,
+                _music: None,
+            }
         }
-        None => (
-            Scene::parse(DEFAULT_SCENE, Path::new("calm_drift.ron"))?,
-            PathBuf::from("."),
-            "the default scene (calm_drift)".into(),
-        ),
+        None => {
+            let mut scene = Scene::parse(DEFAULT_SCENE, Path::new("calm_drift.ron"))?;
+            let mut music = None;
+            let music_name = scene.music.as_ref().map(|m| file_name_of(&m.path));
+            if let Some(m) = scene.music.as_mut() {
+                let tmp = Pending::new(&std::env::temp_dir().join("leafsong_falling_light.ogg"))
+                    .map_err(|e| fail(1, e.to_string()))?;
+                std::fs::write(tmp.path(), DEFAULT_MUSIC)
+                    .map_err(|e| fail(1, format!("{}: cannot write: {e}", tmp.path().display())))?;
+                m.path = tmp.path().to_string_lossy().into_owned();
+                music = Some(tmp);
+            }
+            Loaded {
+                scene,
+                base: PathBuf::from("."),
+                name: "the default scene (calm_drift)".into(),
+                stem: "calm_drift".into(),
+                music_name,
+                _music: music,
+            }
+        }
     })
 }
 
@@ -112,7 +193,7 @@ pub struct ExportArgs {
 
 /// Writes every leaf's pose per frame as JSON, for other tools.
 pub fn export(a: ExportArgs) -> Result<(), Failure> {
-    let (scene, base, name) = load_scene(a.scene.as_deref())?;
+    let Loaded { scene, base, name, .. } = load_scene(a.scene.as_deref())?;
     let fps = a.fps.unwrap_or(scene.fps);
     if !(fps.is_finite() && fps > 0.0) {
         return Err(fail(2, format!("--fps: must be a positive number, got {fps}")));
@@ -147,12 +228,122 @@ pub fn export(a: ExportArgs) -> Result<(), Failure> {
     Ok(())
 }
 
-/// Renders a scene's frames as PNGs.
+/// What a run writes, decided from the flags and whether ffmpeg is there.
+enum Plan {
+    /// A video file.
+    Video(Codec, PathBuf),
+    /// PNG frames into the output folder, and for a full run an animated preview because ffmpeg is missing.
+    Frames { preview: bool },
+}
+
+fn plan(a: &RenderArgs, stem: &str) -> Result<Plan, Failure> {
+    let ext = a
+        .output
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    let named = match ext.as_deref() {
+        Some("mp4") => Some(Format::Mp4),
+        Some("mov") => Some(Format::Mov),
+        _ => None,
+    };
+    let mut format = match (a.format, named) {
+        (Format::Auto, Some(f)) => f,
+        (f, Some(n)) if f != n => {
+            return Err(fail(
+                2,
+                format!("-o {}: the name says {n:?}, --format says {f:?}", a.output.display()),
+            ));
+        }
+        (f, _) => f,
+    };
+    if a.frames.is_some() {
+        // The render-farm contract: a range is always its PNG frames, to be joined later (docs/render-farm.md).
+        if matches!(format, Format::Mp4 | Format::Mov) {
+            return Err(fail(
+                2,
+                "--frames writes PNG frames (join them with ffmpeg afterwards, see docs/render-farm.md); drop --format or -o FILE.mp4",
+            ));
+        }
+        return Ok(Plan::Frames { preview: false });
+    }
+    let have_ffmpeg = video::ffmpeg_available();
+    if format == Format::Auto {
+        format = match (have_ffmpeg, a.transparent) {
+            (false, _) => Format::Png,
+            (true, false) => Format::Mp4,
+            (true, true) => Format::Mov,
+        };
+    }
+    let codec = match format {
+        Format::Png | Format::Auto => return Ok(Plan::Frames { preview: !have_ffmpeg }),
+        Format::Mp4 if a.transparent => {
+            return Err(fail(
+                2,
+                "--transparent: H.264 MP4 has no alpha; use --format mov (ProRes 4444) or --format png",
+            ));
+        }
+        Format::Mp4 => Codec::H264,
+        Format::Mov => Codec::ProRes4444,
+    };
+    if !have_ffmpeg {
+        return Err(fail(2, format!("--format {format:?}: {}", VideoError::NoFfmpeg)));
+    }
+    let dest = if named.is_some() {
+        a.output.clone()
+    } else {
+        a.output.join(format!("{stem}.{}", codec.extension()))
+    };
+    Ok(Plan::Video(codec, dest))
+}
+
+/// The progress bar on stderr: frames, frames per second, time left. Hidden with `--quiet` or when stderr is not a
+/// terminal (logs and pipes get the final summary only).
+fn progress_bar(len: usize, quiet: bool) -> ProgressBar {
+    if quiet || !std::io::stderr().is_terminal() {
+        return ProgressBar::hidden();
+    }
+    let style =
+        ProgressStyle::with_template("{bar:40} {pos}/{len} frames  {per_sec:.1}  {elapsed} elapsed, {eta} left")
+            .unwrap_or_else(|_| ProgressStyle::default_bar());
+    ProgressBar::new(len as u64).with_style(style)
+}
+
+/// A cancelled run exits 130, as a shell does after Ctrl-C.
+fn video_failure(e: VideoError) -> Failure {
+    match e {
+        VideoError::Cancelled => fail(130, "interrupted: no output written"),
+        VideoError::NoFfmpeg => fail(2, e.to_string()),
+        e => fail(1, e.to_string()),
+    }
+}
+
+fn size_text(path: &Path) -> String {
+    let bytes = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);
+    if bytes >= 1 << 20 {
+        format!("{:.1} MB", bytes as f64 / 1e6)
+    } else {
+        format!("{} kB", bytes.div_ceil(1000))
+    }
+}
+
+/// Renders a scene: a video through ffmpeg, or PNG frames (and a preview when ffmpeg is missing).
 pub fn run(a: RenderArgs) -> Result<(), Failure> {
-    let (scene, base, name) = load_scene(a.scene.as_deref())?;
+    // Ctrl-C only sets the flag: the loops stop and temporary files are removed on the way out.
+    let _ = ctrlc::set_handler(|| CANCEL.store(true, Ordering::Relaxed));
+    let loaded = load_scene(a.scene.as_deref())?;
+    let (scene, base, name) = (&loaded.scene, &loaded.base, &loaded.name);
     let fps = a.fps.unwrap_or(scene.fps);
     if !(fps.is_finite() && fps > 0.0) {
         return Err(fail(2, format!("--fps: must be a positive number, got {fps}")));
+    }
+    if let Some(m) = &scene.music
+        && !(m.offset.is_finite() && m.offset >= 0.0)
+    {
+        return Err(fail(
+            2,
+            format!("{name}: field `music.offset`: must be seconds >= 0, got {}", m.offset),
+        ));
     }
     let mut size = scene.canvas.size;
     if let Some(s) = &a.size {
@@ -165,47 +356,166 @@ pub fn run(a: RenderArgs) -> Result<(), Failure> {
     if a.preview {
         size = ((size.0 / 2).max(1), (size.1 / 2).max(1));
     }
-    let range = frame_range(a.frames.as_deref(), &scene, fps)?;
-    if !a.force {
-        let clash = range.clone().find(|k| a.output.join(render::frame_name(*k)).exists());
-        if let Some(k) = clash {
+    let range = frame_range(a.frames.as_deref(), scene, fps)?;
+    let plan = plan(&a, &loaded.stem)?;
+    match &plan {
+        Plan::Video(_, dest) if !a.force && dest.exists() => {
             return Err(fail(
                 2,
-                format!(
-                    "{}: frame {k} exists already (use --force to replace)",
-                    a.output.display()
-                ),
+                format!("{}: exists already (use --force to replace)", dest.display()),
             ));
         }
+        Plan::Frames { .. } if !a.force => {
+            let clash = range.clone().find(|k| a.output.join(render::frame_name(*k)).exists());
+            if let Some(k) = clash {
+                return Err(fail(
+                    2,
+                    format!(
+                        "{}: frame {k} exists already (use --force to replace)",
+                        a.output.display()
+                    ),
+                ));
+            }
+        }
+        _ => {}
     }
     let start = Instant::now();
-    let leaves = SceneLeaves::build(&scene, &base).map_err(|e| fail(2, format!("{name}: {e}")))?;
-    let done = AtomicUsize::new(0);
-    let count = range.len();
-    let settings = render::FrameSettings {
-        size,
-        fps,
-        transparent: a.transparent,
+    let leaves = SceneLeaves::build(scene, base).map_err(|e| fail(2, format!("{name}: {e}")))?;
+    let shot = Shot {
+        leaves: &leaves,
+        canvas: &scene.canvas,
+        settings: render::FrameSettings {
+            size,
+            fps,
+            transparent: a.transparent,
+        },
+        motion_blur: a.motion_blur,
     };
-    let files = render::render_pngs(&leaves, &scene.canvas, &settings, range.clone(), &a.output, &|| {
-        let n = done.fetch_add(1, Ordering::Relaxed) + 1;
-        if n.is_multiple_of(60) || n == count {
-            eprint!("\rrendered {n}/{count} frames");
-        }
-    })
-    .map_err(|e| fail(1, format!("{}: cannot write: {e}", a.output.display())))?;
-    eprintln!();
-    let secs = start.elapsed().as_secs_f64();
-    println!(
-        "rendered {name}: {} leaves, frames {}..{} at {}x{}, {fps} fps -> {} ({} PNG files, {:.1} frames/s)",
+    let count = range.len();
+    let bar = progress_bar(count, a.quiet);
+    let what = format!(
+        "{name}: {} leaves, frames {}..{} at {}x{}, {fps} fps{}",
         leaves.leaves.len(),
         range.start,
         range.end,
         size.0,
         size.1,
-        a.output.display(),
-        files.len(),
-        files.len() as f64 / secs.max(1e-9)
+        if a.motion_blur > 1 {
+            format!(", motion blur x{}", a.motion_blur)
+        } else {
+            String::new()
+        }
     );
+    match plan {
+        Plan::Video(codec, dest) => {
+            let audio = scene.music.as_ref().map(|m| AudioTrack {
+                path: scene::resolve(base, &m.path),
+                offset: m.offset,
+            });
+            let spec = VideoSpec {
+                size,
+                fps,
+                frames: count,
+                codec,
+                audio: audio.clone(),
+            };
+            let dest = video::encode(
+                &shot,
+                range.clone(),
+                &spec,
+                &dest,
+                &|n| bar.set_position(n as u64),
+                &CANCEL,
+            )
+            .map_err(video_failure)?;
+            bar.finish_and_clear();
+            let secs = start.elapsed().as_secs_f64();
+            let music = match (&audio, &loaded.music_name) {
+                (Some(t), Some(n)) => format!("music {n} from {} s", t.offset),
+                _ => "no music".into(),
+            };
+            let kind = match codec {
+                Codec::H264 => "H.264 MP4",
+                Codec::ProRes4444 => "ProRes 4444 MOV with alpha",
+            };
+            println!(
+                "rendered {what} -> {} ({kind}, {:.1} s, {music}; {}) in {secs:.1} s ({:.1} frames/s)",
+                dest.display(),
+                spec.duration(),
+                size_text(&dest),
+                count as f64 / secs.max(1e-9)
+            );
+        }
+        Plan::Frames { preview } => {
+            // Frames go to a staging folder first and move in only when all are done, so an interrupted or failed
+            // run leaves none of them.
+            let staging = Pending::new(&a.output.join("frames")).map_err(video_failure)?;
+            let files = render::render_pngs(&shot, range.clone(), staging.path(), &|| bar.inc(1), &CANCEL).map_err(
+                |e| match e.kind() {
+                    std::io::ErrorKind::Interrupted => video_failure(VideoError::Cancelled),
+                    _ => fail(1, format!("{}: cannot write: {e}", a.output.display())),
+                },
+            )?;
+            bar.finish_and_clear();
+            let preview_file = if preview {
+                Some(write_preview(&shot, range.clone(), &a.output.join("preview.png")).map_err(video_failure)?)
+            } else {
+                None
+            };
+            if CANCEL.load(Ordering::Relaxed) {
+                return Err(video_failure(VideoError::Cancelled));
+            }
+            for f in &files {
+                let Some(file_name) = f.file_name() else { continue };
+                let to = a.output.join(file_name);
+                std::fs::rename(f, &to).map_err(|e| fail(1, format!("{}: cannot write: {e}", to.display())))?;
+            }
+            drop(staging);
+            let secs = start.elapsed().as_secs_f64();
+            println!(
+                "rendered {what} -> {} ({} PNG files, {:.1} frames/s)",
+                a.output.display(),
+                files.len(),
+                files.len() as f64 / secs.max(1e-9)
+            );
+            if let Some(p) = preview_file {
+                println!(
+                    "animated preview (APNG, opens in a web browser): {} ({})",
+                    p.display(),
+                    size_text(&p)
+                );
+                println!(
+                    "ffmpeg is not on the PATH, so no MP4 was made: install it (`apt-get install ffmpeg`, \
+                     `brew install ffmpeg`, or ffmpeg.org) and run this again for a video with the music"
+                );
+            }
+        }
+    }
     Ok(())
+}
+
+/// Width of the animated preview, pixels, and its frame rate: small, since APNG stores every frame whole.
+const PREVIEW_WIDTH: u32 = 320;
+const PREVIEW_FPS: f64 = 10.0;
+
+/// The animated preview of a run without ffmpeg: every n-th frame at [`PREVIEW_WIDTH`], about [`PREVIEW_FPS`].
+fn write_preview(shot: &Shot, range: std::ops::Range<usize>, dest: &Path) -> Result<PathBuf, VideoError> {
+    use rayon::prelude::*;
+    let (w, h) = shot.settings.size;
+    let pw = w.min(PREVIEW_WIDTH);
+    let ph = ((h as u64 * pw as u64 / w as u64) as u32).max(1);
+    let step = (shot.settings.fps / PREVIEW_FPS).round().max(1.0) as usize;
+    let small = Shot {
+        settings: render::FrameSettings {
+            size: (pw, ph),
+            ..shot.settings
+        },
+        ..*shot
+    };
+    let frames: Vec<usize> = range.step_by(step).collect();
+    let pixmaps: Vec<_> = frames.par_iter().map(|&k| small.frame(k)).collect();
+    if CANCEL.load(Ordering::Relaxed) {
+        return Err(VideoError::Cancelled);
+    }
+    video::write_apng(&pixmaps, shot.settings.fps / step as f64, dest)
 }

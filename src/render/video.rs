@@ -1,0 +1,363 @@
+//! Video output: frames rendered in parallel, in chunks, and piped in order as raw RGBA to an `ffmpeg` process that
+//! encodes them (H.264 in MP4, or ProRes 4444 with alpha in MOV) with the scene's music as AAC; and, for machines
+//! without ffmpeg, an animated PNG preview.
+//!
+//! Every output is first written under a temporary name in its own folder ([`Pending`]) and renamed when complete,
+//! so a failure or an interrupted run (the `cancel` flag, set by the CLI's Ctrl-C handler) leaves no partial file.
+
+use std::ffi::OsString;
+use std::io::{Read, Write};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc;
+
+use rayon::prelude::*;
+use tiny_skia::Pixmap;
+
+use super::Shot;
+
+/// A video or preview that could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum VideoError {
+    /// No `ffmpeg` on the PATH.
+    #[error("ffmpeg is not on the PATH: install it (`apt-get install ffmpeg`, `brew install ffmpeg`) for video output")]
+    NoFfmpeg,
+    /// A file could not be written or read.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The error.
+        source: std::io::Error,
+    },
+    /// ffmpeg stopped with an error.
+    #[error("ffmpeg failed ({status}): {log}")]
+    Ffmpeg {
+        /// Its exit status.
+        status: String,
+        /// The end of what it printed.
+        log: String,
+    },
+    /// The animated preview could not be encoded.
+    #[error("{}: cannot encode the preview: {message}", path.display())]
+    Preview {
+        /// The preview file.
+        path: PathBuf,
+        /// The encoder's message.
+        message: String,
+    },
+    /// The run was cancelled (Ctrl-C).
+    #[error("interrupted")]
+    Cancelled,
+}
+
+fn io_at(path: &Path) -> impl FnOnce(std::io::Error) -> VideoError + '_ {
+    move |source| VideoError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+/// An output being written under a temporary name beside its destination (same folder, so the final rename is
+/// atomic). Dropped without [`Pending::commit`], it removes the temporary file or folder.
+#[derive(Debug)]
+pub struct Pending {
+    tmp: PathBuf,
+    dest: PathBuf,
+    committed: bool,
+}
+
+impl Pending {
+    /// A temporary name for `dest` (`.NAME.PID.part` in its folder, which is created).
+    pub fn new(dest: &Path) -> Result<Self, VideoError> {
+        let dir = match dest.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        std::fs::create_dir_all(&dir).map_err(io_at(&dir))?;
+        let name = dest
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "out".into());
+        Ok(Self {
+            tmp: dir.join(format!(".{name}.{}.part", std::process::id())),
+            dest: dest.to_path_buf(),
+            committed: false,
+        })
+    }
+
+    /// The temporary path to write.
+    pub fn path(&self) -> &Path {
+        &self.tmp
+    }
+
+    /// Renames the temporary file to its destination.
+    pub fn commit(mut self) -> Result<PathBuf, VideoError> {
+        std::fs::rename(&self.tmp, &self.dest).map_err(io_at(&self.dest))?;
+        self.committed = true;
+        Ok(self.dest.clone())
+    }
+}
+
+impl Drop for Pending {
+    fn drop(&mut self) {
+        if !self.committed {
+            // Whichever it is; the other call fails harmlessly.
+            let _ = std::fs::remove_file(&self.tmp);
+            let _ = std::fs::remove_dir_all(&self.tmp);
+        }
+    }
+}
+
+/// Video codecs leafsong asks ffmpeg for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Codec {
+    /// H.264 (libx264, preset veryfast, yuv420p) in MP4: plays everywhere.
+    H264,
+    /// ProRes 4444 with alpha (yuva444p10le) in QuickTime MOV: for compositing.
+    ProRes4444,
+}
+
+impl Codec {
+    /// The file extension of its container.
+    pub fn extension(self) -> &'static str {
+        match self {
+            Codec::H264 => "mp4",
+            Codec::ProRes4444 => "mov",
+        }
+    }
+}
+
+/// Music to mux under the frames.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AudioTrack {
+    /// The audio file (anything ffmpeg reads).
+    pub path: PathBuf,
+    /// Seconds into the audio at which the video starts.
+    pub offset: f64,
+}
+
+/// What ffmpeg is asked to make.
+#[derive(Debug, Clone, PartialEq)]
+pub struct VideoSpec {
+    /// Frame size, pixels.
+    pub size: (u32, u32),
+    /// Frames per second.
+    pub fps: f64,
+    /// Number of frames piped.
+    pub frames: usize,
+    /// The codec.
+    pub codec: Codec,
+    /// Music, cut to the video: from `offset`, as long as the video, padded with silence if it ends sooner.
+    pub audio: Option<AudioTrack>,
+}
+
+impl VideoSpec {
+    /// Length of the video, seconds.
+    pub fn duration(&self) -> f64 {
+        self.frames as f64 / self.fps
+    }
+}
+
+/// Whether `ffmpeg` runs.
+pub fn ffmpeg_available() -> bool {
+    Command::new("ffmpeg")
+        .arg("-version")
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success())
+}
+
+/// ffmpeg's arguments: raw RGBA frames on stdin, the music as a second input, written to `out`.
+pub fn ffmpeg_args(spec: &VideoSpec, out: &Path) -> Vec<OsString> {
+    let (w, h) = spec.size;
+    let duration = format!("{:.6}", spec.duration());
+    let mut a: Vec<OsString> = Vec::new();
+    let mut push = |items: &[&str]| a.extend(items.iter().map(OsString::from));
+    push(&["-hide_banner", "-loglevel", "error", "-nostdin", "-y"]);
+    push(&["-f", "rawvideo", "-pix_fmt", "rgba", "-s", &format!("{w}x{h}")]);
+    push(&["-framerate", &format!("{}", spec.fps), "-i", "pipe:0"]);
+    if let Some(audio) = &spec.audio {
+        push(&["-ss", &format!("{:.6}", audio.offset.max(0.0)), "-t", &duration, "-i"]);
+        a.push(audio.path.clone().into_os_string());
+    }
+    let mut push = |items: &[&str]| a.extend(items.iter().map(OsString::from));
+    push(&["-map", "0:v"]);
+    match spec.codec {
+        Codec::H264 => {
+            // yuv420p needs even sides: an odd size gets one padding row or column rather than an error.
+            if w % 2 == 1 || h % 2 == 1 {
+                push(&["-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2"]);
+            }
+            push(&[
+                "-c:v", "libx264", "-preset", "veryfast", "-crf", "20", "-pix_fmt", "yuv420p",
+            ]);
+        }
+        Codec::ProRes4444 => push(&["-c:v", "prores_ks", "-profile:v", "4", "-pix_fmt", "yuva444p10le"]),
+    }
+    if spec.audio.is_some() {
+        // Pad with silence, then cut at the video's end: the audio track is exactly as long as the video.
+        push(&["-map", "1:a", "-c:a", "aac", "-b:a", "192k", "-af", "apad"]);
+    }
+    push(&["-t", &duration]);
+    match spec.codec {
+        Codec::H264 => push(&["-movflags", "+faststart", "-f", "mp4"]),
+        Codec::ProRes4444 => push(&["-f", "mov"]),
+    }
+    a.push(out.as_os_str().to_owned());
+    a
+}
+
+/// A pixmap's pixels as straight (not premultiplied) RGBA, what ffmpeg and PNG expect.
+pub fn straight_rgba(pm: Pixmap) -> Vec<u8> {
+    let mut data = pm.take();
+    for px in data.chunks_exact_mut(4) {
+        let a = px[3] as u32;
+        if a != 255 && a != 0 {
+            for c in &mut px[..3] {
+                *c = ((*c as u32 * 255 + a / 2) / a).min(255) as u8;
+            }
+        }
+    }
+    data
+}
+
+/// Frames rendered together: enough for every core, few enough to keep memory small (1080p RGBA is 8 MB a frame).
+fn chunk_len() -> usize {
+    (2 * rayon::current_num_threads()).max(2)
+}
+
+/// Renders `range` of `shot` and encodes it with ffmpeg into `dest`, as `spec` says. Chunks of frames are rendered
+/// in parallel on a producer thread while the previous chunk is written to ffmpeg in order, so rasterization and
+/// encoding overlap. `progress(n)` is called after each frame written (n = frames so far). Returns `dest`.
+pub fn encode(
+    shot: &Shot,
+    range: std::ops::Range<usize>,
+    spec: &VideoSpec,
+    dest: &Path,
+    progress: &(dyn Fn(usize) + Sync),
+    cancel: &AtomicBool,
+) -> Result<PathBuf, VideoError> {
+    let pending = Pending::new(dest)?;
+    let mut child = Command::new("ffmpeg")
+        .args(ffmpeg_args(spec, pending.path()))
+        .stdin(Stdio::piped())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .map_err(|e| match e.kind() {
+            std::io::ErrorKind::NotFound => VideoError::NoFfmpeg,
+            _ => VideoError::Io {
+                path: "ffmpeg".into(),
+                source: e,
+            },
+        })?;
+    let (Some(mut stdin), Some(mut stderr)) = (child.stdin.take(), child.stderr.take()) else {
+        let _ = child.kill();
+        return Err(VideoError::Ffmpeg {
+            status: "no pipes".into(),
+            log: String::new(),
+        });
+    };
+    // ffmpeg's messages, read on their own thread so a chatty ffmpeg never blocks on a full pipe.
+    let log = std::thread::spawn(move || {
+        let mut text = String::new();
+        let _ = stderr.read_to_string(&mut text);
+        text
+    });
+    let frames: Vec<usize> = range.collect();
+    let write_result: Result<(), VideoError> = std::thread::scope(|s| {
+        // One chunk in the channel while the next renders: at most three chunks of frames exist at a time.
+        let (tx, rx) = mpsc::sync_channel::<Vec<Vec<u8>>>(1);
+        s.spawn(move || {
+            for chunk in frames.chunks(chunk_len()) {
+                if cancel.load(Ordering::Relaxed) {
+                    break;
+                }
+                let data: Vec<Vec<u8>> = chunk.par_iter().map(|&k| straight_rgba(shot.frame(k))).collect();
+                if tx.send(data).is_err() {
+                    break; // the writer stopped
+                }
+            }
+        });
+        let mut written = 0;
+        for data in rx {
+            for f in data {
+                if cancel.load(Ordering::Relaxed) {
+                    return Err(VideoError::Cancelled);
+                }
+                stdin.write_all(&f).map_err(io_at(Path::new("ffmpeg's input")))?;
+                written += 1;
+                progress(written);
+            }
+        }
+        if cancel.load(Ordering::Relaxed) {
+            return Err(VideoError::Cancelled);
+        }
+        Ok(())
+    });
+    // Closing stdin tells ffmpeg the frames are done (or, after an error, makes it stop).
+    drop(stdin);
+    if write_result.is_err() {
+        let _ = child.kill();
+    }
+    let status = child.wait().map_err(io_at(Path::new("ffmpeg")))?;
+    let log = log.join().unwrap_or_default();
+    if cancel.load(Ordering::Relaxed) {
+        return Err(VideoError::Cancelled);
+    }
+    if !status.success() || write_result.is_err() {
+        // ffmpeg's own message explains a broken pipe better than the pipe does.
+        let log = log.trim();
+        if !log.is_empty() || write_result.is_ok() {
+            return Err(VideoError::Ffmpeg {
+                status: status.to_string(),
+                log: log
+                    .chars()
+                    .rev()
+                    .take(2000)
+                    .collect::<Vec<_>>()
+                    .into_iter()
+                    .rev()
+                    .collect(),
+            });
+        }
+        write_result?;
+    }
+    pending.commit()
+}
+
+/// Writes an animated PNG of `frames` (all of one size) shown at `fps`, looping, to `dest` (atomically).
+pub fn write_apng(frames: &[Pixmap], fps: f64, dest: &Path) -> Result<PathBuf, VideoError> {
+    let err = |e: png::EncodingError| VideoError::Preview {
+        path: dest.to_path_buf(),
+        message: e.to_string(),
+    };
+    let Some(first) = frames.first() else {
+        return Err(VideoError::Preview {
+            path: dest.to_path_buf(),
+            message: "no frames".into(),
+        });
+    };
+    let mut bytes = Vec::new();
+    {
+        let mut enc = png::Encoder::new(&mut bytes, first.width(), first.height());
+        enc.set_color(png::ColorType::Rgba);
+        enc.set_depth(png::BitDepth::Eight);
+        enc.set_compression(png::Compression::High);
+        enc.set_animated(frames.len() as u32, 0).map_err(err)?;
+        // The delay as a fraction of a second, in hundredths (APNG stores u16 / u16).
+        enc.set_frame_delay((100.0 / fps).round().clamp(1.0, 65535.0) as u16, 100)
+            .map_err(err)?;
+        let mut w = enc.write_header().map_err(err)?;
+        for pm in frames {
+            w.write_image_data(&straight_rgba(pm.clone())).map_err(err)?;
+        }
+        w.finish().map_err(err)?;
+    }
+    crate::files::write_atomic(dest, &bytes).map_err(io_at(dest))?;
+    Ok(dest.to_path_buf())
+}
