@@ -1,0 +1,109 @@
+//! End-to-end video benchmark: a 60 s, 1920x1080, 30 fps MP4 (libx264 preset veryfast, yuv420p, the bundled music
+//! as AAC) rendered and encoded exactly as `leafsong render` does (frames rasterized in parallel, piped in order to
+//! ffmpeg), timed from scene build to the finished file. The figures for docs/benchmarks.md.
+//!
+//! ```sh
+//! cargo run --release --example video_bench                  # both workloads
+//! cargo run --release --example video_bench -- calm          # or one: calm | dense
+//! ```
+//!
+//! Workloads: `calm`, the default scene (scenes/calm_drift.ron) stretched to 60 s with its groups looping; `dense`,
+//! the raster benchmark's 500 leaves on screen (benches/render.rs). Needs ffmpeg on the PATH. Other builds on the
+//! machine slow it down: the load average is printed before and after, so say it with the figures.
+
+use std::path::Path;
+use std::sync::atomic::AtomicBool;
+use std::time::Instant;
+
+use leafsong::render::video::{self, AudioTrack, Codec, VideoSpec};
+use leafsong::render::{FrameSettings, Shot};
+use leafsong::scene::{Scene, SceneLeaves};
+
+const DENSE: &str = r#"(
+    canvas: (size: (1920, 1080), center: (0.0, -8.0), view_height: 18.0),
+    duration: 60.0,
+    seed: 5,
+    groups: [
+        (example: "flutter_gentle", leaf: "maple", spawn: AtStart, count: 170, spread: (16.0, 6.0),
+         trend: (kind: Polyline, points: [(0.0, 6.0), (2.0, -60.0)]), scale: (0.6, 1.2)),
+        (example: "spiral_slow", leaf: "birch", spawn: AtStart, count: 165, spread: (16.0, 6.0),
+         trend: (kind: Polyline, points: [(0.0, 6.0), (-2.0, -60.0)]), scale: (0.6, 1.2)),
+        (example: "chaotic_gusty", leaf: "oak", spawn: AtStart, count: 165, spread: (16.0, 6.0),
+         trend: (kind: Polyline, points: [(0.0, 6.0), (1.0, -60.0)]), scale: (0.6, 1.2)),
+    ],
+)"#;
+
+fn load_average() -> String {
+    std::fs::read_to_string("/proc/loadavg")
+        .map(|s| s.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
+        .unwrap_or_else(|_| "?".into())
+}
+
+fn run(name: &str, mut scene: Scene) {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    scene.duration = 60.0;
+    let (w, h, fps) = (1920, 1080, 30.0);
+    let frames = (scene.duration * fps).round() as usize;
+    let out = std::env::temp_dir().join(format!("leafsong_video_bench_{name}.mp4"));
+    println!("{name}: load average before {}", load_average());
+    let start = Instant::now();
+    let leaves = SceneLeaves::build(&scene, &root.join("scenes")).unwrap_or_else(|e| panic!("{name}: {e}"));
+    let built = start.elapsed().as_secs_f64();
+    let shot = Shot {
+        leaves: &leaves,
+        canvas: &scene.canvas,
+        settings: FrameSettings {
+            size: (w, h),
+            fps,
+            transparent: false,
+        },
+        motion_blur: 0,
+    };
+    let spec = VideoSpec {
+        size: (w, h),
+        fps,
+        frames,
+        codec: Codec::H264,
+        audio: Some(AudioTrack {
+            path: root.join("assets/music/falling_light.ogg"),
+            offset: 0.0,
+        }),
+    };
+    let visible = leafsong::render::raster::sprites_at(&leaves, 5.0).len();
+    video::encode(&shot, 0..frames, &spec, &out, &|_| {}, &AtomicBool::new(false))
+        .unwrap_or_else(|e| panic!("{name}: {e}"));
+    let secs = start.elapsed().as_secs_f64();
+    let bytes = std::fs::metadata(&out).map(|m| m.len()).unwrap_or(0);
+    println!(
+        "{name}: {frames} frames {w}x{h} at {fps} fps ({} leaves, {visible} on screen at 5 s): {secs:.1} s end to end \
+         (scene build {built:.1} s), {:.1} frames/s, {:.2}x real time, {:.1} MB; load average after {}",
+        leaves.leaves.len(),
+        frames as f64 / secs,
+        secs / scene.duration,
+        bytes as f64 / 1e6,
+        load_average()
+    );
+    let _ = std::fs::remove_file(&out);
+}
+
+fn main() {
+    if !video::ffmpeg_available() {
+        println!("video_bench: skipped, ffmpeg is not on the PATH (apt-get install ffmpeg)");
+        return;
+    }
+    let which: Vec<String> = std::env::args().skip(1).collect();
+    let wants = |n: &str| which.is_empty() || which.iter().any(|w| w == n);
+    if wants("calm") {
+        let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/calm_drift.ron"))
+            .expect("scenes/calm_drift.ron");
+        let mut scene = Scene::parse(&text, Path::new("calm_drift.ron")).unwrap_or_else(|e| panic!("{e}"));
+        for g in &mut scene.groups {
+            g.looping = true;
+        }
+        run("calm", scene);
+    }
+    if wants("dense") {
+        let scene = Scene::parse(DENSE, Path::new("dense.ron")).unwrap_or_else(|e| panic!("{e}"));
+        run("dense", scene);
+    }
+}
