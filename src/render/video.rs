@@ -188,10 +188,23 @@ pub fn ffmpeg_args(spec: &VideoSpec, out: &Path) -> Vec<OsString> {
     push(&["-map", "0:v"]);
     match spec.codec {
         Codec::H264 => {
-            // yuv420p needs even sides: an odd size gets one padding row or column rather than an error.
-            if w % 2 == 1 || h % 2 == 1 {
-                push(&["-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2"]);
-            }
+            // yuv420p needs even sides: an odd size gets one padding row or column rather than an error. The
+            // frames are sRGB; converting with the BT.709 matrix and saying so lets players show the colours
+            // as rendered (untagged HD video is often decoded as BT.709 while ffmpeg converts as BT.601).
+            let pad = if w % 2 == 1 || h % 2 == 1 {
+                "pad=ceil(iw/2)*2:ceil(ih/2)*2,"
+            } else {
+                ""
+            };
+            push(&["-vf", &format!("{pad}scale=out_color_matrix=bt709:out_range=tv")]);
+            push(&[
+                "-colorspace",
+                "bt709",
+                "-color_primaries",
+                "bt709",
+                "-color_trc",
+                "bt709",
+            ]);
             push(&[
                 "-c:v", "libx264", "-preset", "veryfast", "-crf", "20", "-pix_fmt", "yuv420p",
             ]);

@@ -303,9 +303,13 @@ fn progress_bar(len: usize, quiet: bool) -> ProgressBar {
     if quiet || !std::io::stderr().is_terminal() {
         return ProgressBar::hidden();
     }
-    let style =
-        ProgressStyle::with_template("{bar:40} {pos}/{len} frames  {per_sec:.1}  {elapsed} elapsed, {eta} left")
-            .unwrap_or_else(|_| ProgressStyle::default_bar());
+    // The template is a constant, so the fallback never shows; a key of our own because `{per_sec}` prints six
+    // decimals.
+    let style = ProgressStyle::with_template("{bar:40} {pos}/{len} frames  {fps}  {elapsed} elapsed, {eta} left")
+        .unwrap_or_else(|_| ProgressStyle::default_bar())
+        .with_key("fps", |s: &indicatif::ProgressState, w: &mut dyn std::fmt::Write| {
+            let _ = write!(w, "{:.1} frames/s", s.per_sec());
+        });
     ProgressBar::new(len as u64).with_style(style)
 }
 
