@@ -9,7 +9,8 @@
 //!
 //! Workloads: `calm`, the default scene (scenes/calm_drift.ron) stretched to 60 s with its groups looping; `dense`,
 //! the raster benchmark's 500 leaves on screen (benches/render.rs). Needs ffmpeg on the PATH. Other builds on the
-//! machine slow it down: the load average is printed before and after, so say it with the figures.
+//! machine slow it down: the load average is printed before and after, so say it with the figures. After each
+//! video it also times the rasterization alone (no encoder), to show where the time goes.
 
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
@@ -18,6 +19,7 @@ use std::time::Instant;
 use leafsong::render::video::{self, AudioTrack, Codec, VideoSpec};
 use leafsong::render::{FrameSettings, Shot};
 use leafsong::scene::{Scene, SceneLeaves};
+use rayon::prelude::*;
 
 const DENSE: &str = r#"(
     canvas: (size: (1920, 1080), center: (0.0, -8.0), view_height: 18.0),
@@ -84,6 +86,18 @@ fn run(name: &str, mut scene: Scene) {
         load_average()
     );
     let _ = std::fs::remove_file(&out);
+    // The split: the same frames rasterized (and made straight RGBA, as for the pipe) with no encoder running.
+    let start = Instant::now();
+    let sum: usize = (0..frames)
+        .into_par_iter()
+        .map(|k| video::straight_rgba(shot.frame(k))[0] as usize)
+        .sum();
+    let raster = start.elapsed().as_secs_f64();
+    println!(
+        "{name}: rasterizing alone {raster:.1} s ({:.1} frames/s, checksum {sum}); load average after {}",
+        frames as f64 / raster,
+        load_average()
+    );
 }
 
 fn main() {

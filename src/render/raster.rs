@@ -135,10 +135,16 @@ pub fn draw_frame(pixmap: &mut Pixmap, canvas: &Canvas, sprites: &[Sprite], tran
     if let Some(shader) = sky {
         bg.shader = shader;
     }
-    if let Some(rect) = tiny_skia::Rect::from_xywh(0.0, 0.0, w as f32, h as f32)
-        && !transparent
+    // The gradient is vertical, so every row is one colour: shade a one-pixel column and copy each of its pixels
+    // across its row (the same pixels as filling the whole picture, at a fraction of the cost for 1080p).
+    if !transparent
+        && let Some(mut column) = Pixmap::new(1, h)
+        && let Some(rect) = tiny_skia::Rect::from_xywh(0.0, 0.0, 1.0, h as f32)
     {
-        pixmap.fill_rect(rect, &bg, Transform::identity(), None);
+        column.fill_rect(rect, &bg, Transform::identity(), None);
+        for (row, px) in pixmap.pixels_mut().chunks_exact_mut(w as usize).zip(column.pixels()) {
+            row.fill(*px);
+        }
     }
     let max_scale = sprites.iter().map(|s| s.scale).fold(1e-9, f64::max);
     for s in sprites {
