@@ -48,8 +48,8 @@ pub struct RenderArgs {
     /// writes PNG frames.
     #[arg(long, value_enum, default_value_t = Format::Auto)]
     pub format: Format,
-    /// Motion blur: average N sub-frame samples over a half-frame shutter (0 or 1: off; N times slower).
-    #[arg(long, default_value_t = 0)]
+    /// Motion blur: average N sub-frame samples over a half-frame shutter (0 or 1: off; up to 64; N times slower).
+    #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(u32).range(0..=64))]
     pub motion_blur: u32,
     /// No progress bar (it is also off when stderr is not a terminal).
     #[arg(short, long)]
