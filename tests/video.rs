@@ -291,6 +291,40 @@ fn ctrl_c_stops_the_render_and_removes_its_temporary_files() {
 }
 
 #[test]
+fn ctrl_c_during_an_mp4_removes_the_partial_video() {
+    if skip_without_ffmpeg("ctrl_c_during_an_mp4_removes_the_partial_video") {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let child = Command::new(env!("CARGO_BIN_EXE_leafsong"))
+        .args(["render", "--size", "1920x1080", "-o", "out", "--quiet"])
+        .current_dir(dir.path())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait until ffmpeg has started writing the temporary video, then interrupt leafsong (not ffmpeg).
+    let out = dir.path().join("out");
+    let started = std::time::Instant::now();
+    while !names(&out)
+        .iter()
+        .any(|n| n.ends_with(".part") && std::fs::metadata(out.join(n)).is_ok_and(|m| m.len() > 0))
+    {
+        assert!(started.elapsed().as_secs() < 120, "no video started");
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    let killed = Command::new("/bin/kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let output = child.wait_with_output().unwrap();
+    assert_eq!(output.status.code(), Some(130), "{output:?}");
+    assert!(String::from_utf8_lossy(&output.stderr).contains("interrupted"));
+    assert_eq!(names(&out), Vec::<String>::new(), "nothing left behind");
+}
+
+#[test]
 fn bad_music_and_flags_are_named_and_exit_2() {
     let dir = tempfile::tempdir().unwrap();
     let scene = small_scene(dir.path(), 1.0, &dir.path().join("missing.ogg"), 0.0);

@@ -374,3 +374,86 @@ pub fn write_apng(frames: &[Pixmap], fps: f64, dest: &Path) -> Result<PathBuf, V
     crate::files::write_atomic(dest, &bytes).map_err(io_at(dest))?;
     Ok(dest.to_path_buf())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn args(spec: &VideoSpec) -> Vec<String> {
+        ffmpeg_args(spec, Path::new("out.part"))
+            .into_iter()
+            .map(|a| a.to_string_lossy().into_owned())
+            .collect()
+    }
+
+    #[test]
+    fn ffmpeg_gets_raw_frames_the_music_from_its_offset_and_the_video_length() {
+        let spec = VideoSpec {
+            size: (1920, 1080),
+            fps: 30.0,
+            frames: 90,
+            codec: Codec::H264,
+            audio: Some(AudioTrack {
+                path: "song.ogg".into(),
+                offset: 12.5,
+            }),
+        };
+        let a = args(&spec).join(" ");
+        assert!(
+            a.contains("-f rawvideo -pix_fmt rgba -s 1920x1080 -framerate 30 -i pipe:0"),
+            "{a}"
+        );
+        assert!(a.contains("-ss 12.500000 -t 3.000000 -i song.ogg"), "{a}");
+        assert!(
+            a.contains("-c:v libx264 -preset veryfast") && a.contains("-pix_fmt yuv420p"),
+            "{a}"
+        );
+        assert!(a.contains("-map 1:a -c:a aac") && a.contains("apad"), "{a}");
+        assert!(a.ends_with("-t 3.000000 -movflags +faststart -f mp4 out.part"), "{a}");
+        assert!(!a.contains("pad=ceil"), "even sizes need no padding: {a}");
+        let odd = args(&VideoSpec {
+            size: (321, 181),
+            audio: None,
+            ..spec.clone()
+        })
+        .join(" ");
+        assert!(
+            odd.contains("pad=ceil(iw/2)*2:ceil(ih/2)*2,") && !odd.contains("1:a"),
+            "{odd}"
+        );
+        let mov = args(&VideoSpec {
+            codec: Codec::ProRes4444,
+            ..spec
+        })
+        .join(" ");
+        assert!(mov.contains("prores_ks") && mov.contains("yuva444p10le") && mov.ends_with("-f mov out.part"));
+    }
+
+    #[test]
+    fn a_pending_output_is_removed_unless_committed() {
+        let dir = tempfile::tempdir().unwrap();
+        let dest = dir.path().join("v.mp4");
+        let p = Pending::new(&dest).unwrap();
+        std::fs::write(p.path(), b"half").unwrap();
+        drop(p);
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+        let p = Pending::new(&dest).unwrap();
+        std::fs::create_dir(p.path()).unwrap();
+        std::fs::write(p.path().join("frame.png"), b"x").unwrap();
+        drop(p);
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+        let p = Pending::new(&dest).unwrap();
+        std::fs::write(p.path(), b"whole").unwrap();
+        assert_eq!(p.commit().unwrap(), dest);
+        assert_eq!(std::fs::read(&dest).unwrap(), b"whole");
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+    }
+
+    #[test]
+    fn straight_rgba_undoes_premultiplication() {
+        let mut pm = Pixmap::new(2, 1).unwrap();
+        pm.pixels_mut()[0] = tiny_skia::PremultipliedColorU8::from_rgba(50, 25, 0, 128).unwrap();
+        pm.pixels_mut()[1] = tiny_skia::PremultipliedColorU8::from_rgba(10, 20, 30, 255).unwrap();
+        assert_eq!(straight_rgba(pm), [100, 50, 0, 128, 10, 20, 30, 255]);
+    }
+}
