@@ -254,40 +254,40 @@ fn a_failing_encoder_leaves_no_partial_file() {
 }
 
 #[test]
-fn ctrl_c_stops_the_render_and_removes_its_temporary_files() {
-    let dir = tempfile::tempdir().unwrap();
-    let empty = tempfile::tempdir().unwrap();
-    // The default scene at full HD without ffmpeg: PNG frames, long enough to interrupt.
-    let mut child = Command::new(env!("CARGO_BIN_EXE_leafsong"))
-        .args(["render", "--size", "1920x1080", "-o", "out"])
-        .current_dir(dir.path())
-        .env("PATH", empty.path())
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    // Wait for frames to be written into the staging folder, then interrupt.
-    let out = dir.path().join("out");
-    let started = std::time::Instant::now();
-    loop {
-        let staged = names(&out)
+fn ctrl_c_or_sigterm_stops_the_render_and_removes_its_temporary_files() {
+    // SIGTERM is what a farm manager sends to a task it cancels.
+    for signal in ["-INT", "-TERM"] {
+        let dir = tempfile::tempdir().unwrap();
+        let empty = tempfile::tempdir().unwrap();
+        // The default scene at full HD without ffmpeg: PNG frames, long enough to interrupt.
+        let mut child = Command::new(env!("CARGO_BIN_EXE_leafsong"))
+            .args(["render", "--size", "1920x1080", "-o", "out"])
+            .current_dir(dir.path())
+            .env("PATH", empty.path())
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        // Wait for frames to be written into the staging folder, then interrupt.
+        let out = dir.path().join("out");
+        let started = std::time::Instant::now();
+        while !names(&out)
             .iter()
             .filter(|n| n.ends_with(".part"))
-            .any(|n| !names(&out.join(n)).is_empty());
-        if staged {
-            break;
+            .any(|n| !names(&out.join(n)).is_empty())
+        {
+            assert!(started.elapsed().as_secs() < 120, "no frames staged");
+            std::thread::sleep(std::time::Duration::from_millis(50));
         }
-        assert!(started.elapsed().as_secs() < 120, "no frames staged");
-        std::thread::sleep(std::time::Duration::from_millis(50));
+        let killed = Command::new("/bin/kill")
+            .args([signal, &child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(killed.success());
+        let status = child.wait().unwrap();
+        assert_eq!(status.code(), Some(130), "{signal}");
+        assert_eq!(names(&out), Vec::<String>::new(), "{signal}: nothing left behind");
     }
-    let killed = Command::new("/bin/kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(killed.success());
-    let status = child.wait().unwrap();
-    assert_eq!(status.code(), Some(130));
-    assert_eq!(names(&out), Vec::<String>::new(), "nothing left behind");
 }
 
 #[test]

@@ -212,8 +212,11 @@ pub fn ffmpeg_args(spec: &VideoSpec, out: &Path) -> Vec<OsString> {
         Codec::ProRes4444 => push(&["-c:v", "prores_ks", "-profile:v", "4", "-pix_fmt", "yuva444p10le"]),
     }
     if spec.audio.is_some() {
-        // Pad with silence, then cut at the video's end: the audio track is exactly as long as the video.
-        push(&["-map", "1:a", "-c:a", "aac", "-b:a", "192k", "-af", "apad"]);
+        // Pad with silence, then cut at the video's end: the audio track is exactly as long as the video. The
+        // last second (a quarter of a short video) fades out, since a scene rarely ends where its music does.
+        let fade = (spec.duration() / 4.0).min(1.0);
+        let filter = format!("apad,afade=t=out:st={:.6}:d={fade:.6}", spec.duration() - fade);
+        push(&["-map", "1:a", "-c:a", "aac", "-b:a", "192k", "-af", &filter]);
     }
     push(&["-t", &duration]);
     match spec.codec {
@@ -408,7 +411,10 @@ mod tests {
             a.contains("-c:v libx264 -preset veryfast") && a.contains("-pix_fmt yuv420p"),
             "{a}"
         );
-        assert!(a.contains("-map 1:a -c:a aac") && a.contains("apad"), "{a}");
+        assert!(
+            a.contains("-map 1:a -c:a aac") && a.contains("apad,afade=t=out:st=2.250000:d=0.750000"),
+            "{a}"
+        );
         assert!(a.ends_with("-t 3.000000 -movflags +faststart -f mp4 out.part"), "{a}");
         assert!(!a.contains("pad=ceil"), "even sizes need no padding: {a}");
         let odd = args(&VideoSpec {

@@ -333,7 +333,8 @@ fn size_text(path: &Path) -> String {
 
 /// Renders a scene: a video through ffmpeg, or PNG frames (and a preview when ffmpeg is missing).
 pub fn run(a: RenderArgs) -> Result<(), Failure> {
-    // Ctrl-C only sets the flag: the loops stop and temporary files are removed on the way out.
+    // Ctrl-C (and SIGTERM or SIGHUP, as a farm manager or a closed terminal sends) only sets the flag: the loops
+    // stop and temporary files are removed on the way out.
     let _ = ctrlc::set_handler(|| CANCEL.store(true, Ordering::Relaxed));
     let loaded = load_scene(a.scene.as_deref())?;
     let (scene, base, name) = (&loaded.scene, &loaded.base, &loaded.name);
