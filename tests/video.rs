@@ -339,6 +339,9 @@ fn bad_music_and_flags_are_named_and_exit_2() {
     let out = leafsong(&["render", scene.to_str().unwrap(), "-o", "out"], dir.path(), None);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("music.offset"), "{out:?}");
+    // The embedded default scene's music is extracted for the whole run (export builds the scene too).
+    let out = leafsong(&["export", "--frames", "0..2", "-o", "p.json"], dir.path(), None);
+    assert!(out.status.success(), "{out:?}");
     let out = leafsong(
         &["render", "--frames", "0..3", "--format", "mp4", "-o", "out"],
         dir.path(),

@@ -63,13 +63,13 @@ pub struct RenderArgs {
     /// Frames per second (default: the scene's).
     #[arg(long)]
     pub fps: Option<f64>,
-    /// Replace frames already in the output folder.
+    /// Replace existing output (frames in the output folder, or the video).
     #[arg(long)]
     pub force: bool,
     /// Fast look: a quarter of the pixels.
     #[arg(long)]
     pub preview: bool,
-    /// No background: PNGs with alpha, for compositing.
+    /// No background, for compositing: PNGs with alpha, or with ffmpeg a ProRes 4444 MOV with alpha.
     #[arg(long)]
     pub transparent: bool,
 }
@@ -193,13 +193,15 @@ pub struct ExportArgs {
 
 /// Writes every leaf's pose per frame as JSON, for other tools.
 pub fn export(a: ExportArgs) -> Result<(), Failure> {
-    let Loaded { scene, base, name, .. } = load_scene(a.scene.as_deref())?;
+    // Held to the end: dropping it removes the default scene's temporary music file, which `build` checks.
+    let loaded = load_scene(a.scene.as_deref())?;
+    let (scene, base, name) = (&loaded.scene, &loaded.base, &loaded.name);
     let fps = a.fps.unwrap_or(scene.fps);
     if !(fps.is_finite() && fps > 0.0) {
         return Err(fail(2, format!("--fps: must be a positive number, got {fps}")));
     }
-    let range = frame_range(a.frames.as_deref(), &scene, fps)?;
-    let leaves = SceneLeaves::build(&scene, &base).map_err(|e| fail(2, format!("{name}: {e}")))?;
+    let range = frame_range(a.frames.as_deref(), scene, fps)?;
+    let leaves = SceneLeaves::build(scene, base).map_err(|e| fail(2, format!("{name}: {e}")))?;
     let frames: Vec<serde_json::Value> = range
         .clone()
         .map(|k| {
