@@ -279,6 +279,11 @@ impl Scene {
                 format!("no such file: {}", resolve(base, &m.path).display()),
             );
         }
+        if let Some(m) = &self.music
+            && !(m.offset.is_finite() && m.offset >= 0.0)
+        {
+            bad("music.offset".into(), format!("must be seconds >= 0, got {}", m.offset));
+        }
         if self.groups.is_empty() {
             bad("groups".into(), "a scene needs at least one group".into());
         }

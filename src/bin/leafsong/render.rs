@@ -344,14 +344,6 @@ pub fn run(a: RenderArgs) -> Result<(), Failure> {
     if !(fps.is_finite() && fps > 0.0) {
         return Err(fail(2, format!("--fps: must be a positive number, got {fps}")));
     }
-    if let Some(m) = &scene.music
-        && !(m.offset.is_finite() && m.offset >= 0.0)
-    {
-        return Err(fail(
-            2,
-            format!("{name}: field `music.offset`: must be seconds >= 0, got {}", m.offset),
-        ));
-    }
     let mut size = scene.canvas.size;
     if let Some(s) = &a.size {
         let (w, h) = parse_size(s)?;
