@@ -496,6 +496,8 @@ pub fn run(a: RenderArgs) -> Result<(), Failure> {
 /// Width of the animated preview, pixels, and its frame rate: small, since APNG stores every frame whole.
 const PREVIEW_WIDTH: u32 = 320;
 const PREVIEW_FPS: f64 = 10.0;
+/// At most this many preview frames (about 1.5 MB at 320x180): a long scene's preview skips more frames instead.
+const PREVIEW_MAX_FRAMES: usize = 300;
 
 /// The animated preview of a run without ffmpeg: every n-th frame at [`PREVIEW_WIDTH`], about [`PREVIEW_FPS`].
 fn write_preview(shot: &Shot, range: std::ops::Range<usize>, dest: &Path) -> Result<PathBuf, VideoError> {
@@ -503,7 +505,8 @@ fn write_preview(shot: &Shot, range: std::ops::Range<usize>, dest: &Path) -> Res
     let (w, h) = shot.settings.size;
     let pw = w.min(PREVIEW_WIDTH);
     let ph = ((h as u64 * pw as u64 / w as u64) as u32).max(1);
-    let step = (shot.settings.fps / PREVIEW_FPS).round().max(1.0) as usize;
+    let step =
+        ((shot.settings.fps / PREVIEW_FPS).round().max(1.0) as usize).max(range.len().div_ceil(PREVIEW_MAX_FRAMES));
     let small = Shot {
         settings: render::FrameSettings {
             size: (pw, ph),
