@@ -90,24 +90,28 @@ fn check_names_every_problem_and_exits_2() {
 #[test]
 fn same_scene_same_leaves_on_any_thread_count() {
     let base = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
-    let scene = Scene::load(&base.join("gusty_flurry.ron")).unwrap();
-    let build = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-        pool.install(|| SceneLeaves::build(&scene, &base).unwrap())
-    };
-    let (one, two) = (build(1), build(2));
-    assert_eq!(one.leaves.len(), two.leaves.len());
-    assert!(one.leaves.len() > 50, "looping adds leaves: {}", one.leaves.len());
-    for (a, b) in one.leaves.iter().zip(&two.leaves) {
-        assert_eq!(a.color, b.color);
-        for t in [0.0, 3.3, 7.7, 12.1] {
-            let (p, q) = (a.animation.pose_at(t), b.animation.pose_at(t));
-            assert!(
-                p.points
-                    .iter()
-                    .zip(&q.points)
-                    .all(|(x, y)| x.x.to_bits() == y.x.to_bits() && x.y.to_bits() == y.y.to_bits())
-            );
+    // A looping scene, and the music-driven one (its music decoded, analysed and synced on each build).
+    for name in ["gusty_flurry.ron", "music_dance.ron"] {
+        let scene = Scene::load(&base.join(name)).unwrap();
+        let build = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            pool.install(|| SceneLeaves::build(&scene, &base).unwrap())
+        };
+        let (one, two) = (build(1), build(2));
+        assert_eq!(one.leaves.len(), two.leaves.len());
+        assert!(one.leaves.len() > 50, "{name}: {} leaves", one.leaves.len());
+        for (a, b) in one.leaves.iter().zip(&two.leaves) {
+            assert_eq!(a.color, b.color);
+            assert_eq!(a.animation.plan, b.animation.plan);
+            for t in [0.0, 3.3, 7.7, 12.1, 20.5] {
+                let (p, q) = (a.animation.pose_at(t), b.animation.pose_at(t));
+                assert!(
+                    p.points
+                        .iter()
+                        .zip(&q.points)
+                        .all(|(x, y)| x.x.to_bits() == y.x.to_bits() && x.y.to_bits() == y.y.to_bits())
+                );
+            }
         }
     }
 }

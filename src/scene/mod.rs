@@ -343,6 +343,11 @@ impl Scene {
                 );
             }
         }
+        if let Some(m) = &self.music
+            && !(m.offset.is_finite() && m.offset >= 0.0)
+        {
+            bad("music.offset".into(), format!("must be seconds >= 0, got {}", m.offset));
+        }
         if self.groups.is_empty() {
             bad("groups".into(), "a scene needs at least one group".into());
         }

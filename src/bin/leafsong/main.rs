@@ -31,7 +31,7 @@ struct Cli {
 enum Command {
     /// Analyse music: onsets, beats and the tempo curve of an audio file (WAV, FLAC, MP3, Ogg Vorbis).
     Analyze(analyze::AnalyzeArgs),
-    /// Render a scene to PNG frames (default: the embedded calm_drift scene).
+    /// Render a scene to a video with its music (ffmpeg), or PNG frames (default: the embedded music_dance scene).
     Render(render::RenderArgs),
     /// Write every leaf's pose per frame as JSON, for other tools.
     Export(render::ExportArgs),
@@ -242,16 +242,14 @@ fn run(cli: Cli) -> Result<(), Failure> {
     }
 }
 
-/// The main job on the embedded default: render the calm_drift scene to PNG frames in `out/render`. (The music
-/// video, with its music, arrives with the music-sync and video stages.)
+/// The main job on the embedded default: render the music_dance scene and its music to `out/render/music_dance.mp4`
+/// (with ffmpeg; without it, PNG frames and an animated preview in `out/render`).
 fn main_job() -> Result<(), Failure> {
     render::run(render::RenderArgs {
         output: PathBuf::from("out/render"),
         force: true,
         ..Default::default()
-    })?;
-    println!("(PNG frames of the default scene; music and MP4 output arrive in a later release)");
-    Ok(())
+    })
 }
 
 struct Synthesis {
