@@ -1,10 +1,22 @@
 //! The Bevy plugin, headless: an app stepped frame by frame poses every leaf exactly as `Animation::pose_at` at
-//! t = frame / fps, lands and despawns leaves with messages, follows the wind, and is deterministic.
+//! t = frame / fps, spawns leaves from their group's emitter when the scene says, shades flipped leaves on their
+//! back, lands and despawns leaves with messages, follows the wind, is deterministic (also across frame rates), has
+//! no ambiguous system order, and loads scenes, clips, drawings and analyses as assets with located errors.
 
+use std::collections::hash_map::DefaultHasher;
+use std::hash::{Hash, Hasher};
 use std::path::Path;
+use std::time::{Duration, Instant};
 
+use bevy::asset::LoadState;
+use bevy::ecs::schedule::{LogLevel, ScheduleBuildSettings};
 use bevy::prelude::*;
-use leafsong::plugin::{Leaf, LeafDespawned, LeafLanded, LeafSongPlugin, LeafState, MusicClock, SceneHandle, Wind};
+use bevy::time::TimeUpdateStrategy;
+use leafsong::plugin::{
+    ClipAsset, Emitter, Leaf, LeafDespawned, LeafDrawingAsset, LeafLanded, LeafScene, LeafShade, LeafSide,
+    LeafSongPlugin, LeafState, MusicAnalysisAsset, MusicClock, SceneAsset, SceneHandle, Wind,
+};
+use leafsong::render::raster::side_color;
 use leafsong::scene::Scene;
 
 /// Counts the plugin's messages with readers, as a game would.
@@ -22,7 +34,10 @@ fn count(mut counts: ResMut<Counts>, mut landed: MessageReader<LeafLanded>, mut 
 fn app(scene_text: &str) -> App {
     let scene = Scene::parse(scene_text, Path::new("test.ron")).unwrap();
     let mut app = App::new();
+    // Bevy's own clock advances by a fixed step, so nothing depends on the machine's speed; the music clock
+    // counts frames regardless.
     app.add_plugins((MinimalPlugins, LeafSongPlugin))
+        .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(1.0 / 24.0)))
         .insert_resource(SceneHandle::build(&scene, Path::new(".")).unwrap())
         .init_resource::<Counts>()
         .add_systems(PostUpdate, count);
@@ -46,28 +61,45 @@ fn leaves_are_posed_from_the_core_at_frame_over_fps() {
     let mut app = app(SCENE);
     let handle = app.world().resource::<SceneHandle>().clone();
     let mut max_alive = 0;
+    // Poses seen on the front and on the back.
+    let mut flips = [0usize; 2];
     for frame in 0..24 * 12 {
         app.update();
         let t = frame as f64 / 24.0;
         assert_eq!(app.world().resource::<MusicClock>().now(), t);
-        let mut q = app.world_mut().query::<(&Leaf, &LeafState, &Transform)>();
+        let mut q = app.world_mut().query::<(&Leaf, &LeafState, &LeafShade, &Transform)>();
         let mut alive = 0;
-        for (leaf, state, transform) in q.iter(app.world()) {
+        for (leaf, state, shade, transform) in q.iter(app.world()) {
             alive += 1;
-            let anim = &handle.leaves.leaves[leaf.index].animation;
-            let expected = anim.pose_at(t);
+            let instance = &handle.leaves.leaves[leaf.index];
+            let expected = instance.animation.pose_at(t);
             assert_eq!(
-                state.pose.points, expected.points,
+                bits(&state.pose.points),
+                bits(&expected.points),
                 "leaf {} at frame {frame}",
                 leaf.index
             );
+            assert_eq!(state.pose.origin.x.to_bits(), expected.origin.x.to_bits());
+            assert_eq!(state.pose.origin.y.to_bits(), expected.origin.y.to_bits());
+            assert_eq!(state.pose.flipped, expected.flipped);
             assert_eq!(transform.translation.x, expected.origin.x as f32);
+            // The shading side follows the pose's flip, in the renderer's colours.
+            let side = if expected.flipped {
+                LeafSide::Back
+            } else {
+                LeafSide::Front
+            };
+            assert_eq!(shade.side, side);
+            assert_eq!(shade.color, side_color(instance.color, expected.flipped));
+            flips[usize::from(expected.flipped)] += 1;
         }
         max_alive = max_alive.max(alive);
     }
     let counts = app.world().resource::<Counts>();
     let (landed, despawned) = (counts.landed, counts.despawned);
     assert_eq!(max_alive, 5);
+    // The spiral and flutter clips turn their leaves over: both sides were shown.
+    assert!(flips[0] > 0 && flips[1] > 0, "front/back poses: {flips:?}");
     // Three leaves land and fade, two despawn at their end; every one leaves.
     assert_eq!(landed, 3);
     assert_eq!(despawned, 5);
@@ -140,4 +172,379 @@ fn seek_and_pause_follow_the_clock_and_runs_repeat() {
         v
     };
     assert_eq!(run(), run());
+}
+
+/// A point list as bits, so equality means bit for bit (`-0.0 != 0.0`).
+fn bits(points: &[glam::DVec2]) -> Vec<u64> {
+    points.iter().flat_map(|p| [p.x.to_bits(), p.y.to_bits()]).collect()
+}
+
+/// Spawn frames of every leaf index, from stepping `app` for `frames` frames.
+fn first_frames(app: &mut App, frames: usize) -> Vec<(usize, usize)> {
+    let mut seen = std::collections::BTreeMap::new();
+    for frame in 0..frames {
+        app.update();
+        let mut q = app.world_mut().query::<&Leaf>();
+        for leaf in q.iter(app.world()) {
+            seen.entry(leaf.index).or_insert(frame);
+        }
+    }
+    seen.into_iter().collect()
+}
+
+#[test]
+fn leaves_spawn_when_the_scene_says() {
+    // 24 fps: spawn times 0.5, 1.0 and 2.25 s are frames 12, 24 and 54; Rate(4) spawns at 0, 0.25, 0.5 s (frames 0,
+    // 6, 12).
+    let scene = r#"(
+        fps: 24.0,
+        duration: 6.0,
+        groups: [
+            (example: "flutter_gentle", leaf: "birch", spawn: Times([0.5, 2.25, 1.0]),
+             trend: (kind: Polyline, points: [(0.0, 0.0), (0.0, -4.0)])),
+            (example: "none_drift", leaf: "oak", spawn: Rate(4.0), count: 3,
+             trend: (kind: Polyline, points: [(4.0, 0.0), (4.0, -4.0)])),
+        ],
+    )"#;
+    let mut app = app(scene);
+    let handle = app.world().resource::<SceneHandle>().clone();
+    let got = first_frames(&mut app, 24 * 3);
+    let expected: Vec<(usize, usize)> = handle
+        .leaves
+        .leaves
+        .iter()
+        .enumerate()
+        .map(|(i, l)| (i, (l.animation.start * 24.0).round() as usize))
+        .collect();
+    assert_eq!(got, expected);
+    let mut starts: Vec<f64> = handle.leaves.leaves.iter().map(|l| l.animation.start).collect();
+    starts.sort_by(f64::total_cmp);
+    assert_eq!(starts, [0.0, 0.25, 0.5, 0.5, 1.0, 2.25]);
+    // One emitter per group, each holding its group's schedule in time order, all spawned.
+    let mut q = app.world_mut().query::<&Emitter>();
+    let mut emitters: Vec<Emitter> = q.iter(app.world()).cloned().collect();
+    emitters.sort_by_key(|e| e.group);
+    assert_eq!(emitters.len(), 2);
+    for e in &emitters {
+        assert_eq!(e.next, e.schedule.len());
+        assert!(e.schedule.iter().all(|&i| handle.leaves.leaves[i].group == e.group));
+        let times: Vec<f64> = e
+            .schedule
+            .iter()
+            .map(|&i| handle.leaves.leaves[i].animation.start)
+            .collect();
+        assert!(times.is_sorted(), "{times:?}");
+    }
+    assert_eq!(emitters[0].schedule.len(), 3);
+    assert_eq!(emitters[1].schedule.len(), 3);
+}
+
+#[test]
+fn a_seek_back_restarts_the_emitters() {
+    let mut app = app(SCENE);
+    for _ in 0..48 {
+        app.update();
+    }
+    let count = |app: &mut App| app.world_mut().query::<&Leaf>().iter(app.world()).count();
+    // At 2 s all five leaves are out (Rate(2): 0, 0.5, 1 s, and the two at the start).
+    assert_eq!(count(&mut app), 5);
+    app.world_mut().resource_mut::<MusicClock>().seek(0.25);
+    app.update();
+    // At 0.25 s only the leaves spawned at 0 are out, once each.
+    let mut q = app.world_mut().query::<&Leaf>();
+    let mut indices: Vec<usize> = q.iter(app.world()).map(|l| l.index).collect();
+    indices.sort();
+    let handle = app.world().resource::<SceneHandle>().clone();
+    let expected: Vec<usize> = (0..handle.leaves.leaves.len())
+        .filter(|&i| handle.leaves.leaves[i].animation.start <= 0.25)
+        .collect();
+    assert_eq!(indices, expected);
+}
+
+/// A hash of every leaf's index, pose and opacity, bit for bit, in index order.
+fn pose_hash(app: &mut App) -> (u64, usize) {
+    let mut q = app.world_mut().query::<(&Leaf, &LeafState)>();
+    let mut v: Vec<(usize, Vec<u64>, u64, u64, u64, bool)> = q
+        .iter(app.world())
+        .map(|(l, s)| {
+            (
+                l.index,
+                bits(&s.pose.points),
+                s.pose.origin.x.to_bits(),
+                s.pose.origin.y.to_bits(),
+                s.opacity.to_bits(),
+                s.pose.flipped,
+            )
+        })
+        .collect();
+    v.sort_by_key(|e| e.0);
+    let mut h = DefaultHasher::new();
+    v.hash(&mut h);
+    (h.finish(), v.len())
+}
+
+fn scene_at_fps(fps: f64) -> String {
+    format!(
+        r#"(
+        fps: {fps:?},
+        duration: 14.0,
+        seed: 11,
+        groups: [
+            (example: "tumble_steady", leaf: "maple", count: 8, spawn: Rate(1.5), at_end: LandAndFade(1.0), looping: true,
+             spread: (3.0, 0.5), trend: (kind: Polyline, points: [(0.0, 2.0), (1.0, -6.0)])),
+            (example: "flutter_swoop", leaf: "ginkgo", count: 3, spawn: Times([0.1, 0.35, 4.2]), at_end: Despawn,
+             trend: (kind: Bezier, points: [(4.0, 2.0), (6.0, 0.0), (2.0, -3.0), (4.0, -6.0)])),
+        ],
+    )"#
+    )
+}
+
+#[test]
+fn pose_hash_after_300_frames_repeats_and_is_the_same_at_30_and_60_fps() {
+    let run = |fps: f64, frames: usize| {
+        let mut app = app(&scene_at_fps(fps));
+        for _ in 0..frames {
+            app.update();
+        }
+        let t = app.world().resource::<MusicClock>().now();
+        (pose_hash(&mut app), t)
+    };
+    let ((a, alive), ta) = run(30.0, 300);
+    let ((b, _), _) = run(30.0, 300);
+    assert_eq!(a, b, "two runs at 30 fps");
+    assert!(alive >= 3, "only {alive} leaves alive at the end");
+    // Frame 598 at 60 fps (599 updates) is frame 299 at 30 fps: the same time, so the same poses.
+    let ((c, _), tc) = run(60.0, 599);
+    assert_eq!(ta, tc);
+    assert_eq!(a, c, "30 vs 60 fps at t = {ta}");
+    // And the hash does see the poses: one frame later differs.
+    let ((d, _), _) = run(30.0, 301);
+    assert_ne!(a, d);
+}
+
+fn detect_ambiguities(app: &mut App, schedule: impl bevy::ecs::schedule::ScheduleLabel) {
+    app.edit_schedule(schedule, |s| {
+        s.set_build_settings(ScheduleBuildSettings {
+            ambiguity_detection: LogLevel::Error,
+            ..default()
+        });
+    });
+}
+
+#[test]
+fn the_plugin_has_no_ambiguous_system_order() {
+    // With the asset systems as well (AssetPlugin), in every schedule the plugin adds systems to.
+    let dir = tempfile::tempdir().unwrap();
+    let mut app = asset_app(dir.path());
+    app.insert_resource(SceneHandle::build(&Scene::parse(SCENE, Path::new("t.ron")).unwrap(), Path::new(".")).unwrap());
+    detect_ambiguities(&mut app, Update);
+    for _ in 0..3 {
+        app.update();
+    }
+    assert!(app.world_mut().query::<&Leaf>().iter(app.world()).count() > 0);
+}
+
+#[test]
+#[should_panic]
+fn the_ambiguity_check_catches_an_unordered_conflict() {
+    // The same settings reject two unordered systems writing the leaves' state: the check above can fail.
+    fn a(mut q: Query<&mut LeafState>) {
+        for mut s in &mut q {
+            s.opacity *= 1.0;
+        }
+    }
+    fn b(mut q: Query<&mut LeafState>) {
+        for mut s in &mut q {
+            s.opacity *= 1.0;
+        }
+    }
+    let mut app = app(SCENE);
+    app.add_systems(Update, (a, b));
+    detect_ambiguities(&mut app, Update);
+    app.update();
+}
+
+// --- assets ---------------------------------------------------------------------------------------------------
+
+fn asset_app(root: &Path) -> App {
+    let mut app = App::new();
+    app.add_plugins((
+        MinimalPlugins,
+        AssetPlugin {
+            file_path: root.to_string_lossy().into_owned(),
+            ..default()
+        },
+        LeafSongPlugin,
+    ))
+    .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(1.0 / 30.0)));
+    app
+}
+
+/// Steps `app` until `done` or a minute has passed (loading runs on other threads).
+fn step_until(app: &mut App, mut done: impl FnMut(&mut App) -> bool) -> bool {
+    let start = Instant::now();
+    while start.elapsed() < Duration::from_secs(60) {
+        app.update();
+        if done(app) {
+            return true;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    false
+}
+
+/// The load error of `id` once it has failed, as text.
+fn load_error(app: &mut App, id: impl Into<bevy::asset::UntypedAssetId> + Copy) -> String {
+    let mut text = String::new();
+    let failed = step_until(app, |app| match app.world().resource::<AssetServer>().load_state(id) {
+        LoadState::Failed(e) => {
+            text = e.to_string();
+            true
+        }
+        LoadState::Loaded => panic!("loaded a bad file"),
+        _ => false,
+    });
+    assert!(failed, "no load error in a minute");
+    text
+}
+
+const ASSET_SCENE: &str = r#"(
+    fps: 30.0,
+    duration: 8.0,
+    seed: 5,
+    groups: [
+        (example: "clips/drift.ron", leaf: "leaves/mine.ron", count: 3, spawn: Rate(2.0),
+         trend: (kind: Polyline, points: [(0.0, 0.0), (0.5, -5.0)])),
+    ],
+)"#;
+
+/// A temporary asset folder with a scene naming a clip and a leaf drawing by path.
+fn asset_folder() -> tempfile::TempDir {
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path();
+    std::fs::create_dir_all(root.join("scenes")).unwrap();
+    std::fs::create_dir_all(root.join("clips")).unwrap();
+    std::fs::create_dir_all(root.join("leaves")).unwrap();
+    let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
+    std::fs::copy(
+        repo.join("assets/examples/none_drift.ron"),
+        root.join("clips/drift.ron"),
+    )
+    .unwrap();
+    std::fs::copy(repo.join("assets/leaves/oak.ron"), root.join("leaves/mine.ron")).unwrap();
+    std::fs::write(root.join("scenes/falling.ron"), ASSET_SCENE).unwrap();
+    dir
+}
+
+#[test]
+fn loading_a_scene_asset_spawns_its_leaves() {
+    let dir = asset_folder();
+    let mut app = asset_app(dir.path());
+    let handle: Handle<SceneAsset> = app.world().resource::<AssetServer>().load("scenes/falling.ron");
+    app.insert_resource(LeafScene(handle));
+    let appeared = step_until(&mut app, |app| {
+        app.world_mut().query::<&Leaf>().iter(app.world()).count() > 0
+    });
+    assert!(appeared, "no leaves a minute after loading");
+    // The leaves are the scene's, built with paths relative to the asset root, posed by the core.
+    let direct = SceneHandle::build(&Scene::parse(ASSET_SCENE, Path::new("x")).unwrap(), dir.path()).unwrap();
+    let loaded = app.world().resource::<SceneHandle>().clone();
+    assert_eq!(loaded.leaves.leaves.len(), 3);
+    let t = app.world().resource::<MusicClock>().now();
+    for (a, b) in loaded.leaves.leaves.iter().zip(&direct.leaves.leaves) {
+        assert_eq!(
+            bits(&a.animation.pose_at(t).points),
+            bits(&b.animation.pose_at(t).points)
+        );
+    }
+    let mut q = app.world_mut().query::<(&Leaf, &LeafState)>();
+    for (leaf, state) in q.iter(app.world()) {
+        assert_eq!(
+            bits(&state.pose.points),
+            bits(&loaded.leaves.leaves[leaf.index].animation.pose_at(t).points)
+        );
+    }
+}
+
+#[test]
+fn clips_drawings_and_analyses_load_as_assets() {
+    let dir = asset_folder();
+    let analysis = leafsong::audio::analyze_samples(
+        &(0..22_050)
+            .map(|i| if i % 5_512 < 64 { 0.8 } else { 0.0 })
+            .collect::<Vec<f32>>(),
+        22_050,
+        &leafsong::audio::AnalysisParams::default(),
+    )
+    .unwrap();
+    std::fs::write(dir.path().join("song.json"), serde_json::to_vec(&analysis).unwrap()).unwrap();
+    let mut app = asset_app(dir.path());
+    let server = app.world().resource::<AssetServer>().clone();
+    let clip: Handle<ClipAsset> = server.load("clips/drift.ron");
+    let leaf: Handle<LeafDrawingAsset> = server.load("leaves/mine.ron");
+    let music: Handle<MusicAnalysisAsset> = server.load("song.json");
+    let loaded = step_until(&mut app, |app| {
+        let s = app.world().resource::<AssetServer>();
+        [clip.id().untyped(), leaf.id().untyped(), music.id().untyped()]
+            .iter()
+            .all(|id| s.is_loaded(*id))
+    });
+    assert!(loaded, "assets not loaded in a minute");
+    let world = app.world();
+    assert_eq!(
+        world.resource::<Assets<ClipAsset>>().get(&clip).unwrap().0.name,
+        "none_drift"
+    );
+    let drawing = &world.resource::<Assets<LeafDrawingAsset>>().get(&leaf).unwrap().0;
+    assert_eq!(drawing, &leafsong::leaf::builtin("oak").unwrap());
+    assert_eq!(
+        world.resource::<Assets<MusicAnalysisAsset>>().get(&music).unwrap().0,
+        analysis
+    );
+}
+
+#[test]
+fn a_bad_scene_asset_names_its_file_line_and_column() {
+    let dir = asset_folder();
+    // A wrong type on line 3 (ron points just past the colon, column 10).
+    std::fs::write(
+        dir.path().join("scenes/bad.ron"),
+        "(\n    fps: 30.0,\n    seed: \"seven\",\n)",
+    )
+    .unwrap();
+    let mut app = asset_app(dir.path());
+    let handle: Handle<SceneAsset> = app.world().resource::<AssetServer>().load("scenes/bad.ron");
+    let text = load_error(&mut app, handle.id());
+    assert!(text.contains("scenes/bad.ron:3:10:"), "{text}");
+    // Nothing was spawned from it.
+    app.insert_resource(LeafScene(handle));
+    app.update();
+    assert!(!app.world().contains_resource::<SceneHandle>());
+}
+
+#[test]
+fn a_bad_file_a_scene_names_is_located_in_that_file() {
+    let dir = asset_folder();
+    let clip = std::fs::read_to_string(dir.path().join("clips/drift.ron")).unwrap();
+    // Break the clip's second line.
+    let mut lines: Vec<&str> = clip.lines().collect();
+    lines[1] = "    name: 7,";
+    std::fs::write(dir.path().join("clips/drift.ron"), lines.join("\n")).unwrap();
+    std::fs::write(dir.path().join("bad.json"), "{\n  \"analyser_version\": \"one\"\n}").unwrap();
+    let mut app = asset_app(dir.path());
+    let server = app.world().resource::<AssetServer>().clone();
+    let scene: Handle<SceneAsset> = server.load("scenes/falling.ron");
+    let text = load_error(&mut app, scene.id());
+    assert!(text.contains("clips/drift.ron:2:"), "{text}");
+    let music: Handle<MusicAnalysisAsset> = server.load("bad.json");
+    let text = load_error(&mut app, music.id());
+    assert!(text.contains("bad.json:2:"), "{text}");
+    // A semantic problem names the scene file and the field.
+    std::fs::write(dir.path().join("scenes/zero.ron"), "(fps: 0.0)").unwrap();
+    let zero: Handle<SceneAsset> = server.load("scenes/zero.ron");
+    let text = load_error(&mut app, zero.id());
+    assert!(
+        text.contains("scenes/zero.ron") && text.contains("field `fps`"),
+        "{text}"
+    );
 }

@@ -91,6 +91,72 @@ impl Animation {
         }
     }
 
+    /// [`pose_at`](Self::pose_at) written into `out`, reusing its point buffer: the runtime's per-frame path, which
+    /// allocates nothing once `out` has its points. The result is bit for bit the same as `pose_at`'s: every point
+    /// sums the same terms in the same order.
+    pub fn pose_into(&self, t: f64, out: &mut LeafPose) {
+        // Up to this many keys are interpolated on the stack; more (never from the default key choice) fall back
+        // to `pose_at`.
+        const STACK_KEYS: usize = 8;
+        let local = t - self.start;
+        let (i, f) = self.plan.locate(local);
+        let unit = &self.plan.units[i];
+        let origin = self.plan.unit_origin_at(&self.library, i, f) * self.scale;
+        let frames = &self.posture.frames;
+        let last = frames.len() - 1;
+        let f = f.clamp(0.0, last as f64);
+        let k = (f.floor() as usize).min(last.saturating_sub(1));
+        let u = f - k as f64;
+        let (a, b) = (&frames[k], &frames[(k + 1).min(last)]);
+        let m = a
+            .weights
+            .len()
+            .min(b.weights.len())
+            .min(a.affines.len())
+            .min(b.affines.len());
+        if m > STACK_KEYS {
+            *out = self.pose_at(t);
+            return;
+        }
+        let mut weights = [0.0f64; STACK_KEYS];
+        let mut affines = [DAffine2::IDENTITY; STACK_KEYS];
+        for j in 0..m {
+            weights[j] = a.weights[j] + (b.weights[j] - a.weights[j]) * u;
+            let (p, q) = (&a.affines[j], &b.affines[j]);
+            affines[j] = DAffine2 {
+                matrix2: DMat2::from_cols(
+                    p.matrix2.x_axis.lerp(q.matrix2.x_axis, u),
+                    p.matrix2.y_axis.lerp(q.matrix2.y_axis, u),
+                ),
+                translation: p.translation.lerp(q.translation, u),
+            };
+        }
+        let keys = &self.leaf.keys[..m.min(self.leaf.keys.len())];
+        let n = self.leaf.keys.first().map_or(0, |k| k.len());
+        let det: f64 = weights[..m]
+            .iter()
+            .zip(&affines[..m])
+            .map(|(w, a)| w * a.matrix2.determinant())
+            .sum();
+        out.t = t;
+        out.origin = origin;
+        out.flipped = (det < 0.0) != unit.mirrored;
+        out.points.resize(n, DVec2::ZERO);
+        for (j, o) in out.points.iter_mut().enumerate() {
+            // The same sum as `blend`: keys in order, zero weights skipped.
+            let mut acc = DVec2::ZERO;
+            for ((w, a), key) in weights[..m].iter().zip(&affines[..m]).zip(keys) {
+                if *w == 0.0 {
+                    continue;
+                }
+                if let Some(p) = key.get(j) {
+                    acc += a.transform_point2(*p) * *w;
+                }
+            }
+            *o = origin + mirror(acc, unit.mirrored) * self.scale;
+        }
+    }
+
     /// When the leaf's plan ends, scene seconds.
     pub fn end(&self) -> f64 {
         self.start + self.plan.duration

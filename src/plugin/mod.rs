@@ -2,6 +2,9 @@
 //! core's [`Animation::pose_at`](crate::anim::Animation::pose_at), on a music clock. Nothing here re-derives motion;
 //! the plugin is glue over `scene` and `anim`.
 //!
+//! Each scene group becomes an [`Emitter`] entity that holds its spawn schedule; each leaf a [`Leaf`] entity with its
+//! [`LeafState`] (pose), [`LeafShade`] (front or back side colour) and a `Transform`.
+//!
 //! ```no_run
 //! use bevy::prelude::*;
 //! use leafsong::plugin::{LeafSongPlugin, SceneHandle};
@@ -12,6 +15,10 @@
 //!     .insert_resource(SceneHandle::build(&scene, "scenes".as_ref()).unwrap())
 //!     .run();
 //! ```
+//!
+//! With an `AssetPlugin` (added before this plugin, as `DefaultPlugins` does), scenes, clips, leaf drawings and
+//! cached music analyses are assets ([`assets`]); inserting a [`LeafScene`] with a scene handle spawns its leaves
+//! once it has loaded, and again whenever it is reloaded.
 
 use std::path::Path;
 use std::sync::Arc;
@@ -21,7 +28,14 @@ use bevy::prelude::*;
 use glam::DVec2;
 
 use crate::anim::LeafPose;
-use crate::scene::{AtEnd, Scene, SceneError, SceneLeaves};
+use crate::render::raster::side_color;
+use crate::scene::{AtEnd, Color as Rgb, Scene, SceneError, SceneLeaves};
+
+pub mod assets;
+#[cfg(feature = "window")]
+pub mod window;
+
+pub use assets::{ClipAsset, LeafDrawingAsset, LeafScene, LoadError, MusicAnalysisAsset, SceneAsset};
 
 /// The order the plugin's systems run in, each frame, in `Update`.
 #[derive(SystemSet, Debug, Clone, PartialEq, Eq, Hash)]
@@ -128,6 +142,52 @@ pub struct Wind(pub DVec2);
 pub struct Leaf {
     /// Index into [`SceneHandle::leaves`].
     pub index: usize,
+    /// The scene group (and so the [`Emitter`]) it came from.
+    pub group: usize,
+}
+
+/// One scene group's emitter: its leaves in spawn order and how far along the schedule it is. The plugin spawns
+/// one per group whenever the [`SceneHandle`] changes; a leaf spawns when the clock reaches its start, unless its
+/// trend has already ended by then (after a seek forward).
+#[derive(Component, Debug, Clone)]
+pub struct Emitter {
+    /// The scene group.
+    pub group: usize,
+    /// Indices into [`SceneHandle::leaves`], ordered by spawn time.
+    pub schedule: Vec<usize>,
+    /// Next entry of `schedule` to spawn.
+    pub next: usize,
+    /// Clock time the emitter last ran at; a clock that goes back (a seek) restarts the schedule.
+    pub last: f64,
+}
+
+/// Which side of a leaf faces the camera.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum LeafSide {
+    /// The front (the drawing as drawn).
+    Front,
+    /// The back: the pose is flipped (the blended affine has a negative determinant).
+    Back,
+}
+
+/// How a leaf is shaded now: its side, from [`LeafPose::flipped`], and the colour that side shows (paler on the
+/// back, as the offline renderer draws it).
+#[derive(Component, Debug, Clone, Copy, PartialEq)]
+pub struct LeafShade {
+    /// The side facing the camera.
+    pub side: LeafSide,
+    /// The colour of that side, sRGB.
+    pub color: Rgb,
+}
+
+impl LeafShade {
+    /// The shade of a leaf of colour `color` in `pose`.
+    pub fn of(color: Rgb, pose: &LeafPose) -> Self {
+        Self {
+            side: if pose.flipped { LeafSide::Back } else { LeafSide::Front },
+            color: side_color(color, pose.flipped),
+        }
+    }
 }
 
 /// A leaf's current drawn pose (scene units) and how visible it is.
@@ -161,10 +221,6 @@ pub struct LeafDespawned {
     pub index: usize,
 }
 
-/// Which scene leaves have been spawned (each once).
-#[derive(Resource, Debug, Default)]
-struct Spawned(Vec<bool>);
-
 /// The plugin: add it, insert a [`SceneHandle`], and the leaves fall.
 pub struct LeafSongPlugin;
 
@@ -172,7 +228,6 @@ impl Plugin for LeafSongPlugin {
     fn build(&self, app: &mut App) {
         app.init_resource::<Wind>()
             .init_resource::<MusicClock>()
-            .init_resource::<Spawned>()
             .init_resource::<Time<Music>>()
             .add_message::<LeafLanded>()
             .add_message::<LeafDespawned>()
@@ -190,12 +245,24 @@ impl Plugin for LeafSongPlugin {
                 Update,
                 (
                     advance_clock.in_set(LeafSongSet::Clock),
-                    spawn_leaves.in_set(LeafSongSet::Spawn),
+                    (start_emitters, emit_leaves).chain().in_set(LeafSongSet::Spawn),
                     animate_leaves.in_set(LeafSongSet::Animate),
                     end_leaves.in_set(LeafSongSet::Lifecycle),
                 )
                     .run_if(resource_exists::<SceneHandle>),
             );
+
+        // Loaders need the AssetServer, which AssetPlugin inserts; headless apps without it still run scenes.
+        if app.world().contains_resource::<AssetServer>() {
+            assets::register(app);
+        }
+    }
+
+    fn finish(&self, app: &mut App) {
+        // AssetPlugin added after this plugin: register now (an app stepped with `update` alone never gets here).
+        if app.world().contains_resource::<AssetServer>() && !app.world().contains_resource::<Assets<SceneAsset>>() {
+            assets::register(app);
+        }
     }
 }
 
@@ -203,6 +270,11 @@ fn advance_clock(scene: Res<SceneHandle>, mut clock: ResMut<MusicClock>, mut tim
     // The first update after a start or a seek poses its frame 0; every later one advances a frame.
     if !clock.started {
         clock.started = true;
+        clock.fps = scene.fps;
+    } else if scene.is_changed() && clock.fps != scene.fps {
+        // A reloaded scene with another frame rate: keep the time, count frames at the new rate from here.
+        clock.origin = clock.now();
+        clock.frame = 0;
         clock.fps = scene.fps;
     } else if !clock.paused {
         clock.frame += 1;
@@ -215,19 +287,73 @@ fn advance_clock(scene: Res<SceneHandle>, mut clock: ResMut<MusicClock>, mut tim
     time.advance_to(now);
 }
 
-fn spawn_leaves(scene: Res<SceneHandle>, clock: Res<MusicClock>, mut spawned: ResMut<Spawned>, mut commands: Commands) {
+/// A new (or reloaded) scene replaces every emitter and leaf.
+fn start_emitters(
+    scene: Res<SceneHandle>,
+    old: Query<Entity, Or<(With<Emitter>, With<Leaf>)>>,
+    mut commands: Commands,
+) {
+    if !scene.is_changed() {
+        return;
+    }
+    for entity in &old {
+        commands.entity(entity).despawn();
+    }
+    let leaves = &scene.leaves.leaves;
+    let groups = leaves.iter().map(|l| l.group + 1).max().unwrap_or(0);
+    for group in 0..groups {
+        let mut schedule: Vec<usize> = (0..leaves.len()).filter(|&i| leaves[i].group == group).collect();
+        // Stable: leaves spawning together keep scene order.
+        schedule.sort_by(|&a, &b| leaves[a].animation.start.total_cmp(&leaves[b].animation.start));
+        commands.spawn(Emitter {
+            group,
+            schedule,
+            next: 0,
+            last: f64::NEG_INFINITY,
+        });
+    }
+}
+
+fn emit_leaves(
+    scene: Res<SceneHandle>,
+    clock: Res<MusicClock>,
+    mut emitters: Query<&mut Emitter>,
+    alive: Query<(Entity, &Leaf)>,
+    mut commands: Commands,
+) {
     let now = clock.now();
     let leaves = &scene.leaves.leaves;
-    if spawned.0.len() != leaves.len() {
-        spawned.0 = vec![false; leaves.len()];
-    }
-    for (index, leaf) in leaves.iter().enumerate() {
-        if !spawned.0[index] && leaf.animation.start <= now && now < leaf.animation.end() {
-            spawned.0[index] = true;
+    for mut emitter in &mut emitters {
+        if now < emitter.last {
+            // The clock went back: the group starts over from the new time.
+            for (entity, leaf) in &alive {
+                if leaf.group == emitter.group {
+                    commands.entity(entity).despawn();
+                }
+            }
+            emitter.next = 0;
+        }
+        emitter.last = now;
+        while let Some(&index) = emitter.schedule.get(emitter.next) {
+            let Some(leaf) = leaves.get(index) else {
+                emitter.next += 1;
+                continue;
+            };
+            if leaf.animation.start > now {
+                break;
+            }
+            emitter.next += 1;
+            if now >= leaf.animation.end() {
+                continue;
+            }
             let pose = leaf.animation.pose_at(now);
             let at = pose.origin;
             commands.spawn((
-                Leaf { index },
+                Leaf {
+                    index,
+                    group: emitter.group,
+                },
+                LeafShade::of(leaf.color, &pose),
                 LeafState {
                     pose,
                     opacity: 1.0,
@@ -243,25 +369,36 @@ fn animate_leaves(
     scene: Res<SceneHandle>,
     clock: Res<MusicClock>,
     wind: Res<Wind>,
-    mut leaves: Query<(&Leaf, &mut LeafState, &mut Transform)>,
+    mut leaves: Query<(&Leaf, &mut LeafState, &mut LeafShade, &mut Transform)>,
 ) {
     let now = clock.now();
     let dt = if clock.paused { 0.0 } else { 1.0 / clock.fps };
-    for (leaf, mut state, mut transform) in &mut leaves {
-        let anim = &scene.leaves.leaves[leaf.index].animation;
-        let falling = now < anim.end();
-        if falling {
-            state.drift += wind.0 * dt;
-        }
-        let mut pose = anim.pose_at(now);
-        for p in pose.points.iter_mut() {
-            *p += state.drift;
-        }
-        pose.origin += state.drift;
-        transform.translation.x = pose.origin.x as f32;
-        transform.translation.y = pose.origin.y as f32;
-        state.pose = pose;
-    }
+    let wind = wind.0;
+    let instances = &scene.leaves.leaves;
+    // Leaves are independent: posed in parallel batches, each into its own buffer (no allocation per frame).
+    leaves
+        .par_iter_mut()
+        .for_each(|(leaf, mut state, mut shade, mut transform)| {
+            let Some(instance) = instances.get(leaf.index) else {
+                return;
+            };
+            let anim = &instance.animation;
+            let state = &mut *state;
+            if now < anim.end() {
+                state.drift += wind * dt;
+            }
+            anim.pose_into(now, &mut state.pose);
+            let drift = state.drift;
+            if drift != DVec2::ZERO {
+                for p in state.pose.points.iter_mut() {
+                    *p += drift;
+                }
+                state.pose.origin += drift;
+            }
+            transform.translation.x = state.pose.origin.x as f32;
+            transform.translation.y = state.pose.origin.y as f32;
+            shade.set_if_neq(LeafShade::of(instance.color, &state.pose));
+        });
 }
 
 fn end_leaves(
@@ -274,7 +411,9 @@ fn end_leaves(
 ) {
     let now = clock.now();
     for (entity, leaf, mut state) in &mut leaves {
-        let instance = &scene.leaves.leaves[leaf.index];
+        let Some(instance) = scene.leaves.leaves.get(leaf.index) else {
+            continue;
+        };
         let end = instance.animation.end();
         if now < end {
             continue;

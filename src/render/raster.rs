@@ -94,6 +94,12 @@ pub fn sprites_at(leaves: &SceneLeaves, t: f64) -> Vec<Sprite<'_>> {
     out
 }
 
+/// The colour a leaf of colour `c` shows: its own on the front, paler on its back (`flipped`). The Bevy runtime
+/// shades with the same function, so a window and a render agree.
+pub fn side_color(c: Rgb, flipped: bool) -> Rgb {
+    if flipped { mix(c, (236, 226, 196), 0.4) } else { c }
+}
+
 fn mix(a: Rgb, b: Rgb, u: f64) -> Rgb {
     let m = |x: u8, y: u8| (x as f64 + (y as f64 - x as f64) * u).round().clamp(0.0, 255.0) as u8;
     (m(a.0, b.0), m(a.1, b.1), m(a.2, b.2))
@@ -151,11 +157,7 @@ fn draw_leaf(pixmap: &mut Pixmap, view: &View, s: &Sprite, haze: Rgb, nearness: 
     let p = d.parts;
     let pts = &s.pose.points;
     // Undersides are paler; far leaves fade into the haze.
-    let mut base = if s.pose.flipped {
-        mix(s.color, (236, 226, 196), 0.4)
-    } else {
-        s.color
-    };
+    let mut base = side_color(s.color, s.pose.flipped);
     base = mix(base, haze, 0.45 * (1.0 - nearness));
     let alpha = s.opacity;
     let outline = d.outline_of(pts);

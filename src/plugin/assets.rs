@@ -1,0 +1,288 @@
+//! Asset loaders: scenes (RON), example clips (RON), leaf drawings (RON) and cached music analyses (the JSON the
+//! analysis cache writes, `src/audio/cache.rs`). Paths are relative to the asset root. Every error names the file,
+//! and the line and column where the parser knows them (`scenes/calm.ron:3:9: ...`).
+//!
+//! The loaders share the `ron` extension; Bevy picks the one of the asset type asked for
+//! (`asset_server.load::<SceneAsset>("scenes/calm.ron")`). A scene's clip and leaf files are read through the asset
+//! server too (so editing one reloads the scene), then the leaves are built from the asset folder on disk.
+
+use std::path::{Path, PathBuf};
+
+use bevy::asset::io::Reader;
+use bevy::asset::io::file::FileAssetReader;
+use bevy::asset::{AssetLoader, LoadContext};
+use bevy::prelude::*;
+
+use super::SceneHandle;
+use crate::audio::{ANALYSER_VERSION, MusicAnalysis};
+use crate::example::ExampleClip;
+use crate::files::{self, FileError};
+use crate::leaf::LeafDrawing;
+use crate::scene::{Scene, SceneError};
+
+/// Why an asset did not load. Every variant names the file.
+#[derive(Debug, thiserror::Error)]
+pub enum LoadError {
+    /// The file cannot be read (or a file it names).
+    #[error("{path}: cannot read: {message}")]
+    Read {
+        /// The asset path.
+        path: PathBuf,
+        /// What went wrong.
+        message: String,
+    },
+    /// The file does not parse, or its content is invalid (`file:line:column: message` where known).
+    #[error(transparent)]
+    File(#[from] FileError),
+    /// The scene parses but its leaves cannot be built (every problem, by field).
+    #[error("{path}: {source}")]
+    Scene {
+        /// The scene's asset path.
+        path: PathBuf,
+        /// The problems.
+        source: SceneError,
+    },
+}
+
+/// A scene and its built leaves.
+#[derive(Asset, TypePath, Clone)]
+pub struct SceneAsset {
+    /// The scene as written.
+    pub scene: Scene,
+    /// Its leaves, ready for the plugin.
+    pub handle: SceneHandle,
+}
+
+/// An example clip.
+#[derive(Asset, TypePath, Debug, Clone)]
+pub struct ClipAsset(pub ExampleClip);
+
+/// A leaf drawing.
+#[derive(Asset, TypePath, Debug, Clone)]
+pub struct LeafDrawingAsset(pub LeafDrawing);
+
+/// A cached music analysis.
+#[derive(Asset, TypePath, Debug, Clone)]
+pub struct MusicAnalysisAsset(pub MusicAnalysis);
+
+/// The scene the plugin plays: once (and whenever) the asset has loaded, its leaves replace the current ones.
+#[derive(Resource, Debug, Clone)]
+pub struct LeafScene(pub Handle<SceneAsset>);
+
+/// Loads scenes: parse (located errors), read the files the scene names, build the leaves.
+#[derive(TypePath)]
+pub struct SceneLoader {
+    /// The asset folder on disk, which scene paths are relative to.
+    pub root: PathBuf,
+}
+
+/// Loads example clips.
+#[derive(TypePath, Default)]
+pub struct ClipLoader;
+
+/// Loads leaf drawings.
+#[derive(TypePath, Default)]
+pub struct LeafDrawingLoader;
+
+/// Loads cached music analyses.
+#[derive(TypePath, Default)]
+pub struct MusicAnalysisLoader;
+
+async fn read_text(reader: &mut dyn Reader, path: &Path) -> Result<String, LoadError> {
+    let mut bytes = Vec::new();
+    reader.read_to_end(&mut bytes).await.map_err(|e| LoadError::Read {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })?;
+    String::from_utf8(bytes).map_err(|e| FileError::new(path, format!("not UTF-8 text: {e}")).into())
+}
+
+fn parse_clip(text: &str, path: &Path) -> Result<ExampleClip, FileError> {
+    let clip: ExampleClip = files::parse_ron(text, path)?;
+    clip.validate().map_err(|e| FileError::new(path, e.to_string()))?;
+    Ok(clip)
+}
+
+fn parse_drawing(text: &str, path: &Path) -> Result<LeafDrawing, FileError> {
+    let drawing: LeafDrawing = files::parse_ron(text, path)?;
+    drawing.validate().map_err(|e| FileError::new(path, e.to_string()))?;
+    Ok(drawing)
+}
+
+/// Parses a cached analysis (JSON), with the line and column of a syntax or type error.
+pub fn parse_analysis(bytes: &[u8], path: &Path) -> Result<MusicAnalysis, FileError> {
+    let analysis: MusicAnalysis = serde_json::from_slice(bytes).map_err(|e| FileError {
+        path: path.to_path_buf(),
+        position: Some((e.line(), e.column())),
+        message: e.to_string(),
+    })?;
+    if analysis.analyser_version != ANALYSER_VERSION {
+        return Err(FileError::new(
+            path,
+            format!(
+                "made by analyser version {}, this build reads version {ANALYSER_VERSION}",
+                analysis.analyser_version
+            ),
+        ));
+    }
+    Ok(analysis)
+}
+
+impl SceneLoader {
+    /// Reads a file the scene names (a clip or a drawing), through the asset server so it is a dependency.
+    async fn read_named(&self, ctx: &mut LoadContext<'_>, field: &str, name: &str) -> Result<String, LoadError> {
+        let bytes = ctx
+            .read_asset_bytes(name.to_owned())
+            .await
+            .map_err(|e| FileError::new(ctx.path().path(), format!("field `{field}`: {e}")))?;
+        String::from_utf8(bytes).map_err(|e| FileError::new(name, format!("not UTF-8 text: {e}")).into())
+    }
+}
+
+impl AssetLoader for SceneLoader {
+    type Asset = SceneAsset;
+    type Settings = ();
+    type Error = LoadError;
+
+    async fn load(
+        &self,
+        reader: &mut dyn Reader,
+        _settings: &(),
+        ctx: &mut LoadContext<'_>,
+    ) -> Result<SceneAsset, LoadError> {
+        let path = ctx.path().path().to_path_buf();
+        let text = read_text(reader, &path).await?;
+        let scene = Scene::parse(&text, &path)?;
+        // Check the files the scene names here, so their errors carry their own line and column.
+        for (i, g) in scene.groups.iter().enumerate() {
+            if crate::example::builtin(&g.example).is_none() {
+                let text = self
+                    .read_named(ctx, &format!("groups[{i}].example"), &g.example)
+                    .await?;
+                parse_clip(&text, Path::new(&g.example))?;
+            }
+            if crate::leaf::builtin(&g.leaf).is_none() {
+                let text = self.read_named(ctx, &format!("groups[{i}].leaf"), &g.leaf).await?;
+                parse_drawing(&text, Path::new(&g.leaf))?;
+            }
+        }
+        let handle = SceneHandle::build(&scene, &self.root).map_err(|source| LoadError::Scene {
+            path: path.clone(),
+            source,
+        })?;
+        Ok(SceneAsset { scene, handle })
+    }
+
+    fn extensions(&self) -> &[&str] {
+        &["scene.ron", "ron"]
+    }
+}
+
+impl AssetLoader for ClipLoader {
+    type Asset = ClipAsset;
+    type Settings = ();
+    type Error = LoadError;
+
+    async fn load(&self, reader: &mut dyn Reader, _: &(), ctx: &mut LoadContext<'_>) -> Result<ClipAsset, LoadError> {
+        let path = ctx.path().path().to_path_buf();
+        let text = read_text(reader, &path).await?;
+        Ok(ClipAsset(parse_clip(&text, &path)?))
+    }
+
+    fn extensions(&self) -> &[&str] {
+        &["clip.ron", "ron"]
+    }
+}
+
+impl AssetLoader for LeafDrawingLoader {
+    type Asset = LeafDrawingAsset;
+    type Settings = ();
+    type Error = LoadError;
+
+    async fn load(
+        &self,
+        reader: &mut dyn Reader,
+        _: &(),
+        ctx: &mut LoadContext<'_>,
+    ) -> Result<LeafDrawingAsset, LoadError> {
+        let path = ctx.path().path().to_path_buf();
+        let text = read_text(reader, &path).await?;
+        Ok(LeafDrawingAsset(parse_drawing(&text, &path)?))
+    }
+
+    fn extensions(&self) -> &[&str] {
+        &["leaf.ron", "ron"]
+    }
+}
+
+impl AssetLoader for MusicAnalysisLoader {
+    type Asset = MusicAnalysisAsset;
+    type Settings = ();
+    type Error = LoadError;
+
+    async fn load(
+        &self,
+        reader: &mut dyn Reader,
+        _: &(),
+        ctx: &mut LoadContext<'_>,
+    ) -> Result<MusicAnalysisAsset, LoadError> {
+        let path = ctx.path().path().to_path_buf();
+        let mut bytes = Vec::new();
+        reader.read_to_end(&mut bytes).await.map_err(|e| LoadError::Read {
+            path: path.clone(),
+            message: e.to_string(),
+        })?;
+        Ok(MusicAnalysisAsset(parse_analysis(&bytes, &path)?))
+    }
+
+    fn extensions(&self) -> &[&str] {
+        &["analysis.json", "json"]
+    }
+}
+
+/// The asset folder on disk of the default source, as `AssetPlugin` configured it.
+fn asset_root(app: &App) -> PathBuf {
+    let file_path = app
+        .get_added_plugins::<AssetPlugin>()
+        .first()
+        .map(|p| p.file_path.clone())
+        .unwrap_or_else(|| "assets".into());
+    FileAssetReader::get_base_path().join(file_path)
+}
+
+/// Registers the asset types, their loaders and the system that applies a loaded [`LeafScene`].
+pub(super) fn register(app: &mut App) {
+    let root = asset_root(app);
+    app.init_asset::<SceneAsset>()
+        .init_asset::<ClipAsset>()
+        .init_asset::<LeafDrawingAsset>()
+        .init_asset::<MusicAnalysisAsset>()
+        .register_asset_loader(SceneLoader { root })
+        .register_asset_loader(ClipLoader)
+        .register_asset_loader(LeafDrawingLoader)
+        .register_asset_loader(MusicAnalysisLoader)
+        .add_systems(
+            Update,
+            apply_scene
+                .before(super::LeafSongSet::Clock)
+                .run_if(resource_exists::<LeafScene>),
+        );
+}
+
+/// Puts the loaded scene into play: on its first load, on a reload (hot reload), or when [`LeafScene`] changes.
+fn apply_scene(
+    source: Res<LeafScene>,
+    scenes: Res<Assets<SceneAsset>>,
+    mut events: MessageReader<AssetEvent<SceneAsset>>,
+    mut commands: Commands,
+) {
+    let id = source.0.id();
+    let reloaded = events
+        .read()
+        .any(|e| e.is_loaded_with_dependencies(id) || e.is_modified(id));
+    if (reloaded || source.is_changed())
+        && let Some(asset) = scenes.get(id)
+    {
+        commands.insert_resource(asset.handle.clone());
+    }
+}
