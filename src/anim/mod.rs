@@ -141,19 +141,19 @@ impl Animation {
         out.t = t;
         out.origin = origin;
         out.flipped = (det < 0.0) != unit.mirrored;
+        // The same sums as `blend` (keys in order, zero weights skipped), accumulated in place.
+        out.points.clear();
         out.points.resize(n, DVec2::ZERO);
-        for (j, o) in out.points.iter_mut().enumerate() {
-            // The same sum as `blend`: keys in order, zero weights skipped.
-            let mut acc = DVec2::ZERO;
-            for ((w, a), key) in weights[..m].iter().zip(&affines[..m]).zip(keys) {
-                if *w == 0.0 {
-                    continue;
-                }
-                if let Some(p) = key.get(j) {
-                    acc += a.transform_point2(*p) * *w;
-                }
+        for ((w, a), key) in weights[..m].iter().zip(&affines[..m]).zip(keys) {
+            if *w == 0.0 {
+                continue;
             }
-            *o = origin + mirror(acc, unit.mirrored) * self.scale;
+            for (o, p) in out.points.iter_mut().zip(key) {
+                *o += a.transform_point2(*p) * *w;
+            }
+        }
+        for o in out.points.iter_mut() {
+            *o = origin + mirror(*o, unit.mirrored) * self.scale;
         }
     }
 

@@ -29,7 +29,7 @@ use glam::DVec2;
 
 use crate::anim::LeafPose;
 use crate::render::raster::side_color;
-use crate::scene::{AtEnd, Color as Rgb, Scene, SceneError, SceneLeaves};
+use crate::scene::{AtEnd, Canvas, Color as Rgb, Music as SceneMusic, Scene, SceneError, SceneLeaves};
 
 pub mod assets;
 #[cfg(feature = "window")]
@@ -73,6 +73,8 @@ pub struct MusicClock {
     pub paused: bool,
     /// Whether the current frame 0 has been shown (a seek clears it).
     started: bool,
+    /// Seeks so far.
+    seeks: u64,
 }
 
 impl Default for MusicClock {
@@ -92,6 +94,7 @@ impl MusicClock {
             latency: 0.0,
             paused: false,
             started: false,
+            seeks: 0,
         }
     }
 
@@ -108,6 +111,12 @@ impl MusicClock {
         self.origin = t;
         self.frame = 0;
         self.started = false;
+        self.seeks += 1;
+    }
+
+    /// How many seeks there have been (a windowed runtime seeks its music when this changes).
+    pub fn seek_count(&self) -> u64 {
+        self.seeks
     }
 }
 
@@ -120,16 +129,27 @@ pub struct SceneHandle {
     pub fps: f64,
     /// Scene length, seconds.
     pub duration: f64,
+    /// What the camera sees (the windowed runtime frames it).
+    pub canvas: Canvas,
+    /// The scene's music (played by the windowed runtime), path relative to the asset root.
+    pub music: Option<SceneMusic>,
 }
 
 impl SceneHandle {
     /// Builds the leaves of a scene whose paths are relative to `base`.
     pub fn build(scene: &Scene, base: &Path) -> Result<Self, SceneError> {
-        Ok(Self {
-            leaves: Arc::new(SceneLeaves::build(scene, base)?),
+        Ok(Self::new(scene, SceneLeaves::build(scene, base)?))
+    }
+
+    /// The handle of a scene whose leaves are already built.
+    pub fn new(scene: &Scene, leaves: SceneLeaves) -> Self {
+        Self {
+            leaves: Arc::new(leaves),
             fps: scene.fps,
             duration: scene.duration,
-        })
+            canvas: scene.canvas.clone(),
+            music: scene.music.clone(),
+        }
     }
 }
 
