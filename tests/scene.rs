@@ -111,3 +111,32 @@ fn same_scene_same_leaves_on_any_thread_count() {
         }
     }
 }
+
+#[test]
+fn values_too_large_to_build_are_problems() {
+    // Each of these parses; without bounds the build overflows an arc-length sample count or an allocation on it.
+    let text = r#"(
+        fps: 1e9,
+        duration: 1e12,
+        groups: [
+            (trend: (kind: Polyline, points: [(0.0, 0.0), (0.0, -1e300)])),
+            (scale: (1e-300, 1.0)),
+            (spread: (1e300, 0.0), count: 18446744073709551615),
+            (spawn: Rate(1e300)),
+        ],
+    )"#;
+    let scene = Scene::parse(text, Path::new("big.ron")).unwrap();
+    let fields: Vec<String> = scene.problems(Path::new(".")).into_iter().map(|p| p.field).collect();
+    assert_eq!(
+        fields,
+        [
+            "fps",
+            "duration",
+            "groups[0].trend",
+            "groups[1].scale",
+            "groups[2].spread",
+            "groups[2].count",
+            "groups[3].spawn"
+        ]
+    );
+}

@@ -17,6 +17,21 @@ use crate::trajectory::{CurveKind, TrendCurve};
 /// The scene format version this build reads.
 pub const VERSION: u32 = 1;
 
+/// Largest `fps` a scene may ask for.
+pub const MAX_FPS: f64 = 1000.0;
+/// Longest scene, seconds (a day).
+pub const MAX_DURATION: f64 = 86_400.0;
+/// Largest trend coordinate, spread and jitter, scene units: past it, arc lengths and sample counts overflow.
+pub const MAX_COORD: f64 = 1.0e6;
+/// Smallest and largest leaf scale (a leaf's trend is divided by its scale).
+pub const MIN_SCALE: f64 = 1.0e-3;
+/// See [`MIN_SCALE`].
+pub const MAX_SCALE: f64 = 1.0e3;
+/// Most leaves per second a `Rate` spawn may ask for.
+pub const MAX_RATE: f64 = 1000.0;
+/// Most leaves in one group's `count`.
+pub const MAX_COUNT: usize = 1_000_000;
+
 /// An sRGB colour.
 pub type Color = (u8, u8, u8);
 
@@ -246,13 +261,19 @@ impl Scene {
                 format!("this build reads version {VERSION}, the scene says {}", self.version),
             );
         }
-        if !(self.fps.is_finite() && self.fps > 0.0) {
-            bad("fps".into(), format!("must be a positive number, got {}", self.fps));
+        if !(self.fps.is_finite() && self.fps > 0.0 && self.fps <= MAX_FPS) {
+            bad(
+                "fps".into(),
+                format!("must be a positive number up to {MAX_FPS}, got {}", self.fps),
+            );
         }
-        if !(self.duration.is_finite() && self.duration > 0.0) {
+        if !(self.duration.is_finite() && self.duration > 0.0 && self.duration <= MAX_DURATION) {
             bad(
                 "duration".into(),
-                format!("must be a positive number of seconds, got {}", self.duration),
+                format!(
+                    "must be a positive number of seconds up to {MAX_DURATION}, got {}",
+                    self.duration
+                ),
             );
         }
         if self.canvas.size.0 == 0
@@ -298,31 +319,44 @@ impl Scene {
             }
             if let Err(e) = g.trend.validate() {
                 bad(field("trend"), e.to_string());
+            } else if g.trend.points.iter().any(|p| p.abs().max_element() > MAX_COORD) {
+                bad(
+                    field("trend"),
+                    format!("points must lie within +-{MAX_COORD} scene units"),
+                );
             }
-            if !(g.scale.0 > 0.0 && g.scale.0 <= g.scale.1 && g.scale.1.is_finite()) {
+            if !(g.scale.0 >= MIN_SCALE && g.scale.0 <= g.scale.1 && g.scale.1 <= MAX_SCALE) {
                 bad(
                     field("scale"),
-                    format!("must be (min, max) with 0 < min <= max, got {:?}", g.scale),
+                    format!(
+                        "must be (min, max) with {MIN_SCALE} <= min <= max <= {MAX_SCALE}, got {:?}",
+                        g.scale
+                    ),
                 );
             }
             if g.palette.is_empty() {
                 bad(field("palette"), "needs at least one colour".into());
             }
-            if !(g.spread.0 >= 0.0 && g.spread.1 >= 0.0 && g.jitter >= 0.0) {
-                bad(field("spread"), "spread and jitter must not be negative".into());
+            let within = |v: f64| (0.0..=MAX_COORD).contains(&v);
+            if !(within(g.spread.0) && within(g.spread.1) && within(g.jitter)) {
+                bad(
+                    field("spread"),
+                    format!("spread and jitter must be 0 to {MAX_COORD} scene units"),
+                );
             }
             match &g.spawn {
-                Spawn::Rate(r) if !(r.is_finite() && *r > 0.0) => {
-                    bad(field("spawn"), format!("a rate must be positive, got {r}"))
-                }
+                Spawn::Rate(r) if !(r.is_finite() && *r > 0.0 && *r <= MAX_RATE) => bad(
+                    field("spawn"),
+                    format!("a rate must be positive, up to {MAX_RATE} per second, got {r}"),
+                ),
                 Spawn::Times(ts) if ts.iter().any(|t| !(t.is_finite() && *t >= 0.0)) => {
                     bad(field("spawn"), "times must be non-negative seconds".into())
                 }
                 Spawn::Times(ts) if ts.is_empty() => bad(field("spawn"), "no spawn times".into()),
                 _ => {}
             }
-            if g.count == 0 && !matches!(g.spawn, Spawn::Times(_)) {
-                bad(field("count"), "must be at least 1".into());
+            if (g.count == 0 || g.count > MAX_COUNT) && !matches!(g.spawn, Spawn::Times(_)) {
+                bad(field("count"), format!("must be 1 to {MAX_COUNT}, got {}", g.count));
             }
             if let AtEnd::LandAndFade(s) = g.at_end
                 && !(s.is_finite() && s >= 0.0)
