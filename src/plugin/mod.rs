@@ -307,10 +307,13 @@ fn advance_clock(scene: Res<SceneHandle>, mut clock: ResMut<MusicClock>, mut tim
     time.advance_to(now);
 }
 
+/// Entities a new scene replaces.
+type SceneEntities = Or<(With<Emitter>, With<Leaf>)>;
+
 /// A new (or reloaded) scene replaces every emitter and leaf.
 fn start_emitters(
     scene: Res<SceneHandle>,
-    old: Query<Entity, Or<(With<Emitter>, With<Leaf>)>>,
+    old: Query<Entity, SceneEntities>,
     mut commands: Commands,
 ) {
     if !scene.is_changed() {
