@@ -548,3 +548,36 @@ fn a_bad_file_a_scene_names_is_located_in_that_file() {
         "{text}"
     );
 }
+
+/// Hot reload (the `window` feature turns on Bevy's file watcher): editing the scene file replaces the leaves.
+#[cfg(feature = "window")]
+#[test]
+fn editing_a_scene_file_reloads_its_leaves() {
+    let dir = asset_folder();
+    let mut app = App::new();
+    app.add_plugins((
+        MinimalPlugins,
+        AssetPlugin {
+            file_path: dir.path().to_string_lossy().into_owned(),
+            watch_for_changes_override: Some(true),
+            ..default()
+        },
+        LeafSongPlugin,
+    ));
+    let handle: Handle<SceneAsset> = app.world().resource::<AssetServer>().load("scenes/falling.ron");
+    app.insert_resource(LeafScene(handle));
+    let count = |app: &App| app.world().get_resource::<SceneHandle>().map(|h| h.leaves.leaves.len());
+    assert!(step_until(&mut app, |app| count(app) == Some(3)), "first load");
+    std::fs::write(
+        dir.path().join("scenes/falling.ron"),
+        ASSET_SCENE.replace("count: 3", "count: 5"),
+    )
+    .unwrap();
+    assert!(
+        step_until(&mut app, |app| count(app) == Some(5)),
+        "no reload after the edit"
+    );
+    // The emitters were rebuilt: five leaves scheduled.
+    let mut q = app.world_mut().query::<&Emitter>();
+    assert_eq!(q.iter(app.world()).map(|e| e.schedule.len()).sum::<usize>(), 5);
+}

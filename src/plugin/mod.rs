@@ -311,11 +311,7 @@ fn advance_clock(scene: Res<SceneHandle>, mut clock: ResMut<MusicClock>, mut tim
 type SceneEntities = Or<(With<Emitter>, With<Leaf>)>;
 
 /// A new (or reloaded) scene replaces every emitter and leaf.
-fn start_emitters(
-    scene: Res<SceneHandle>,
-    old: Query<Entity, SceneEntities>,
-    mut commands: Commands,
-) {
+fn start_emitters(scene: Res<SceneHandle>, old: Query<Entity, SceneEntities>, mut commands: Commands) {
     if !scene.is_changed() {
         return;
     }

@@ -56,7 +56,7 @@ impl Plugin for LeafSongWindowPlugin {
             .add_systems(Startup, spawn_leaf_mesh)
             .add_systems(
                 Update,
-                (play_music.run_if(resource_changed::<SceneHandle>), drive_clock)
+                (play_music.run_if(resource_exists_and_changed::<SceneHandle>), drive_clock)
                     .chain()
                     .before(LeafSongSet::Clock)
                     .run_if(resource_exists::<SceneHandle>),
@@ -72,7 +72,7 @@ impl Plugin for LeafSongWindowPlugin {
                 Update,
                 fit_camera
                     .before(LeafSongSet::Clock)
-                    .run_if(resource_exists::<SceneHandle>.and(resource_changed::<SceneHandle>)),
+                    .run_if(resource_exists_and_changed::<SceneHandle>),
             );
         }
     }
