@@ -3,7 +3,7 @@
 //!
 //! `cargo run --release --features window --example autumn [SCENE_NAME]`
 //!
-//! Smoke test: `LEAFSONG_SMOKE=shot.png` waits until leaves are out (`LEAFSONG_SMOKE_AT`, default 3 s of scene
+//! Smoke test: `LEAFSONG_SMOKE=shot.png` waits until leaves are out (`LEAFSONG_SMOKE_AT`, default 8 s of scene
 //! time), freezes the clock, takes a screenshot with Bevy's Screenshot API, checks that leaf-coloured pixels lie
 //! where the leaves are and background pixels elsewhere, saves the picture and exits (code 0 on success, 1 not).
 
@@ -58,7 +58,7 @@ fn main() {
         let at = std::env::var("LEAFSONG_SMOKE_AT")
             .ok()
             .and_then(|v| v.parse().ok())
-            .unwrap_or(3.0);
+            .unwrap_or(8.0);
         app.insert_resource(Smoke {
             path: path.into(),
             at,
@@ -114,7 +114,8 @@ fn smoke_shot(
             }
             (bbox, shade.color)
         })
-        .filter(|(b, _)| b[2] >= 0.0 && b[3] >= 0.0 && b[0] < w && b[1] < h)
+        // Only leaves wholly in the picture: a leaf at the edge may show none of its colour.
+        .filter(|(b, _)| b[0] >= 0.0 && b[1] >= 0.0 && b[2] < w && b[3] < h)
         .collect();
     println!(
         "smoke: screenshot at t = {:.2} s with {} leaves on screen",

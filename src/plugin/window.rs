@@ -56,7 +56,10 @@ impl Plugin for LeafSongWindowPlugin {
             .add_systems(Startup, spawn_leaf_mesh)
             .add_systems(
                 Update,
-                (play_music.run_if(resource_exists_and_changed::<SceneHandle>), drive_clock)
+                (
+                    play_music.run_if(resource_exists_and_changed::<SceneHandle>),
+                    drive_clock,
+                )
                     .chain()
                     .before(LeafSongSet::Clock)
                     .run_if(resource_exists::<SceneHandle>),
