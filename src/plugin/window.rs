@@ -86,7 +86,8 @@ fn spawn_leaf_mesh(
     mut meshes: ResMut<Assets<Mesh>>,
     mut materials: ResMut<Assets<ColorMaterial>>,
 ) {
-    let mesh = Mesh::new(PrimitiveTopology::TriangleList, RenderAssetUsages::default());
+    let mut mesh = Mesh::new(PrimitiveTopology::TriangleList, RenderAssetUsages::default());
+    fill(&mut mesh, Vec::new(), Vec::new(), Vec::new());
     // White, so the vertex colours (leaf shade and fade) are what shows; blended for the fade.
     let material = ColorMaterial {
         color: Color::WHITE,
@@ -251,6 +252,17 @@ fn draw_leaves(
         for i in 0..n {
             indices.extend([first, first + 1 + i, first + 1 + (i + 1) % n]);
         }
+    }
+    fill(&mut mesh, positions, colors, indices);
+}
+
+/// Sets the leaf mesh's vertices. With no leaves it holds one invisible, zero-area triangle: Bevy's mesh allocator
+/// logs errors for empty vertex buffers.
+fn fill(mesh: &mut Mesh, mut positions: Vec<[f32; 3]>, mut colors: Vec<[f32; 4]>, mut indices: Vec<u32>) {
+    if indices.is_empty() {
+        positions = vec![[0.0; 3]; 3];
+        colors = vec![[0.0; 4]; 3];
+        indices = vec![0, 1, 2];
     }
     let normals = vec![[0.0, 0.0, 1.0]; positions.len()];
     mesh.insert_attribute(Mesh::ATTRIBUTE_POSITION, positions);
