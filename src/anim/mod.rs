@@ -7,7 +7,7 @@ use std::sync::Arc;
 use glam::{DAffine2, DMat2, DVec2};
 use serde::{Deserialize, Serialize};
 
-use crate::posture::fit::blend;
+use crate::posture::fit::blend_into;
 use crate::posture::{PostureFit, Retarget};
 use crate::synth::{Plan, UnitLibrary};
 use crate::trajectory::units::mirror;
@@ -47,9 +47,23 @@ impl Animation {
     /// The pose at scene time `t` (seconds). Before the start it is the first pose, after the end the last: the
     /// caller decides what a leaf does outside its plan (waits, lands, fades).
     pub fn pose_at(&self, t: f64) -> LeafPose {
+        let mut out = LeafPose {
+            t,
+            origin: DVec2::ZERO,
+            points: Vec::new(),
+            flipped: false,
+        };
+        self.pose_into(t, &mut out);
+        out
+    }
+
+    /// [`pose_at`](Self::pose_at) written into `out`, reusing its point buffer: the runtime's per-frame path, which
+    /// allocates nothing once `out` has its points (for up to 8 keys, which the default key choice never exceeds).
+    pub fn pose_into(&self, t: f64, out: &mut LeafPose) {
+        const STACK_KEYS: usize = 8;
         let local = t - self.start;
         let (i, f, origin) = self.plan.place(&self.library, local);
-        let unit = &self.plan.units[i];
+        let mirrored = self.plan.units[i].mirrored;
         let origin = origin * self.scale;
         let frames = &self.posture.frames;
         let last = frames.len() - 1;
@@ -57,37 +71,60 @@ impl Animation {
         let k = (f.floor() as usize).min(last.saturating_sub(1));
         let u = f - k as f64;
         let (a, b) = (&frames[k], &frames[(k + 1).min(last)]);
+        let m = a
+            .weights
+            .len()
+            .min(b.weights.len())
+            .min(a.affines.len())
+            .min(b.affines.len());
         // Weights interpolate on the simplex (a convex combination of two points on it stays on it); affines
         // interpolate entrywise.
-        let weights: Vec<f64> = a.weights.iter().zip(&b.weights).map(|(x, y)| x + (y - x) * u).collect();
-        let affines: Vec<DAffine2> = a
-            .affines
-            .iter()
-            .zip(&b.affines)
-            .map(|(p, q)| DAffine2 {
+        let weight = |j: usize| a.weights[j] + (b.weights[j] - a.weights[j]) * u;
+        let affine = |j: usize| {
+            let (p, q) = (&a.affines[j], &b.affines[j]);
+            DAffine2 {
                 matrix2: DMat2::from_cols(
                     p.matrix2.x_axis.lerp(q.matrix2.x_axis, u),
                     p.matrix2.y_axis.lerp(q.matrix2.y_axis, u),
                 ),
                 translation: p.translation.lerp(q.translation, u),
-            })
-            .collect();
-        let local_points = blend(&weights, &affines, &self.leaf.keys);
+            }
+        };
+        if m <= STACK_KEYS {
+            let mut weights = [0.0f64; STACK_KEYS];
+            let mut affines = [DAffine2::IDENTITY; STACK_KEYS];
+            for j in 0..m {
+                (weights[j], affines[j]) = (weight(j), affine(j));
+            }
+            self.place_points(t, origin, mirrored, &weights[..m], &affines[..m], out);
+        } else {
+            let weights: Vec<f64> = (0..m).map(weight).collect();
+            let affines: Vec<DAffine2> = (0..m).map(affine).collect();
+            self.place_points(t, origin, mirrored, &weights, &affines, out);
+        }
+    }
+
+    /// Blends the retargeted keys (eq. 7) into `out` and places them at `origin`, mirrored with the unit.
+    fn place_points(
+        &self,
+        t: f64,
+        origin: DVec2,
+        mirrored: bool,
+        weights: &[f64],
+        affines: &[DAffine2],
+        out: &mut LeafPose,
+    ) {
         let det: f64 = weights
             .iter()
-            .zip(&affines)
+            .zip(affines)
             .map(|(w, a)| w * a.matrix2.determinant())
             .sum();
-        let flipped = (det < 0.0) != unit.mirrored;
-        let points = local_points
-            .iter()
-            .map(|p| origin + mirror(*p, unit.mirrored) * self.scale)
-            .collect();
-        LeafPose {
-            t,
-            origin,
-            points,
-            flipped,
+        out.t = t;
+        out.origin = origin;
+        out.flipped = (det < 0.0) != mirrored;
+        blend_into(weights, affines, &self.leaf.keys, &mut out.points);
+        for o in out.points.iter_mut() {
+            *o = origin + mirror(*o, mirrored) * self.scale;
         }
     }
 

@@ -126,8 +126,16 @@ fn norm(points: &[DVec2]) -> f64 {
 
 /// sum_m w_m A_m KL_m: eq. (3), and eq. (7) with KL* in place of KL.
 pub fn blend(weights: &[f64], affines: &[DAffine2], keys: &[Vec<DVec2>]) -> Vec<DVec2> {
+    let mut out = Vec::new();
+    blend_into(weights, affines, keys, &mut out);
+    out
+}
+
+/// [`blend`] into `out`, reusing its allocation (keys in order, zero weights skipped: the same sums, bit for bit).
+pub fn blend_into(weights: &[f64], affines: &[DAffine2], keys: &[Vec<DVec2>], out: &mut Vec<DVec2>) {
     let n = keys.first().map_or(0, |k| k.len());
-    let mut out = vec![DVec2::ZERO; n];
+    out.clear();
+    out.resize(n, DVec2::ZERO);
     for ((w, a), key) in weights.iter().zip(affines).zip(keys) {
         if *w == 0.0 {
             continue;
@@ -136,7 +144,6 @@ pub fn blend(weights: &[f64], affines: &[DAffine2], keys: &[Vec<DVec2>]) -> Vec<
             *o += a.transform_point2(*p) * *w;
         }
     }
-    out
 }
 
 /// An affine as the 2 x 3 matrix [a11 a12 a13; a21 a22 a23].
