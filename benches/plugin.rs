@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
 use leafsong::anim::LeafPose;
-use leafsong::plugin::{Leaf, LeafShade, LeafSongPlugin, LeafState, SceneHandle};
+use leafsong::plugin::{Leaf, LeafShade, LeafSongPlugin, LeafState, PoseDetail, SceneHandle};
 use leafsong::scene::{Scene, SceneLeaves};
 
 const SCENE: &str = r#"(
@@ -68,6 +68,7 @@ fn main() {
         origin: glam::DVec2::ZERO,
         points: Vec::new(),
         flipped: false,
+        unit: 0,
     };
     let mut sink = 0.0;
     for l in &leaves.leaves {
@@ -75,7 +76,24 @@ fn main() {
         sink += pose.points[0].x;
     }
     let core_ms = t.elapsed().as_secs_f64() * 1e3;
+    let t = Instant::now();
+    for l in &leaves.leaves {
+        l.animation.place_into(0.5, &mut pose);
+        sink += pose.origin.x;
+    }
+    let place_ms = t.elapsed().as_secs_f64() * 1e3;
     std::hint::black_box(sink);
+    println!(
+        "plugin: one thread, no ECS, per frame: the poses alone {core_ms:.2} ms, the placements alone {place_ms:.2} ms"
+    );
+    // Stepping (placement: time, origin, side, lifecycle) and stepping with every point of every leaf.
+    for detail in [PoseDetail::Placement, PoseDetail::Points] {
+        step(&scene, &leaves, detail, min_end, scene_bytes);
+    }
+}
+
+fn step(scene: &Scene, leaves: &SceneLeaves, detail: PoseDetail, min_end: f64, scene_bytes: usize) {
+    let n = leaves.leaves.len();
     let cores = std::thread::available_parallelism().map_or(1, |c| c.get());
     let mut app = App::new();
     // A headless app given every core for systems: Bevy's default keeps a quarter each for IO and async tasks,
@@ -87,7 +105,8 @@ fn main() {
     };
     app.add_plugins((MinimalPlugins.set(pools), LeafSongPlugin))
         .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(1.0 / 60.0)))
-        .insert_resource(SceneHandle::new(&scene, leaves));
+        .insert_resource(detail)
+        .insert_resource(SceneHandle::new(scene, leaves.clone()));
     let before = rss();
     // The first frame spawns every leaf.
     let t0 = Instant::now();
@@ -125,6 +144,7 @@ fn main() {
         + std::mem::size_of::<Transform>()
         + std::mem::size_of::<Entity>();
     let pose_bytes = points * std::mem::size_of::<glam::DVec2>() as f64;
+    println!("plugin: PoseDetail::{detail:?}");
     println!(
         "plugin: {n} leaves, {} threads, first frame (spawning) {:.1} ms",
         bevy::tasks::ComputeTaskPool::get().thread_num(),
@@ -144,5 +164,4 @@ fn main() {
         scene_bytes as f64 / n as f64,
         grown as f64 / n as f64
     );
-    println!("plugin: the poses alone, one thread, no ECS: {core_ms:.2} ms per frame");
 }

@@ -95,3 +95,29 @@ fn a_tumbling_leaf_shows_its_back_half_the_time() {
     let calm = animation("none_drift", "ginkgo", 1.0);
     assert!((0..n).all(|k| !calm.pose_at(calm.start + k as f64 / fps).flipped));
 }
+
+#[test]
+fn a_unit_hint_never_changes_the_pose() {
+    // Whatever unit the search starts from (the runtime passes the last one), the answer is the plan's.
+    let a = animation("flutter_sketch", "maple", 1.0);
+    let plan = &a.plan;
+    let n = plan.units.len();
+    for k in 0..400 {
+        let t = -1.0 + k as f64 * (plan.duration + 2.0) / 400.0;
+        let truth = plan.locate(t);
+        for hint in [0, 1, n / 2, n.saturating_sub(1), n, n + 5] {
+            assert_eq!(plan.locate_near(t, hint), truth, "t {t}, hint {hint}");
+        }
+    }
+    // Stepping forward, backward and jumping with one reused pose gives pose_at's bits each time.
+    let mut pose = a.pose_at(0.0);
+    for t in [0.5, 0.6, 7.0, 3.0, 3.01, 19.0, 0.0, plan.duration + 1.0] {
+        a.pose_into(t, &mut pose);
+        let fresh = a.pose_at(t);
+        assert_eq!(
+            (pose.origin, pose.flipped, pose.unit),
+            (fresh.origin, fresh.flipped, fresh.unit)
+        );
+        assert_eq!(pose.points, fresh.points);
+    }
+}

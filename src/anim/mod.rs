@@ -23,6 +23,9 @@ pub struct LeafPose {
     pub points: Vec<DVec2>,
     /// The leaf shows its back: the blended affine (mirrored with its unit) has a negative determinant.
     pub flipped: bool,
+    /// The plan unit playing (also where the next evaluation starts looking: leaves move forward in time).
+    #[serde(default)]
+    pub unit: usize,
 }
 
 /// Everything one leaf's motion needs. The library, posture fit and retarget are shared by every leaf of the same
@@ -52,6 +55,7 @@ impl Animation {
             origin: DVec2::ZERO,
             points: Vec::new(),
             flipped: false,
+            unit: 0,
         };
         self.pose_into(t, &mut out);
         out
@@ -60,9 +64,20 @@ impl Animation {
     /// [`pose_at`](Self::pose_at) written into `out`, reusing its point buffer: the runtime's per-frame path, which
     /// allocates nothing once `out` has its points (for up to 8 keys, which the default key choice never exceeds).
     pub fn pose_into(&self, t: f64, out: &mut LeafPose) {
+        self.pose_with(t, out, true);
+    }
+
+    /// The pose at `t` without its points: time, origin and side only (`out.points` is left empty). This is what
+    /// stepping a simulation needs; the points cost 20 times as much and only a drawing needs them.
+    pub fn place_into(&self, t: f64, out: &mut LeafPose) {
+        self.pose_with(t, out, false);
+    }
+
+    fn pose_with(&self, t: f64, out: &mut LeafPose, points: bool) {
         const STACK_KEYS: usize = 8;
         let local = t - self.start;
-        let (i, f, origin) = self.plan.place(&self.library, local);
+        let (i, f, origin) = self.plan.place_near(&self.library, local, out.unit);
+        out.unit = i;
         let mirrored = self.plan.units[i].mirrored;
         let origin = origin * self.scale;
         let frames = &self.posture.frames;
@@ -96,15 +111,17 @@ impl Animation {
             for j in 0..m {
                 (weights[j], affines[j]) = (weight(j), affine(j));
             }
-            self.place_points(t, origin, mirrored, &weights[..m], &affines[..m], out);
+            self.place_points(t, origin, mirrored, &weights[..m], &affines[..m], out, points);
         } else {
             let weights: Vec<f64> = (0..m).map(weight).collect();
             let affines: Vec<DAffine2> = (0..m).map(affine).collect();
-            self.place_points(t, origin, mirrored, &weights, &affines, out);
+            self.place_points(t, origin, mirrored, &weights, &affines, out, points);
         }
     }
 
-    /// Blends the retargeted keys (eq. 7) into `out` and places them at `origin`, mirrored with the unit.
+    /// Sets the side from the blended affine's determinant and, with `points`, blends the retargeted keys (eq. 7)
+    /// into `out`, placed at `origin` and mirrored with the unit.
+    #[allow(clippy::too_many_arguments)]
     fn place_points(
         &self,
         t: f64,
@@ -113,6 +130,7 @@ impl Animation {
         weights: &[f64],
         affines: &[DAffine2],
         out: &mut LeafPose,
+        points: bool,
     ) {
         let det: f64 = weights
             .iter()
@@ -122,6 +140,10 @@ impl Animation {
         out.t = t;
         out.origin = origin;
         out.flipped = (det < 0.0) != mirrored;
+        if !points {
+            out.points.clear();
+            return;
+        }
         blend_into(weights, affines, &self.leaf.keys, &mut out.points);
         for o in out.points.iter_mut() {
             *o = origin + mirror(*o, mirrored) * self.scale;

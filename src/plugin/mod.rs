@@ -210,6 +210,17 @@ impl LeafShade {
     }
 }
 
+/// How much of each leaf's pose the Animate step computes every frame.
+#[derive(Resource, Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum PoseDetail {
+    /// Every point of the drawn leaf (what a CPU renderer draws, and the window feature's mesh).
+    #[default]
+    Points,
+    /// Time, origin and side only (`LeafState::pose.points` stays empty): a simulation that draws leaves some
+    /// other way (GPU instancing with the key weights) or not at all. The points cost 20 times as much.
+    Placement,
+}
+
 /// A leaf's current drawn pose (scene units) and how visible it is.
 #[derive(Component, Debug, Clone)]
 pub struct LeafState {
@@ -247,6 +258,7 @@ pub struct LeafSongPlugin;
 impl Plugin for LeafSongPlugin {
     fn build(&self, app: &mut App) {
         app.init_resource::<Wind>()
+            .init_resource::<PoseDetail>()
             .init_resource::<MusicClock>()
             .init_resource::<Time<Music>>()
             .add_message::<LeafLanded>()
@@ -336,6 +348,7 @@ fn start_emitters(scene: Res<SceneHandle>, old: Query<Entity, SceneEntities>, mu
 fn emit_leaves(
     scene: Res<SceneHandle>,
     clock: Res<MusicClock>,
+    detail: Res<PoseDetail>,
     mut emitters: Query<&mut Emitter>,
     alive: Query<(Entity, &Leaf)>,
     mut commands: Commands,
@@ -365,7 +378,10 @@ fn emit_leaves(
             if now >= leaf.animation.end() {
                 continue;
             }
-            let pose = leaf.animation.pose_at(now);
+            let mut pose = leaf.animation.pose_at(now);
+            if *detail == PoseDetail::Placement {
+                pose.points = Vec::new();
+            }
             let at = pose.origin;
             commands.spawn((
                 Leaf {
@@ -388,8 +404,10 @@ fn animate_leaves(
     scene: Res<SceneHandle>,
     clock: Res<MusicClock>,
     wind: Res<Wind>,
+    detail: Res<PoseDetail>,
     mut leaves: Query<(&Leaf, &mut LeafState, &mut LeafShade, &mut Transform)>,
 ) {
+    let points = *detail == PoseDetail::Points;
     let now = clock.now();
     let dt = if clock.paused { 0.0 } else { 1.0 / clock.fps };
     let wind = wind.0;
@@ -406,7 +424,11 @@ fn animate_leaves(
             if now < anim.end() {
                 state.drift += wind * dt;
             }
-            anim.pose_into(now, &mut state.pose);
+            if points {
+                anim.pose_into(now, &mut state.pose);
+            } else {
+                anim.place_into(now, &mut state.pose);
+            }
             let drift = state.drift;
             if drift != DVec2::ZERO {
                 for p in state.pose.points.iter_mut() {

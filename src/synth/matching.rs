@@ -275,7 +275,7 @@ impl UnitLibrary {
         }
         // After the last landed accent the rest plays at rate 1, so leaves leave the music's grid gently.
         if let Some(&(t, u)) = knots.last() {
-            let end = plan.nominal_duration();
+            let end = plan.nominal_duration;
             if end > u + 0.5 / fps {
                 knots.push((t + (end - u), end));
             }

@@ -53,6 +53,8 @@ pub struct Plan {
     pub duration: f64,
     /// Output time -> nominal time (music sync); none plays every unit at rate 1.
     pub warp: Option<TimeWarp>,
+    /// Length at playback rate 1, seconds (the units' nominal span).
+    pub nominal_duration: f64,
     /// Swing gain and gusts from the music (music sync); not serialized, it refers to shared curves.
     #[serde(skip)]
     pub intensity: Option<LeafIntensity>,
@@ -89,16 +91,10 @@ impl Plan {
             units,
             example_fps: fps,
             duration: frames_before as f64 / fps,
+            nominal_duration: frames_before as f64 / fps,
             warp: None,
             intensity: None,
         }
-    }
-
-    /// Length at playback rate 1, seconds.
-    pub fn nominal_duration(&self) -> f64 {
-        self.units
-            .last()
-            .map_or(0.0, |u| u.nominal_start + u.example_frames as f64 / self.example_fps)
     }
 
     /// Retimes the plan through warp knots (output time, nominal time), rates kept within `bounds`: unit start
@@ -148,10 +144,25 @@ impl Plan {
 
     /// The unit playing at output time `t` (clamped to the plan) and the example frame position there.
     pub fn locate(&self, t: f64) -> (usize, f64) {
+        self.locate_near(t, 0)
+    }
+
+    /// [`Plan::locate`], looking first at unit `hint` and the one after it (a leaf stepped forward in time is
+    /// almost always still there): the same answer, without a search through the plan's memory.
+    pub fn locate_near(&self, t: f64, hint: usize) -> (usize, f64) {
         let u = self
             .nominal_time(t.clamp(0.0, self.duration))
-            .clamp(0.0, self.nominal_duration());
-        let i = self.units.partition_point(|p| p.nominal_start <= u).saturating_sub(1);
+            .clamp(0.0, self.nominal_duration);
+        // The last unit whose nominal start is at or before u (unit 0 starts at 0).
+        let holds =
+            |i: usize| self.units[i].nominal_start <= u && self.units.get(i + 1).is_none_or(|n| n.nominal_start > u);
+        let i = if hint < self.units.len() && holds(hint) {
+            hint
+        } else if hint + 1 < self.units.len() && holds(hint + 1) {
+            hint + 1
+        } else {
+            self.units.partition_point(|p| p.nominal_start <= u).saturating_sub(1)
+        };
         let p = &self.units[i];
         let local = ((u - p.nominal_start) * self.example_fps).clamp(0.0, p.example_frames as f64);
         (i, p.example_start as f64 + local)
@@ -165,7 +176,12 @@ impl Plan {
 
     /// The unit playing at output time `t`, the example frame position there, and T(t).
     pub fn place(&self, lib: &UnitLibrary, t: f64) -> (usize, f64, DVec2) {
-        let (i, f) = self.locate(t);
+        self.place_near(lib, t, 0)
+    }
+
+    /// [`Plan::place`], with the search for the unit starting at `hint` (see [`Plan::locate_near`]).
+    pub fn place_near(&self, lib: &UnitLibrary, t: f64, hint: usize) -> (usize, f64, DVec2) {
+        let (i, f) = self.locate_near(t, hint);
         let o = self.unit_origin_at(lib, i, f);
         let Some(x) = &self.intensity else {
             return (i, f, o);
@@ -223,7 +239,7 @@ impl Plan {
         if self.warp.is_none() {
             return self.sample(lib, fps);
         }
-        let n = (self.nominal_duration() * fps + 1e-9).floor() as usize + 1;
+        let n = (self.nominal_duration * fps + 1e-9).floor() as usize + 1;
         (0..n)
             .map(|k| self.origin_at(lib, self.output_time(Self::frame_time(k, fps))))
             .collect()
