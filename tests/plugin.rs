@@ -581,3 +581,47 @@ fn editing_a_scene_file_reloads_its_leaves() {
     let mut q = app.world_mut().query::<&Emitter>();
     assert_eq!(q.iter(app.world()).map(|e| e.schedule.len()).sum::<usize>(), 5);
 }
+
+#[test]
+fn the_video_and_the_runtime_show_the_same_leaves_frame_by_frame() {
+    // The offline renderer evaluates each frame from its time alone (render farms split ranges); the runtime
+    // steps the ECS. On the music-driven default scene (synced plans, spawning on beats, landing, fading and
+    // despawning), both must show the same leaves with the same bits, sides and opacities at every frame.
+    let base = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    let scene = Scene::load(&base.join("music_dance.ron")).unwrap();
+    let handle = SceneHandle::build(&scene, &base).unwrap();
+    let leaves = handle.leaves.clone();
+    let mut app = App::new();
+    app.add_plugins((MinimalPlugins, LeafSongPlugin))
+        .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(
+            1.0 / scene.fps,
+        )))
+        .insert_resource(handle);
+    let frames = (scene.duration * scene.fps) as usize;
+    let mut seen = 0;
+    for k in 0..frames {
+        app.update();
+        let t = k as f64 / scene.fps;
+        // Sprites carry no leaf index: both sides are matched by pose bits, unique per leaf and frame.
+        let mut ecs: Vec<(Vec<u64>, bool, f64)> = app
+            .world_mut()
+            .query::<(&LeafState, &LeafShade)>()
+            .iter(app.world())
+            .map(|(s, shade)| (bits(&s.pose.points), shade.side == LeafSide::Back, s.opacity))
+            .collect();
+        let mut video: Vec<(Vec<u64>, bool, f64)> = leafsong::render::raster::sprites_at(&leaves, t)
+            .iter()
+            .map(|s| (bits(&s.pose.points), s.pose.flipped, s.opacity))
+            .collect();
+        ecs.sort_by(|a, b| a.0.cmp(&b.0));
+        video.sort_by(|a, b| a.0.cmp(&b.0));
+        assert_eq!(ecs.len(), video.len(), "frame {k}: leaves shown");
+        for (e, v) in ecs.iter().zip(&video) {
+            assert_eq!(e.0, v.0, "frame {k}: pose bits");
+            assert_eq!(e.1, v.1, "frame {k}: side");
+            assert!((e.2 - v.2).abs() < 1e-9, "frame {k}: opacity {} vs {}", e.2, v.2);
+        }
+        seen += video.len();
+    }
+    assert!(seen > 1000, "the scene shows leaves: {seen} leaf-frames");
+}
