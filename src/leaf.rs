@@ -106,11 +106,57 @@ impl LeafDrawing {
         }
     }
 
-    /// Reads and validates a drawing file.
+    /// Reads and validates a drawing file: RON, or an SVG with paths named (by `id` or Inkscape label) `stalk`
+    /// (optional), `midrib` (from the base to the tip), `margin` (base to tip on one side, back on the other) and
+    /// any number of `vein...`, turned y-up.
     pub fn load(path: &Path) -> Result<Self, FileError> {
-        let d: Self = files::read_ron(path)?;
+        let d: Self = if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("svg")) {
+            Self::from_svg(path)?
+        } else {
+            files::read_ron(path)?
+        };
         d.validate().map_err(|e| FileError::new(path, e.to_string()))?;
         Ok(d)
+    }
+
+    fn from_svg(path: &Path) -> Result<Self, FileError> {
+        let paths = crate::svg::read_paths(path, crate::svg::Curves::Vertices)?;
+        let named = |name: &str| {
+            paths
+                .iter()
+                .find(|p| p.name.as_deref() == Some(name))
+                .map(|p| p.points.as_slice())
+        };
+        let need = |name: &str| {
+            named(name).ok_or_else(|| FileError::new(path, format!("no path named `{name}` (by id or label)")))
+        };
+        let stalk = named("stalk").unwrap_or(&[]);
+        let (midrib, margin) = (need("midrib")?, need("margin")?);
+        let mut points: Vec<DVec2> = [stalk, midrib, margin].concat();
+        let s = stalk.len();
+        let parts = Parts {
+            stalk: (0, s),
+            midrib: (s, s + midrib.len()),
+            margin: (s + midrib.len(), points.len()),
+        };
+        let mut veins = Vec::new();
+        for p in paths
+            .iter()
+            .filter(|p| p.name.as_deref().is_some_and(|n| n.starts_with("vein")))
+        {
+            veins.push((points.len(), points.len() + p.points.len()));
+            points.extend(&p.points);
+        }
+        Ok(Self {
+            name: path
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default(),
+            parts,
+            points: crate::svg::y_up(&points),
+            veins,
+            color: default_color(),
+        })
     }
 
     /// Writes the drawing as RON, atomically.

@@ -32,6 +32,7 @@ pub mod plugin;
 pub mod posture;
 pub mod render;
 pub mod scene;
+pub mod svg;
 pub mod sync;
 pub mod synth;
 pub mod trajectory;

@@ -238,3 +238,60 @@ fn values_too_large_to_build_are_problems() {
         ]
     );
 }
+
+#[test]
+fn leaf_drawings_and_trends_read_from_svg() {
+    let dir = tempfile::tempdir().unwrap();
+    // A trend drawn y-down, as vector editors do: it falls 20 units while drifting right.
+    std::fs::write(
+        dir.path().join("fall.svg"),
+        "<svg xmlns=\"http://www.w3.org/2000/svg\">\n  <path id=\"trend\" d=\"M 0 0 C 0 8 6 12 6 20\"/>\n</svg>\n",
+    )
+    .unwrap();
+    // The maple drawing written out as SVG paths (y flipped), stalk, midrib, margin and veins.
+    let maple = leafsong::leaf::builtin("maple").unwrap();
+    let path = |id: &str, pts: &[glam::DVec2]| {
+        let d: Vec<String> = pts
+            .iter()
+            .enumerate()
+            .map(|(k, p)| format!("{} {} {}", if k == 0 { "M" } else { "L" }, p.x, -p.y))
+            .collect();
+        format!("  <path id=\"{id}\" d=\"{}\"/>\n", d.join(" "))
+    };
+    let p = &maple.points;
+    let mut svg = String::from("<svg xmlns=\"http://www.w3.org/2000/svg\">\n");
+    svg += &path("stalk", &p[maple.parts.stalk.0..maple.parts.stalk.1]);
+    svg += &path("midrib", &p[maple.parts.midrib.0..maple.parts.midrib.1]);
+    svg += &path("margin", &p[maple.parts.margin.0..maple.parts.margin.1]);
+    for (k, v) in maple.veins.iter().enumerate() {
+        svg += &path(&format!("vein{k}"), &p[v.0..v.1]);
+    }
+    svg += "</svg>\n";
+    std::fs::write(dir.path().join("maple.svg"), svg).unwrap();
+    let text = r#"(duration: 4.0, groups: [(example: "flutter_sketch", leaf: "maple.svg", trend_file: Some("fall.svg"),
+                   count: 1, spawn: AtStart, scale: (1.0, 1.0))])"#;
+    let scene = Scene::parse(text, &dir.path().join("svg.ron")).unwrap();
+    assert!(
+        scene.problems(dir.path()).is_empty(),
+        "{:?}",
+        scene.problems(dir.path())
+    );
+    let trend = scene.groups[0].trend_curve(dir.path()).unwrap();
+    assert_eq!(trend.points.first(), Some(&glam::DVec2::new(0.0, 0.0)));
+    assert_eq!(trend.points.last(), Some(&glam::DVec2::new(6.0, -20.0)));
+    let leaves = SceneLeaves::build(&scene, dir.path()).unwrap();
+    let d = &leaves.leaves[0].drawing;
+    assert_eq!((d.parts, d.veins.len()), (maple.parts, maple.veins.len()));
+    for (a, b) in d.points.iter().zip(&maple.points) {
+        assert!(a.distance(*b) < 1e-9);
+    }
+    // A broken SVG is located in its own file.
+    std::fs::write(dir.path().join("fall.svg"), "<svg>\n  <path d=\"M 0 0 L\"/>\n</svg>\n").unwrap();
+    let problems = scene.problems(dir.path());
+    assert!(
+        problems
+            .iter()
+            .any(|p| p.field == "groups[0].trend_file" && p.to_string().contains("fall.svg:2:3")),
+        "{problems:?}"
+    );
+}

@@ -96,76 +96,11 @@ pub fn from_csv(path: &Path, options: &ImportOptions) -> Result<ExampleClip, Fil
 /// Reads an SVG whose `<path>` elements, in document order, are the frames (vertices of each path, curve end
 /// points included, in order).
 pub fn from_svg(path: &Path, options: &ImportOptions) -> Result<ExampleClip, FileError> {
-    let text = std::fs::read_to_string(path).map_err(|e| FileError::new(path, format!("cannot read: {e}")))?;
-    let doc = roxmltree::Document::parse(&text).map_err(|e| {
-        let pos = e.pos();
-        FileError {
-            path: path.to_path_buf(),
-            position: Some((pos.row as usize, pos.col as usize)),
-            message: e.to_string(),
-        }
-    })?;
-    let mut list = Vec::new();
-    for node in doc.descendants().filter(|n| n.has_tag_name("path")) {
-        let index = list.len();
-        let pos = doc.text_pos_at(node.range().start);
-        let at = |message: String| FileError {
-            path: path.to_path_buf(),
-            position: Some((pos.row as usize, pos.col as usize)),
-            message: format!("path {index} (frame {index}): {message}"),
-        };
-        let d = node.attribute("d").ok_or_else(|| at("has no `d` attribute".into()))?;
-        list.push(path_vertices(d).map_err(at)?);
-    }
-    if list.is_empty() {
-        return Err(FileError::new(path, "no <path> elements: expected one path per frame"));
-    }
+    let list = crate::svg::read_paths(path, crate::svg::Curves::Vertices)?
+        .into_iter()
+        .map(|p| p.points)
+        .collect();
     build(path, list, options)
-}
-
-/// The vertices of SVG path data, absolute.
-fn path_vertices(d: &str) -> Result<Vec<DVec2>, String> {
-    use svgtypes::{PathParser, PathSegment as S};
-    let mut pts = Vec::new();
-    let (mut cur, mut start) = (DVec2::ZERO, DVec2::ZERO);
-    for seg in PathParser::from(d) {
-        let seg = seg.map_err(|e| format!("bad path data: {e}"))?;
-        let rel = |abs: bool, x: f64, y: f64, cur: DVec2| if abs { DVec2::new(x, y) } else { cur + DVec2::new(x, y) };
-        let next = match seg {
-            S::MoveTo { abs, x, y } => {
-                let p = rel(abs, x, y, cur);
-                start = p;
-                Some(p)
-            }
-            S::LineTo { abs, x, y } | S::SmoothQuadratic { abs, x, y } => Some(rel(abs, x, y, cur)),
-            S::HorizontalLineTo { abs, x } => Some(if abs {
-                DVec2::new(x, cur.y)
-            } else {
-                cur + DVec2::new(x, 0.0)
-            }),
-            S::VerticalLineTo { abs, y } => Some(if abs {
-                DVec2::new(cur.x, y)
-            } else {
-                cur + DVec2::new(0.0, y)
-            }),
-            S::CurveTo { abs, x, y, .. }
-            | S::SmoothCurveTo { abs, x, y, .. }
-            | S::Quadratic { abs, x, y, .. }
-            | S::EllipticalArc { abs, x, y, .. } => Some(rel(abs, x, y, cur)),
-            S::ClosePath { .. } => {
-                cur = start;
-                None
-            }
-        };
-        if let Some(p) = next {
-            pts.push(p);
-            cur = p;
-        }
-    }
-    if pts.is_empty() {
-        return Err("the path has no points".into());
-    }
-    Ok(pts)
 }
 
 fn located(path: &Path, line: usize, col: usize, message: String) -> FileError {

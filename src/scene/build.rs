@@ -116,7 +116,13 @@ impl SceneLeaves {
                     posture,
                 )));
             }
-            specs.extend(group_specs(scene, gi, music.as_ref().map(|m| m.rhythm.as_ref())));
+            let trend = g.trend_curve(base)?;
+            specs.extend(group_specs(
+                scene,
+                gi,
+                &trend,
+                music.as_ref().map(|m| m.rhythm.as_ref()),
+            ));
         }
         let leaves: Result<Vec<LeafInstance>, SceneError> = specs
             .into_par_iter()
@@ -191,7 +197,7 @@ pub fn load_music(scene: &Scene, base: &Path) -> Result<Option<MusicSync>, Scene
 }
 
 /// The seeded choices of one group's leaves.
-fn group_specs(scene: &Scene, gi: usize, rhythm: Option<&Rhythm>) -> Vec<Spec> {
+fn group_specs(scene: &Scene, gi: usize, trend: &TrendCurve, rhythm: Option<&Rhythm>) -> Vec<Spec> {
     let g = &scene.groups[gi];
     let offset = scene.music.as_ref().map_or(0.0, |m| m.offset);
     // Music times in scene time, from the scene's start to its end.
@@ -241,8 +247,7 @@ fn group_specs(scene: &Scene, gi: usize, rhythm: Option<&Rhythm>) -> Vec<Spec> {
         .enumerate()
         .map(|(index, spawn)| {
             let offset = DVec2::new(spread(&mut rng, g.spread.0), spread(&mut rng, g.spread.1));
-            let points = g
-                .trend
+            let points = trend
                 .points
                 .iter()
                 .map(|p| *p + offset + DVec2::new(spread(&mut rng, g.jitter), spread(&mut rng, g.jitter)))
@@ -258,7 +263,7 @@ fn group_specs(scene: &Scene, gi: usize, rhythm: Option<&Rhythm>) -> Vec<Spec> {
                 group: gi,
                 index,
                 trend: TrendCurve {
-                    kind: g.trend.kind,
+                    kind: trend.kind,
                     points,
                 },
                 scale,

@@ -164,6 +164,10 @@ pub struct Group {
     /// The trend curve of the group; each leaf takes it shifted by its own offset.
     #[serde(default = "trend")]
     pub trend: TrendCurve,
+    /// A trend read from a file instead of `trend`: a RON trend curve or an SVG path (y-down, converted), relative
+    /// to the scene file.
+    #[serde(default)]
+    pub trend_file: Option<String>,
     /// Each leaf's trend is shifted by a seeded offset within +-spread (scene units, x and y).
     #[serde(default)]
     pub spread: (f64, f64),
@@ -386,9 +390,16 @@ impl Scene {
                     format!("`{}` is neither a built-in leaf nor a file", g.leaf),
                 );
             }
-            if let Err(e) = g.trend.validate() {
+            let trend = match g.trend_curve(base) {
+                Ok(t) => t,
+                Err(e) => {
+                    bad(field("trend_file"), e.to_string());
+                    g.trend.clone()
+                }
+            };
+            if let Err(e) = trend.validate() {
                 bad(field("trend"), e.to_string());
-            } else if g.trend.points.iter().any(|p| p.abs().max_element() > MAX_COORD) {
+            } else if trend.points.iter().any(|p| p.abs().max_element() > MAX_COORD) {
                 bad(
                     field("trend"),
                     format!("points must lie within +-{MAX_COORD} scene units"),
@@ -441,6 +452,16 @@ impl Scene {
             }
         }
         out
+    }
+}
+
+impl Group {
+    /// The group's trend curve: from `trend_file` when it names one (paths relative to `base`), else `trend`.
+    pub fn trend_curve(&self, base: &Path) -> Result<TrendCurve, crate::files::FileError> {
+        match &self.trend_file {
+            Some(file) => TrendCurve::load(&resolve(base, file)),
+            None => Ok(self.trend.clone()),
+        }
     }
 }
 

@@ -118,9 +118,22 @@ impl TrendCurve {
         }
     }
 
-    /// Reads and validates a trend file.
+    /// Reads and validates a trend file: RON, or an SVG whose path (the one named `trend`, else the first) is the
+    /// curve, flattened and turned y-up, in the SVG's units.
     pub fn load(path: &Path) -> Result<Self, FileError> {
-        let curve: Self = files::read_ron(path)?;
+        let curve: Self = if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("svg")) {
+            let paths = crate::svg::read_paths(path, crate::svg::Curves::Flatten(16))?;
+            let chosen = paths
+                .iter()
+                .find(|p| p.name.as_deref() == Some("trend"))
+                .unwrap_or(&paths[0]);
+            Self {
+                kind: CurveKind::Polyline,
+                points: crate::svg::y_up(&chosen.points),
+            }
+        } else {
+            files::read_ron(path)?
+        };
         curve.validate().map_err(|e| FileError::new(path, e.to_string()))?;
         Ok(curve)
     }
