@@ -295,3 +295,37 @@ fn leaf_drawings_and_trends_read_from_svg() {
         "{problems:?}"
     );
 }
+
+#[test]
+fn a_leaf_drawing_can_be_written_inline() {
+    // The maple drawing's own file, pasted into the scene: the same leaves as naming it.
+    let maple = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/leaves/maple.ron")).unwrap();
+    let body: String = maple
+        .lines()
+        .filter(|l| !l.trim_start().starts_with("//"))
+        .collect::<Vec<_>>()
+        .join("\n");
+    let named = r#"(duration: 3.0, groups: [(example: "flutter_sketch", leaf: "maple", count: 2, spawn: AtStart)])"#;
+    let inline = named.replace(r#"leaf: "maple""#, &format!("drawing: Some({body})"));
+    let build = |text: &str| {
+        let scene = Scene::parse(text, Path::new("inline.ron")).unwrap();
+        assert!(
+            scene.problems(Path::new(".")).is_empty(),
+            "{:?}",
+            scene.problems(Path::new("."))
+        );
+        SceneLeaves::build(&scene, Path::new(".")).unwrap()
+    };
+    let (a, b) = (build(named), build(&inline));
+    for (x, y) in a.leaves.iter().zip(&b.leaves) {
+        assert_eq!(x.drawing.points, y.drawing.points);
+        assert_eq!(x.animation.pose_at(1.5).points, y.animation.pose_at(1.5).points);
+    }
+    // A bad inline drawing is named by its field: a margin running past the points.
+    let bad = inline.replacen("margin: (11, 71)", "margin: (11, 700)", 1);
+    assert_ne!(bad, inline);
+    let problems = Scene::parse(&bad, Path::new("bad.ron"))
+        .unwrap()
+        .problems(Path::new("."));
+    assert!(problems.iter().any(|p| p.field == "groups[0].drawing"), "{problems:?}");
+}

@@ -161,7 +161,7 @@ impl AssetLoader for SceneLoader {
                     .await?;
                 parse_clip(&text, Path::new(&g.example))?;
             }
-            if crate::leaf::builtin(&g.leaf).is_none() {
+            if g.drawing.is_none() && crate::leaf::builtin(&g.leaf).is_none() {
                 let text = self.read_named(ctx, &format!("groups[{i}].leaf"), &g.leaf).await?;
                 parse_drawing(&text, Path::new(&g.leaf))?;
             }

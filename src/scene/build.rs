@@ -102,12 +102,17 @@ impl SceneLeaves {
                     .map_err(|source| SceneError::Synth { group: gi, source })?;
                 slot.insert((Arc::new(lib), Arc::new(posture)));
             }
-            if let Entry::Vacant(slot) = drawings.entry(g.leaf.clone()) {
-                slot.insert(Arc::new(load_leaf(base, &g.leaf)?));
+            let leaf_key = g.drawing_key(gi);
+            if let Entry::Vacant(slot) = drawings.entry(leaf_key.clone()) {
+                let drawing = match &g.drawing {
+                    Some(d) => d.clone(),
+                    None => load_leaf(base, &g.leaf)?,
+                };
+                slot.insert(Arc::new(drawing));
             }
-            if let Entry::Vacant(slot) = retargets.entry((g.example.clone(), g.leaf.clone())) {
+            if let Entry::Vacant(slot) = retargets.entry((g.example.clone(), leaf_key.clone())) {
                 let (lib, posture) = &motion[&g.example];
-                let d = &drawings[&g.leaf];
+                let d = &drawings[&leaf_key];
                 slot.insert(Arc::new(Retarget::from_drawing(
                     &d.points,
                     &d.parts,
@@ -153,14 +158,14 @@ impl SceneLeaves {
                     animation: Animation {
                         library: lib.clone(),
                         posture: posture.clone(),
-                        leaf: retargets[&(g.example.clone(), g.leaf.clone())].clone(),
+                        leaf: retargets[&(g.example.clone(), g.drawing_key(s.group))].clone(),
                         plan,
                         scale: s.scale,
                         start: s.spawn,
                     },
                     color: s.color,
                     at_end: g.at_end.clone(),
-                    drawing: drawings[&g.leaf].clone(),
+                    drawing: drawings[&g.drawing_key(s.group)].clone(),
                 })
             })
             .collect();

@@ -161,6 +161,10 @@ pub struct Group {
     /// Leaf drawing: a built-in species or a drawing file.
     #[serde(default = "leaf")]
     pub leaf: String,
+    /// The leaf drawing written inline (as a drawing file's contents: `(name, parts, points, veins, color)`),
+    /// instead of `leaf`.
+    #[serde(default)]
+    pub drawing: Option<crate::leaf::LeafDrawing>,
     /// The trend curve of the group; each leaf takes it shifted by its own offset.
     #[serde(default = "trend")]
     pub trend: TrendCurve,
@@ -384,7 +388,11 @@ impl Scene {
                     format!("`{}` is neither a built-in clip nor a file", g.example),
                 );
             }
-            if crate::leaf::builtin(&g.leaf).is_none() && !resolve(base, &g.leaf).exists() {
+            if let Some(d) = &g.drawing {
+                if let Err(e) = d.validate() {
+                    bad(field("drawing"), e.to_string());
+                }
+            } else if crate::leaf::builtin(&g.leaf).is_none() && !resolve(base, &g.leaf).exists() {
                 bad(
                     field("leaf"),
                     format!("`{}` is neither a built-in leaf nor a file", g.leaf),
@@ -456,6 +464,14 @@ impl Scene {
 }
 
 impl Group {
+    /// What names the group's drawing among the scene's drawings: `leaf`, or the group itself for an inline one.
+    pub fn drawing_key(&self, index: usize) -> String {
+        match self.drawing {
+            Some(_) => format!("groups[{index}].drawing"),
+            None => self.leaf.clone(),
+        }
+    }
+
     /// The group's trend curve: from `trend_file` when it names one (paths relative to `base`), else `trend`.
     pub fn trend_curve(&self, base: &Path) -> Result<TrendCurve, crate::files::FileError> {
         match &self.trend_file {
