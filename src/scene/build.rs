@@ -178,26 +178,16 @@ pub fn load_music(scene: &Scene, base: &Path) -> Result<Option<MusicSync>, Scene
     let Some(m) = &scene.music else {
         return Ok(None);
     };
-    let path = resolve(base, &m.path);
-    let (analysis, _) = crate::audio::analyze_cached(&path, &crate::audio::AnalyzeOptions::default())
-        .map_err(|e| SceneError::Music(format!("{}: {e}", path.display())))?;
-    let mut rhythm = Rhythm::from_analysis(&analysis);
-    let bad = |what: &str, e: &dyn std::fmt::Display| SceneError::Music(format!("{what}: {e}"));
-    if let Some(file) = &m.beats {
-        let times = crate::sync::grid::read_markers(&resolve(base, file))?;
-        rhythm = rhythm
-            .with_beats(times.iter().map(|t| t.time).collect())
-            .map_err(|e| bad(file, &e))?;
-    }
-    if let Some((bpm, first)) = m.tempo {
-        rhythm = rhythm.with_tempo(bpm, first).map_err(|e| bad("tempo", &e))?;
-    }
-    if let Some((per_bar, first)) = m.bar {
-        rhythm = rhythm.with_bar(per_bar, first).map_err(|e| bad("bar", &e))?;
-    }
-    if let Some(file) = &m.markers {
-        rhythm = rhythm.with_markers(crate::sync::grid::read_markers(&resolve(base, file))?);
-    }
+    let overrides = crate::sync::Overrides {
+        beats: m.beats.as_ref().map(|f| resolve(base, f)),
+        tempo: m.tempo,
+        bar: m.bar,
+        markers: m.markers.as_ref().map(|f| resolve(base, f)),
+    };
+    let rhythm = Rhythm::load(&resolve(base, &m.path), &overrides).map_err(|e| match e {
+        crate::sync::RhythmError::File(f) => SceneError::File(f),
+        other => SceneError::Music(other.to_string()),
+    })?;
     Ok(Some(MusicSync::new(rhythm, m.settings.clone())))
 }
 

@@ -2,11 +2,11 @@
 //! markers that trigger gestures, and the dynamics (onsets, loudness) that shape intensity. All times are music
 //! seconds; a leaf sees them through [`Rhythm::local_grid`].
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::audio::{MusicAnalysis, Onset};
+use crate::audio::{AudioError, MusicAnalysis, Onset};
 use crate::files::FileError;
 
 /// A labelled point in the music: a gesture trigger (`gust`, `burst`, or any label a scene listens for).
@@ -201,28 +201,103 @@ impl Rhythm {
         out
     }
 
-    /// Median beat period, seconds.
+    /// Median beat period, seconds (0.5 without two beats).
     pub fn beat_period(&self) -> f64 {
-        let mut d: Vec<f64> = self.beats.windows(2).map(|w| w[1] - w[0]).collect();
-        if d.is_empty() {
-            return 0.5;
-        }
-        d.sort_by(f64::total_cmp);
-        d[d.len() / 2]
+        median_step(&self.beats).unwrap_or(0.5)
     }
 
     /// Loudness at music time `t`, linearly interpolated.
     pub fn loudness_at(&self, t: f64) -> f64 {
-        let v = &self.loudness.values;
-        if v.is_empty() {
-            return 0.0;
-        }
-        let x = (t * self.loudness.rate).clamp(0.0, (v.len() - 1) as f64);
-        let i = (x.floor() as usize).min(v.len().saturating_sub(2));
-        let j = (i + 1).min(v.len() - 1);
-        let u = x - i as f64;
-        f64::from(v[i]) * (1.0 - u) + f64::from(v[j]) * u
+        sample_at(&self.loudness.values, self.loudness.rate, t)
     }
+
+    /// The rhythm of the audio file at `audio` (analysed, through the cache), with `overrides` applied.
+    pub fn load(audio: &Path, overrides: &Overrides) -> Result<Self, RhythmError> {
+        let (analysis, _) =
+            crate::audio::analyze_cached(audio, &crate::audio::AnalyzeOptions::default()).map_err(|source| {
+                RhythmError::Audio {
+                    path: audio.to_path_buf(),
+                    source,
+                }
+            })?;
+        let mut rhythm = Self::from_analysis(&analysis);
+        let grid = |what: String| move |source| RhythmError::Grid { what, source };
+        if let Some(file) = &overrides.beats {
+            let times = read_markers(file)?;
+            rhythm = rhythm
+                .with_beats(times.iter().map(|t| t.time).collect())
+                .map_err(grid(file.display().to_string()))?;
+        }
+        if let Some((bpm, first)) = overrides.tempo {
+            rhythm = rhythm.with_tempo(bpm, first).map_err(grid("tempo".into()))?;
+        }
+        if let Some((per_bar, first)) = overrides.bar {
+            rhythm = rhythm.with_bar(per_bar, first).map_err(grid("bar".into()))?;
+        }
+        if let Some(file) = &overrides.markers {
+            rhythm = rhythm.with_markers(read_markers(file)?);
+        }
+        Ok(rhythm)
+    }
+}
+
+/// What a user sets instead of (or on top of) the analysis: see [`Rhythm::load`].
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Overrides {
+    /// A beat file replacing the detected beats.
+    pub beats: Option<PathBuf>,
+    /// A fixed tempo replacing them: (bpm, first beat, seconds).
+    pub tempo: Option<(f64, f64)>,
+    /// Beats per bar and the index of the first downbeat.
+    pub bar: Option<(usize, usize)>,
+    /// A marker file.
+    pub markers: Option<PathBuf>,
+}
+
+/// Why a rhythm cannot be loaded.
+#[derive(Debug, thiserror::Error)]
+pub enum RhythmError {
+    /// The audio cannot be decoded or analysed.
+    #[error("{}: {source}", path.display())]
+    Audio {
+        /// The audio file.
+        path: PathBuf,
+        /// The failure.
+        source: AudioError,
+    },
+    /// A beat or marker file cannot be read.
+    #[error(transparent)]
+    File(#[from] FileError),
+    /// An override makes no grid.
+    #[error("{what}: {source}")]
+    Grid {
+        /// Which override.
+        what: String,
+        /// The failure.
+        source: GridError,
+    },
+}
+
+/// Median of the steps between consecutive times; `None` for fewer than two.
+pub(crate) fn median_step(times: &[f64]) -> Option<f64> {
+    let mut d: Vec<f64> = times.windows(2).map(|w| w[1] - w[0]).collect();
+    if d.is_empty() {
+        return None;
+    }
+    d.sort_by(f64::total_cmp);
+    Some(d[d.len() / 2])
+}
+
+/// A curve sampled `rate` times a second, at time `t`: linearly interpolated, clamped to its ends (0 when empty).
+pub(crate) fn sample_at(values: &[f32], rate: f64, t: f64) -> f64 {
+    if values.is_empty() {
+        return 0.0;
+    }
+    let x = (t * rate).clamp(0.0, (values.len() - 1) as f64);
+    let i = (x.floor() as usize).min(values.len().saturating_sub(2));
+    let j = (i + 1).min(values.len() - 1);
+    let u = x - i as f64;
+    f64::from(values[i]) * (1.0 - u) + f64::from(values[j]) * u
 }
 
 /// Reads a beat or marker file: one time (seconds) a line, optionally followed by a label, or Audacity labels

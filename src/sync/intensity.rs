@@ -141,11 +141,7 @@ impl Dynamics {
 
     /// Swing gain at music time `t`.
     pub fn gain_at(&self, t: f64) -> f64 {
-        let x = (t * self.rate).clamp(0.0, (self.gain.len() - 1) as f64);
-        let i = (x.floor() as usize).min(self.gain.len().saturating_sub(2));
-        let j = (i + 1).min(self.gain.len() - 1);
-        let u = x - i as f64;
-        f64::from(self.gain[i]) * (1.0 - u) + f64::from(self.gain[j]) * u
+        super::grid::sample_at(&self.gain, self.rate, t)
     }
 
     /// Sideways push at music time `t`, leaf lengths.

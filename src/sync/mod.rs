@@ -20,7 +20,7 @@ use std::sync::Arc;
 use serde::{Deserialize, Serialize};
 
 pub use detect::{SyncReport, output_accents};
-pub use grid::{GridError, GridPoint, Level, Marker, Rhythm};
+pub use grid::{GridError, GridPoint, Level, Marker, Overrides, Rhythm, RhythmError};
 pub use intensity::{Dynamics, IntensityOptions, LeafIntensity};
 pub use rhythm::{RhythmOptions, RhythmTrack};
 pub use warp::TimeWarp;

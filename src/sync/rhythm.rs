@@ -14,7 +14,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::grid::{GridPoint, Level};
+use super::grid::{GridPoint, Level, median_step};
 use crate::synth::UnitLibrary;
 
 /// Settings of the rhythm term and the time warp.
@@ -231,15 +231,6 @@ impl RhythmTrack {
         });
         out
     }
-}
-
-fn median_step(times: &[f64]) -> Option<f64> {
-    let mut d: Vec<f64> = times.windows(2).map(|w| w[1] - w[0]).collect();
-    if d.is_empty() {
-        return None;
-    }
-    d.sort_by(f64::total_cmp);
-    Some(d[d.len() / 2])
 }
 
 /// SplitMix64: a well-mixed 64-bit value from a seed, for the leaf's few discrete choices.

@@ -269,29 +269,28 @@ struct Music {
 
 /// The rhythm of `--music`, with `--beats` or `--tempo` applied.
 fn load_rhythm(a: &SynthArgs, path: &Path) -> Result<Rhythm, Failure> {
-    let options = leafsong::audio::AnalyzeOptions::default();
-    let (analysis, _) =
-        leafsong::audio::analyze_cached(path, &options).map_err(|e| fail(2, format!("{}: {e}", path.display())))?;
-    let rhythm = Rhythm::from_analysis(&analysis);
-    let rhythm = if let Some(beats) = &a.beats {
-        let markers = leafsong::sync::grid::read_markers(beats)?;
-        rhythm
-            .with_beats(markers.iter().map(|m| m.time).collect())
-            .map_err(|e| fail(2, format!("{}: {e}", beats.display())))?
-    } else if let Some(tempo) = &a.tempo {
-        let (bpm, offset) = tempo.split_once('@').unwrap_or((tempo, "0"));
-        let num = |v: &str| {
-            v.trim()
-                .parse::<f64>()
-                .map_err(|_| fail(2, format!("--tempo: `{tempo}` is not BPM or BPM@OFFSET")))
-        };
-        rhythm
-            .with_tempo(num(bpm)?, num(offset)?)
-            .map_err(|e| fail(2, format!("--tempo: {e}")))?
-    } else {
-        rhythm
+    let tempo = match &a.tempo {
+        Some(tempo) => {
+            let (bpm, offset) = tempo.split_once('@').unwrap_or((tempo, "0"));
+            let num = |v: &str| {
+                v.trim()
+                    .parse::<f64>()
+                    .map_err(|_| fail(2, format!("--tempo: `{tempo}` is not BPM or BPM@OFFSET")))
+            };
+            Some((num(bpm)?, num(offset)?))
+        }
+        None => None,
     };
-    Ok(rhythm)
+    let overrides = sync::Overrides {
+        beats: a.beats.clone(),
+        tempo,
+        ..sync::Overrides::default()
+    };
+    Rhythm::load(path, &overrides).map_err(|e| match e {
+        sync::RhythmError::File(f) => f.into(),
+        sync::RhythmError::Grid { what, source } if what == "tempo" => fail(2, format!("--tempo: {source}")),
+        other => fail(2, other.to_string()),
+    })
 }
 
 impl Synthesis {
