@@ -40,7 +40,7 @@ pub mod trajectory;
 /// The types most programs need.
 pub mod prelude {
     pub use crate::example::{DetailKind, ExampleClip};
-    pub use crate::synth::{Edits, MatchMode, Metrics, Plan, SynthOptions, TrendTrack, UnitLibrary};
+    pub use crate::synth::{Edits, MatchMode, Metrics, Placement, Plan, SynthOptions, TrendTrack, UnitLibrary};
     pub use crate::trajectory::{ExampleTrajectory, TrendCurve, TrendOperator};
     pub use glam::DVec2;
 }

@@ -186,7 +186,11 @@ fn a_music_scene_spawns_on_beats_and_markers_and_moves_on_the_beat() {
             .iter()
             .map(|t| t + a.start + 1.0)
             .collect();
-        report.add(&found, &sync.rhythm.beats, 1.0 / 30.0, &a.plan);
+        let planned: Vec<f64> = leafsong::sync::detect::planned_accents(&a.library, &a.plan)
+            .iter()
+            .map(|t| t + a.start + 1.0)
+            .collect();
+        report.add(&found, &planned, &sync.rhythm.beats, 1.0 / 30.0 + 0.010, &a.plan);
     }
     assert!(report.accents >= 10 && report.share() >= 0.9, "{report:?}");
 

@@ -1,93 +1,64 @@
-//! Accents found again in the output motion, not read back from the plan: the output is sampled into a clip and
-//! analysed like an example (turning points of its detail, or half-turns of a tumble), refined to sub-frame time.
-//! [`SyncReport`] then says how many sit on a beat and what playback rates it took.
+//! Accents found again in the output motion, not read back from the plan: the leaf's signed distance from its drawn
+//! trend D is sampled per frame, and its visible turns (extremes after which it retraces by at least 0.3 of its
+//! standard deviation) are refined to sub-frame time. Every kind is counted the same way, a tumble too: an accent
+//! is where the path visibly turns against the trend (ALGORITHMS.md section 6). [`SyncReport`] then says how many
+//! sit on a beat or on the half-beat grid, and what playback rates it took.
 
-use glam::DVec2;
 use serde::{Deserialize, Serialize};
 
-use crate::example::ExampleClip;
 use crate::synth::{Plan, UnitLibrary};
-use crate::trajectory::units::{half_turn_points, lateral_turning_points, unwrap};
-use crate::trajectory::{CutRule, trend};
+use crate::trajectory::path::project_onto_polyline;
+use crate::trajectory::units::visible_turns;
 
 /// Accent times (plan time, seconds) in the output motion of `plan`, sampled at `fps`.
 pub fn output_accents(lib: &UnitLibrary, plan: &Plan, fps: f64) -> Vec<f64> {
-    let n = plan.frame_count(fps);
-    let frames: Vec<Vec<DVec2>> = (0..n)
-        .map(|k| {
-            let (i, f, o) = plan.place(lib, Plan::frame_time(k, fps));
-            lib.shape_at(f, plan.units[i].mirrored)
-                .into_iter()
-                .map(|p| o + p)
-                .collect()
-        })
+    let d = plan.trend.points();
+    let offsets: Vec<f64> = (0..plan.frame_count(fps))
+        .map(|k| project_onto_polyline(d, plan.origin_at(lib, Plan::frame_time(k, fps))).1)
         .collect();
-    let clip = ExampleClip {
-        name: "output".into(),
-        kind: lib.clip.kind,
-        fps,
-        parts: lib.clip.parts,
-        rest: lib.clip.rest.clone(),
-        frames,
-        accents: None,
-    };
-    if clip.frames.len() < 3 {
-        return Vec::new();
-    }
-    if lib.trajectory.cut_rule == CutRule::HalfTurns {
-        let angles = unwrap(&clip.midrib_angles());
-        let a0 = angles[0];
-        let level = |a: f64| ((a - a0) / std::f64::consts::PI).trunc();
-        half_turn_points(&clip.midrib_angles())
-            .into_iter()
-            .filter(|&i| i > 0)
-            .map(|i| {
-                // Sub-frame: where the angle crosses the multiple of pi between frames i - 1 and i.
-                let (k0, k1) = (level(angles[i - 1]), level(angles[i]));
-                let k = if k1.abs() > k0.abs() { k1 } else { k0 };
-                let c = a0 + k * std::f64::consts::PI;
-                let d = angles[i] - angles[i - 1];
-                let u = if d.abs() > 1e-12 {
-                    ((c - angles[i - 1]) / d).clamp(0.0, 1.0)
-                } else {
-                    1.0
-                };
-                (i as f64 - 1.0 + u) / fps
-            })
-            .collect()
-    } else {
-        let origins = clip.origins();
-        let period =
-            trend::dominant_period(&origins).unwrap_or(lib.trajectory.period_frames * fps / lib.trajectory.fps);
-        let d = lib.trajectory.operator.extract(&origins, period);
-        // Lateral is x, as in the example's own analysis: units are placed by translation, so their swings keep
-        // the example's orientation whatever the trend's direction.
-        let detail: Vec<DVec2> = origins.iter().zip(&d).map(|(o, t)| *o - *t).collect();
-        lateral_turning_points(&detail, lib.leaf_length())
-            .into_iter()
-            .filter(|&i| i > 0 && i + 1 < detail.len())
-            .map(|i| {
-                // Sub-frame: the vertex of the parabola through the three samples around the extreme.
-                let (a, b, c) = (detail[i - 1].x, detail[i].x, detail[i + 1].x);
-                let den = a - 2.0 * b + c;
-                let delta = if den.abs() > 1e-15 {
-                    (0.5 * (a - c) / den).clamp(-0.5, 0.5)
-                } else {
-                    0.0
-                };
-                (i as f64 + delta) / fps
-            })
-            .collect()
-    }
+    visible_turns(&offsets)
+        .into_iter()
+        .filter(|&i| i > 0 && i + 1 < offsets.len())
+        .map(|i| {
+            // Sub-frame: the vertex of the parabola through the three samples around the extreme.
+            let (a, b, c) = (offsets[i - 1], offsets[i], offsets[i + 1]);
+            let den = a - 2.0 * b + c;
+            let delta = if den.abs() > 1e-15 {
+                (0.5 * (a - c) / den).clamp(-0.5, 0.5)
+            } else {
+                0.0
+            };
+            (i as f64 + delta) / fps
+        })
+        .collect()
+}
+
+/// Planned accent times of `plan` (plan time, seconds): where each unit's accent falls after the time warp.
+pub fn planned_accents(lib: &UnitLibrary, plan: &Plan) -> Vec<f64> {
+    let fps = lib.trajectory.fps;
+    plan.units
+        .iter()
+        .filter(|u| lib.candidates[u.candidate].accent_frames <= u.example_frames)
+        .map(|u| {
+            let c = &lib.candidates[u.candidate];
+            plan.output_time(u.nominal_start + c.accent_frames as f64 / fps)
+        })
+        .collect()
 }
 
 /// How well accents sit on the beats, and the playback rates used, over any number of leaves.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct SyncReport {
-    /// Accents inside the music (between its first and last beat).
+    /// Visible accents inside the music (between its first and last beat).
     pub accents: usize,
     /// Of those, within the tolerance of a beat.
     pub on_beat: usize,
+    /// Of those, within the tolerance of a beat or of the half beat between two beats.
+    #[serde(default)]
+    pub on_grid: usize,
+    /// Planned accents inside the music.
+    #[serde(default)]
+    pub planned: usize,
     /// Mean |ln rate| over the units, weighted by output duration.
     pub mean_abs_ln_rate: f64,
     /// Slowest instantaneous rate.
@@ -96,6 +67,16 @@ pub struct SyncReport {
     pub rate_max: f64,
     /// Output seconds the rate mean covers.
     seconds: f64,
+}
+
+/// Distance from `a` to the nearest of the sorted times `v`.
+fn nearest(v: &[f64], a: f64) -> f64 {
+    let i = v.partition_point(|&b| b < a);
+    [i.checked_sub(1), (i < v.len()).then_some(i)]
+        .into_iter()
+        .flatten()
+        .map(|j| (v[j] - a).abs())
+        .fold(f64::INFINITY, f64::min)
 }
 
 impl SyncReport {
@@ -107,24 +88,19 @@ impl SyncReport {
         }
     }
 
-    /// Adds one leaf: its output accents (music time), the beats (music time), and its plan.
-    pub fn add(&mut self, accents: &[f64], beats: &[f64], tolerance: f64, plan: &Plan) {
+    /// Adds one leaf: its visible output accents and its planned accents (music time), the beats (music time,
+    /// sorted), and its plan.
+    pub fn add(&mut self, accents: &[f64], planned: &[f64], beats: &[f64], tolerance: f64, plan: &Plan) {
         if let (Some(&first), Some(&last)) = (beats.first(), beats.last()) {
-            for &a in accents
-                .iter()
-                .filter(|&&a| a >= first - tolerance && a <= last + tolerance)
-            {
+            let inside = |a: &&f64| **a >= first - tolerance && **a <= last + tolerance;
+            let halves: Vec<f64> = beats.windows(2).map(|w| 0.5 * (w[0] + w[1])).collect();
+            for &a in accents.iter().filter(inside) {
                 self.accents += 1;
-                let i = beats.partition_point(|&b| b < a);
-                let near = [i.checked_sub(1), (i < beats.len()).then_some(i)]
-                    .into_iter()
-                    .flatten()
-                    .map(|j| (beats[j] - a).abs())
-                    .fold(f64::INFINITY, f64::min);
-                if near <= tolerance {
-                    self.on_beat += 1;
-                }
+                let on_beat = nearest(beats, a) <= tolerance;
+                self.on_beat += on_beat as usize;
+                self.on_grid += (on_beat || nearest(&halves, a) <= tolerance) as usize;
             }
+            self.planned += planned.iter().filter(inside).count();
         }
         let mut weighted = self.mean_abs_ln_rate * self.seconds;
         for u in &plan.units {
@@ -145,14 +121,24 @@ impl SyncReport {
         self.rate_max = self.rate_max.max(hi);
     }
 
-    /// Share of accents on a beat (1 when there are none).
+    /// Share of visible accents on a beat; 0 when there are none (nothing scored is a failure, not a pass).
     pub fn share(&self) -> f64 {
-        if self.accents == 0 {
-            1.0
-        } else {
-            self.on_beat as f64 / self.accents as f64
-        }
+        ratio(self.on_beat, self.accents)
     }
+
+    /// Share of visible accents on the grid of beats and half beats; 0 when there are none.
+    pub fn grid_share(&self) -> f64 {
+        ratio(self.on_grid, self.accents)
+    }
+
+    /// Visible accents per planned accent; 0 when none were planned.
+    pub fn visible_per_planned(&self) -> f64 {
+        ratio(self.accents, self.planned)
+    }
+}
+
+fn ratio(a: usize, b: usize) -> f64 {
+    if b == 0 { 0.0 } else { a as f64 / b as f64 }
 }
 
 /// Style statistics of a set of leaves (means over leaves), from [`crate::synth::Metrics`].
@@ -179,8 +165,13 @@ pub struct Evaluation {
     pub plain_style: StyleStats,
 }
 
+/// What a viewer tolerates beyond one frame between a turn and its beat, seconds (ALGORITHMS.md section 6: one
+/// frame at 30 fps plus 10 ms, about where sound and picture start to be seen apart).
+pub const TOLERANCE_EXTRA: f64 = 0.010;
+
 /// Plans one leaf per start time (music seconds; seed = its index) along `drawn`, with and without `sync`, and
-/// measures both on the output motion sampled at `fps`, with accents within one frame of a beat counted on it.
+/// measures both on the output motion sampled at `fps`, with accents within one frame + 10 ms of a beat counted
+/// on it.
 pub fn evaluate(
     lib: &UnitLibrary,
     drawn: &crate::trajectory::ArcPath,
@@ -204,7 +195,8 @@ pub fn evaluate(
         let without = lib.plan(&track, &o, &Edits::default())?;
         for (k, (plan, report)) in [(&with, &mut synced), (&without, &mut plain)].into_iter().enumerate() {
             let accents: Vec<f64> = output_accents(lib, plan, fps).into_iter().map(|a| a + start).collect();
-            report.add(&accents, beats, 1.0 / fps, plan);
+            let planned: Vec<f64> = planned_accents(lib, plan).into_iter().map(|a| a + start).collect();
+            report.add(&accents, &planned, beats, 1.0 / fps + TOLERANCE_EXTRA, plan);
             let m = Metrics::measure(lib, plan, drawn);
             styles[k].trend_mean += m.trend_mean / starts.len() as f64;
             styles[k].swing_amplitude += m.detail.swing_amplitude / starts.len() as f64;

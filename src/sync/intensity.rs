@@ -13,7 +13,6 @@ use std::sync::Arc;
 use serde::{Deserialize, Serialize};
 
 use super::grid::Rhythm;
-use crate::trajectory::UniformPath;
 
 /// Settings of the intensity.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -163,16 +162,14 @@ impl Dynamics {
     }
 }
 
-/// One leaf's view of the dynamics: the shared curves, where the leaf starts in the music, and its drawn trend D
-/// (in plan units) that the swing gain scales about.
+/// One leaf's view of the dynamics: the shared curves and where the leaf starts in the music. The swing gain scales
+/// the detail about the plan's own trend D.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LeafIntensity {
     /// The music's dynamics.
     pub dynamics: Arc<Dynamics>,
     /// Music time at the plan's t = 0, seconds.
     pub music_start: f64,
-    /// The leaf's drawn trend D.
-    pub trend: Arc<UniformPath>,
 }
 
 #[cfg(test)]

@@ -87,7 +87,6 @@ impl MusicSync {
             plan.intensity = Some(LeafIntensity {
                 dynamics: self.dynamics.clone(),
                 music_start,
-                trend: Arc::new(trend.path().clone()),
             });
         }
         Ok(plan)

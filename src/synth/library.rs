@@ -1,6 +1,7 @@
 //! The unit library: everything about an example's units that every leaf's planning shares, computed once.
 
 use glam::DVec2;
+use serde::{Deserialize, Serialize};
 
 use super::SynthError;
 use crate::example::ExampleClip;
@@ -24,6 +25,32 @@ const SEAM_WEIGHTS: SeamWeights = SeamWeights {
     repeat: 0.3,
     same_way: 1.5,
 };
+
+/// Weight of the detail gap at a seam (leaf lengths) where units are laid along the drawn trend: the gap is eased
+/// out over the next unit, so it costs less than a posture jump, but a large one bends the swing.
+const DETAIL_GAP_WEIGHT: f64 = 2.0;
+
+/// How a unit's motion is placed along the drawn trend D.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
+pub enum Placement {
+    /// The unit's detail T'_j - D'_j laid along D (motion path editing, Gleicher 2001):
+    /// T(t) = D(s(t)) + detail(t), with s(t) advancing at the example trend's own speed and the detail in a frame
+    /// that turns with D's tangent (along D, across D). The leaf's posture is never rotated: gravity stays down.
+    #[default]
+    Trend,
+    /// As `Trend`, with the detail frame kept upright (x across, y up) whatever D's direction.
+    Upright,
+    /// The paper's rigid placement: each unit translated (or mirrored) to start where the last one ended, carrying
+    /// its own example drift with it.
+    Rigid,
+}
+
+impl Placement {
+    /// Whether the detail is laid along D (either frame), rather than the unit placed rigidly.
+    pub fn along_trend(self) -> bool {
+        self != Placement::Rigid
+    }
+}
 
 struct SeamWeights {
     angle: f64,
@@ -54,6 +81,21 @@ pub struct Candidate {
     pub trend_len: f64,
     /// The trend piece at equal arc-length fractions, relative to its start.
     pub trend_samples: [DVec2; TREND_SAMPLES],
+    /// Arc length of the unit's trend smoothed over one swing: how far along D it carries the leaf when its detail
+    /// is laid along the trend.
+    pub path_len: f64,
+}
+
+impl Candidate {
+    /// Arc length of D the unit covers, placed as `placement` says.
+    #[inline]
+    pub fn arc_len(&self, placement: Placement) -> f64 {
+        if placement.along_trend() {
+            self.path_len
+        } else {
+            self.trend_len
+        }
+    }
 }
 
 /// The shared, precomputed unit set of one example.
@@ -65,14 +107,27 @@ pub struct UnitLibrary {
     pub trajectory: ExampleTrajectory,
     /// Complete units, each as is and mirrored.
     pub candidates: Vec<Candidate>,
-    /// Seam cost from candidate `a` (row) to candidate `b` (column), row-major.
-    seam: Vec<f64>,
-    /// Whether `b` may follow `a` at all, row-major. Only a tumble restricts it: half-turns must keep the leaf's
-    /// orientation and spin, or the chain would swap stalk and tip at a seam and rock instead of tumbling.
-    follows: Vec<bool>,
+    /// Seam cost from candidate `a` (row) to candidate `b` (column), row-major: for rigid placement, and for
+    /// detail laid along the trend.
+    seam: [Vec<f64>; 2],
+    /// Whether `b` may follow `a` at all, row-major, for rigid placement and along the trend. A tumble's half-turns
+    /// must keep the leaf's orientation and spin, or the chain would swap stalk and tip at a seam and rock instead
+    /// of tumbling. Along the trend swings must also alternate: two the same way leave no turning point to see, and
+    /// there is no drift left for them to correct.
+    follows: [Vec<bool>; 2],
+    /// Per example frame, the detail T' - D' in D''s own frame: (along D''s tangent, along its normal).
+    local: Vec<DVec2>,
     /// Median trend length of the candidates.
     pub median_trend_len: f64,
-    /// Arc length of the example trend D' from frame 0 to each frame.
+    /// One swing back and forth, in example frames: twice the median unit length, at most the example's dominant
+    /// period. The window the synthesized path is smoothed over to measure how it follows D (a chaotic clip's
+    /// dominant period can span several swings, and smoothing over it would cut a drawn curve's corners).
+    pub swing_frames: f64,
+    /// D' smoothed over one swing ([`UnitLibrary::swing_frames`]): the trend the detail is measured from when it
+    /// is laid along the drawn trend. It is the example's D' wherever the dominant period is one swing; where the
+    /// period spans several (a chaotic clip's slow wander), the wander belongs to the macro-movement the user draws.
+    path_trend: Vec<DVec2>,
+    /// Arc length of `path_trend` from frame 0 to each frame.
     trend_arc: Vec<f64>,
     /// Which way each candidate swings (see [`UnitLibrary::swing_way`]).
     ways: Vec<f64>,
@@ -84,6 +139,27 @@ impl UnitLibrary {
         clip.validate().map_err(SynthError::Clip)?;
         let trajectory = ExampleTrajectory::analyze(&clip, operator);
         let leaf = trajectory.leaf_length;
+        let n = trajectory.frame_count();
+        let mut spans: Vec<usize> = (trajectory.units.iter())
+            .filter(|u| u.complete)
+            .map(|u| u.span(n).len() - 1)
+            .collect();
+        spans.sort_unstable();
+        let swing_frames = spans
+            .get(spans.len() / 2)
+            .map_or(trajectory.period_frames, |&m| (2.0 * m as f64).min(trajectory.period_frames));
+        let path_trend = if swing_frames < 0.8 * trajectory.period_frames {
+            operator.extract(&trajectory.origins, swing_frames)
+        } else {
+            trajectory.trend.clone()
+        };
+        let mut arc = 0.0;
+        let trend_arc: Vec<f64> = std::iter::once(0.0)
+            .chain(path_trend.windows(2).map(|w| {
+                arc += w[0].distance(w[1]);
+                arc
+            }))
+            .collect();
         let mut candidates = Vec::new();
         for (j, unit) in trajectory.units.iter().enumerate() {
             if !unit.complete {
@@ -115,6 +191,7 @@ impl UnitLibrary {
                     ),
                     trend_len,
                     trend_samples,
+                    path_len: trend_arc[span.end - 1] - trend_arc[span.start],
                 });
             }
         }
@@ -128,38 +205,97 @@ impl UnitLibrary {
             clip,
             trajectory,
             candidates,
-            seam: Vec::new(),
-            follows: Vec::new(),
+            seam: [Vec::new(), Vec::new()],
+            follows: [Vec::new(), Vec::new()],
+            local: Vec::new(),
             median_trend_len,
-            trend_arc: Vec::new(),
+            swing_frames,
+            path_trend,
+            trend_arc,
             ways: Vec::new(),
         };
         lib.ways = lib.swing_ways();
-        let mut arc = 0.0;
-        lib.trend_arc = std::iter::once(0.0)
-            .chain(lib.trajectory.trend.windows(2).map(|w| {
-                arc += w[0].distance(w[1]);
-                arc
-            }))
-            .collect();
-        lib.seam = lib.seam_matrix();
-        lib.follows = lib.follows_matrix();
+        lib.local = lib.local_details();
+        lib.seam = [lib.seam_matrix(Placement::Rigid), lib.seam_matrix(Placement::Trend)];
+        lib.follows = [lib.follows_matrix(Placement::Rigid), lib.follows_matrix(Placement::Trend)];
         Ok(lib)
     }
 
-    /// Seam cost of following candidate `a` by candidate `b`.
+    /// Seam cost of following candidate `a` by candidate `b`, placed as `placement` says.
     #[inline]
-    pub fn seam(&self, a: usize, b: usize) -> f64 {
-        self.seam[a * self.candidates.len() + b]
+    pub fn seam(&self, placement: Placement, a: usize, b: usize) -> f64 {
+        self.seam[placement.along_trend() as usize][a * self.candidates.len() + b]
     }
 
-    /// Whether candidate `b` may follow candidate `a`.
+    /// Whether candidate `b` may follow candidate `a`, placed as `placement` says.
     #[inline]
-    pub fn follows(&self, a: usize, b: usize) -> bool {
-        self.follows[a * self.candidates.len() + b]
+    pub fn follows(&self, placement: Placement, a: usize, b: usize) -> bool {
+        self.follows[placement.along_trend() as usize][a * self.candidates.len() + b]
     }
 
-    /// Arc length of the example trend D' from frame 0 to frame position `f` (fractional, clamped).
+    /// The detail T' - D' at example frame position `f` (fractional, clamped), mirrored, in the coordinates
+    /// `placement` lays it in: (along D', across D') for [`Placement::Trend`], scene x and y otherwise.
+    /// Mirroring about the Y axis negates x, and in D''s own frame it negates the part across D' (a mirror keeps
+    /// lengths along the mirrored tangent and turns the normal over).
+    pub fn detail_at(&self, f: f64, mirrored: bool, placement: Placement) -> DVec2 {
+        let last = self.trajectory.frame_count() - 1;
+        let f = f.clamp(0.0, last as f64);
+        let i = (f.floor() as usize).min(last.saturating_sub(1));
+        let j = (i + 1).min(last);
+        let u = f - i as f64;
+        if placement == Placement::Trend {
+            let d = self.local[i].lerp(self.local[j], u);
+            if mirrored { DVec2::new(d.x, -d.y) } else { d }
+        } else {
+            let d = |k: usize| self.trajectory.origins[k] - self.path_trend[k];
+            mirror(d(i).lerp(d(j), u), mirrored)
+        }
+    }
+
+    /// Frames from candidate `c`'s start to where its detail comes nearest the trend across it, after its first quarter
+    /// or at its end: where a chain along the trend ends, so the leaf comes to rest on D's end rather than a
+    /// swing's width beside it (what is left along D is taken up by the chain's arc length).
+    pub fn settle_frames(&self, c: usize) -> usize {
+        let cand = &self.candidates[c];
+        let len = cand.len_frames;
+        ((len / 4).max(1)..=len)
+            .min_by(|&a, &b| {
+                let d = |k: usize| self.local[cand.start_frame + k].y.abs();
+                d(a).total_cmp(&d(b))
+            })
+            .unwrap_or(len)
+    }
+
+    /// Arc length of the swing-smoothed example trend over frames `lo..=hi`.
+    pub fn trend_arc_between(&self, lo: usize, hi: usize) -> f64 {
+        self.trend_arc_at(hi as f64) - self.trend_arc_at(lo as f64)
+    }
+
+    /// The example trend smoothed over one swing, per frame: what detail laid along a drawn trend is measured from.
+    pub fn path_trend(&self) -> &[DVec2] {
+        &self.path_trend
+    }
+
+    /// Unit tangent of the example trend (smoothed over a swing) at frame `f` (straight down where it stands
+    /// still).
+    pub fn trend_tangent(&self, f: usize) -> DVec2 {
+        let d = &self.path_trend;
+        let (a, b) = (f.saturating_sub(1), (f + 1).min(d.len() - 1));
+        (d[b] - d[a]).try_normalize().unwrap_or(DVec2::NEG_Y)
+    }
+
+    fn local_details(&self) -> Vec<DVec2> {
+        (0..self.trajectory.frame_count())
+            .map(|f| {
+                let t = self.trend_tangent(f);
+                let d = self.trajectory.origins[f] - self.path_trend[f];
+                DVec2::new(d.dot(t), d.dot(t.perp()))
+            })
+            .collect()
+    }
+
+    /// Arc length of the example trend (smoothed over a swing) from frame 0 to frame position `f` (fractional,
+    /// clamped).
     pub fn trend_arc_at(&self, f: f64) -> f64 {
         let last = self.trend_arc.len() - 1;
         let f = f.clamp(0.0, last as f64);
@@ -216,19 +352,41 @@ impl UnitLibrary {
         o[i].lerp(o[i + 1], f - i as f64)
     }
 
-    fn seam_matrix(&self) -> Vec<f64> {
+    /// Velocity (scene units per example frame) of the motion between frames `f` and `f + 1` as `placement` lays
+    /// it: the example origin's for rigid placement; along the trend, the trend's own speed along its tangent plus
+    /// the change of the detail in D''s frame.
+    fn placed_velocity(&self, f: usize, mirrored: bool, placement: Placement) -> DVec2 {
+        if !placement.along_trend() {
+            return self.velocity(f, mirrored);
+        }
+        let speed = self.trend_arc[f + 1] - self.trend_arc[f];
+        let d = self.detail_at((f + 1) as f64, mirrored, Placement::Trend)
+            - self.detail_at(f as f64, mirrored, Placement::Trend);
+        DVec2::new(speed, 0.0) + d
+    }
+
+    fn seam_matrix(&self, placement: Placement) -> Vec<f64> {
         let n = self.candidates.len();
         let leaf = self.leaf_length();
         let way = &self.ways;
         let mut m = vec![0.0; n * n];
         for (a, ca) in self.candidates.iter().enumerate() {
             let end = ca.start_frame + ca.len_frames;
-            let v_in = self.velocity(end - 1, ca.mirrored);
+            let v_in = self.placed_velocity(end - 1, ca.mirrored, placement);
             let shape_in = self.shape_at((end - 1) as f64, ca.mirrored);
+            let detail_in = self.detail_at(end as f64, ca.mirrored, Placement::Trend);
             for (b, cb) in self.candidates.iter().enumerate() {
-                let v_out = self.velocity(cb.start_frame, cb.mirrored);
+                let v_out = self.placed_velocity(cb.start_frame, cb.mirrored, placement);
                 let shape_out = self.shape_at(cb.start_frame as f64, cb.mirrored);
-                let c = SEAM_WEIGHTS.angle * angle_between(v_in, v_out)
+                let gap = if placement.along_trend() {
+                    DETAIL_GAP_WEIGHT
+                        * detail_in.distance(self.detail_at(cb.start_frame as f64, cb.mirrored, Placement::Trend))
+                        / leaf
+                } else {
+                    0.0
+                };
+                let c = gap
+                    + SEAM_WEIGHTS.angle * angle_between(v_in, v_out)
                     + SEAM_WEIGHTS.speed * speed_ratio(v_in, v_out)
                     + SEAM_WEIGHTS.posture * rms_distance(&shape_in, &shape_out) / leaf
                     + if ca.source == cb.source {
@@ -249,10 +407,19 @@ impl UnitLibrary {
 }
 
 impl UnitLibrary {
-    fn follows_matrix(&self) -> Vec<bool> {
+    fn follows_matrix(&self, placement: Placement) -> Vec<bool> {
         let n = self.candidates.len();
         if self.trajectory.cut_rule != CutRule::HalfTurns {
-            return vec![true; n * n];
+            let way = &self.ways;
+            let mut out = vec![true; n * n];
+            if placement.along_trend() {
+                for a in 0..n {
+                    for b in 0..n {
+                        out[a * n + b] = way[a] == 0.0 || way[a] != way[b];
+                    }
+                }
+            }
+            return out;
         }
         // Midrib direction and spin (angle change per frame) at a frame, mirrored as the candidate is.
         let midrib = |f: usize, mirrored: bool| {

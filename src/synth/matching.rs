@@ -8,6 +8,7 @@
 //! sideways drift of the chain away from D therefore shows up in the cost of the next unit, which corrects it.
 
 use std::collections::{BTreeMap, BTreeSet};
+use std::sync::Arc;
 
 use glam::DVec2;
 use rand::{RngExt, SeedableRng};
@@ -15,7 +16,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use super::SynthError;
-use super::library::{TREND_SAMPLES, UnitLibrary};
+use super::library::{Placement, TREND_SAMPLES, UnitLibrary};
 use super::plan::Plan;
 use crate::sync::rhythm::{GridState, RhythmTrack};
 use crate::trajectory::{ArcPath, UniformPath};
@@ -44,6 +45,9 @@ pub struct SynthOptions {
     pub variety: f64,
     /// Seed of the jitter.
     pub seed: u64,
+    /// How units are placed along D: detail laid along the trend (default) or the paper's rigid translation.
+    #[serde(default)]
+    pub placement: Placement,
 }
 
 impl Default for SynthOptions {
@@ -54,6 +58,7 @@ impl Default for SynthOptions {
             beam_width: 6,
             variety: 0.01,
             seed: 0,
+            placement: Placement::default(),
         }
     }
 }
@@ -70,7 +75,7 @@ pub struct Edits {
 /// The drawn trend D, sampled for O(1) evaluation by arc length.
 #[derive(Debug, Clone)]
 pub struct TrendTrack {
-    path: UniformPath,
+    path: Arc<UniformPath>,
     /// Where the last unit may end: within half a typical unit of D's end.
     stop_at: f64,
 }
@@ -86,12 +91,20 @@ impl TrendTrack {
     pub fn new(trend: &ArcPath, lib: &UnitLibrary) -> Self {
         let path = trend.resample(lib.leaf_length() / TRACK_SAMPLES_PER_LEAF);
         let stop_at = (path.length() - 0.5 * lib.median_trend_len).max(0.0);
-        Self { path, stop_at }
+        Self {
+            path: Arc::new(path),
+            stop_at,
+        }
     }
 
     /// D, sampled.
     pub fn path(&self) -> &UniformPath {
         &self.path
+    }
+
+    /// D, sampled, shared (plans keep it to evaluate along).
+    pub fn shared(&self) -> Arc<UniformPath> {
+        self.path.clone()
     }
 
     /// D at arc length `s`.
@@ -115,6 +128,8 @@ struct Head {
     last: Option<usize>,
     /// Where the chain stands on the beat grid (music sync only).
     grid: GridState,
+    /// Example units of the last few picks, newest first (`usize::MAX`: none yet).
+    recent: [usize; RECENT],
 }
 
 impl Head {
@@ -123,8 +138,41 @@ impl Head {
         arc: 0.0,
         last: None,
         grid: GridState::START,
+        recent: [usize::MAX; RECENT],
     };
+
+    /// The head after picking a unit of example unit `source`.
+    fn then(&self, end: DVec2, arc: f64, c: usize, source: usize, grid: GridState) -> Self {
+        let mut recent = [source; RECENT];
+        recent[1..].copy_from_slice(&self.recent[..RECENT - 1]);
+        Self {
+            end: Some(end),
+            arc,
+            last: Some(c),
+            grid,
+            recent,
+        }
+    }
+
+    /// Times example unit `source` was among the last few picks.
+    fn reuses(&self, source: usize) -> usize {
+        self.recent.iter().filter(|&&r| r == source).count()
+    }
 }
+
+/// Weight of the trend match along the trend, against rigid placement's. Laid along D, a unit follows D whatever
+/// its own drift; the match only prefers units whose drift needs the least turning of their detail, so it weighs
+/// half, and the reuse cost and jitter spread the choice over more of the example's units (measured on every
+/// example x six trend families x six seeds: 539 of 540 meet the goals at 0.5, 536 at 1, 537 at 0.25).
+const ALONG_MATCH: f64 = 0.5;
+
+/// Picks remembered for the reuse cost.
+const RECENT: usize = 4;
+
+/// Cost per recent reuse of an example unit, in the units of the trend match (leaf lengths squared), along the
+/// trend. A deterministic matcher otherwise settles into the cheapest few units and repeats them, and their detail
+/// is not the example's (a chaotic clip's calmest swings, say); cycling through more units keeps its statistics.
+const REUSE: f64 = 0.05;
 
 /// One chosen unit: the candidate, the arc length of D where its trend starts, and the grid point its accent
 /// lands on (music sync only).
@@ -191,26 +239,50 @@ impl UnitLibrary {
     /// drawn trend at equal arc lengths: d(D_i, D'_tj) of eq. (1). Also returns where T and the arc end. `None` as
     /// soon as the distance is known to exceed `bound`: the matchers only need candidates that can still win.
     #[inline]
-    fn match_cost(&self, c: usize, head: &Head, track: &TrendTrack, bound: f64) -> Option<(f64, DVec2, f64)> {
+    fn match_cost(
+        &self,
+        c: usize,
+        head: &Head,
+        track: &TrendTrack,
+        placement: Placement,
+        bound: f64,
+    ) -> Option<(f64, DVec2, f64)> {
         let cand = &self.candidates[c];
+        // Laid along the trend, a unit's trend starts on D where the chain has reached: the match compares its
+        // direction and bend with D_i there. Placed rigidly, it starts where the chain's end puts it, so any drift
+        // so far is in the cost.
         let trend_start = match head.end {
-            Some(end) => end - cand.start_detail,
-            None => track.at(0.0),
+            Some(end) if !placement.along_trend() => end - cand.start_detail,
+            _ => track.at(head.arc),
         };
         let leaf = self.leaf_length();
         let norm = TREND_SAMPLES as f64 * leaf * leaf;
-        let limit = bound * norm;
-        let step = cand.trend_len / (TREND_SAMPLES - 1) as f64;
+        let limit = bound * norm / if placement.along_trend() { ALONG_MATCH } else { 1.0 };
+        // Along the trend the unit covers its swing-smoothed trend's arc; its trend's shape is compared over it.
+        let len = cand.arc_len(placement);
+        let stretch = len / cand.trend_len;
+        let step = len / (TREND_SAMPLES - 1) as f64;
         let mut err = 0.0;
         for (k, s) in cand.trend_samples.iter().enumerate() {
-            let d = trend_start + *s - track.at(head.arc + step * k as f64);
+            let d = trend_start + *s * stretch - track.at(head.arc + step * k as f64);
             err += d.length_squared();
             if err > limit {
                 return None;
             }
         }
         let end = trend_start + cand.start_detail + cand.end_offset;
-        Some((err / norm, end, head.arc + cand.trend_len))
+        let w = if placement.along_trend() { ALONG_MATCH } else { 1.0 };
+        Some((w * err / norm, end, head.arc + len))
+    }
+
+    /// The reuse cost of picking `c` after `head` (along the trend only; rigid placement is the paper's matcher).
+    #[inline]
+    fn reuse_cost(&self, placement: Placement, head: &Head, c: usize) -> f64 {
+        if placement.along_trend() {
+            REUSE * head.reuses(self.candidates[c].source) as f64
+        } else {
+            0.0
+        }
     }
 
     /// The candidates allowed at `step`: the pinned one, or all but the excluded.
@@ -232,21 +304,27 @@ impl UnitLibrary {
 
     /// Whether `c` may come after `last` here: it follows it (see [`UnitLibrary::follows`]), unless nothing
     /// allowed does, when the constraint gives way rather than the plan failing.
-    fn may_follow(&self, last: Option<usize>, c: usize, allowed: &Allowed, edits: &Edits) -> bool {
+    fn may_follow(
+        &self,
+        placement: Placement,
+        last: Option<usize>,
+        c: usize,
+        allowed: &Allowed,
+        edits: &Edits,
+    ) -> bool {
         let Some(p) = last else {
             return true;
         };
-        self.follows(p, c)
-            || !allowed
-                .iter(self.candidates.len())
-                .any(|d| self.follows(p, d) && (matches!(allowed, Allowed::One(_)) || !self.is_excluded(d, edits)))
+        self.follows(placement, p, c)
+            || !allowed.iter(self.candidates.len()).any(|d| {
+                self.follows(placement, p, d) && (matches!(allowed, Allowed::One(_)) || !self.is_excluded(d, edits))
+            })
     }
 
     /// Plans one leaf along the drawn trend.
     pub fn plan(&self, trend: &TrendTrack, options: &SynthOptions, edits: &Edits) -> Result<Plan, SynthError> {
         let picks = self.picks(trend, options, edits, None)?;
-        let start = trend.at(0.0) + self.candidates[picks[0].candidate].start_detail;
-        Ok(Plan::chain(self, &picks, start))
+        Ok(Plan::chain(self, &picks, trend, options.placement))
     }
 
     /// Plans one leaf along the drawn trend in time with its beat grid: the match gains the rhythm term of
@@ -263,12 +341,14 @@ impl UnitLibrary {
             ..options.clone()
         };
         let picks = self.picks(trend, &o, edits, Some(rhythm))?;
-        let start = trend.at(0.0) + self.candidates[picks[0].candidate].start_detail;
-        let mut plan = Plan::chain(self, &picks, start);
+        let mut plan = Plan::chain(self, &picks, trend, options.placement);
         let fps = self.trajectory.fps;
         let mut knots = vec![(0.0, 0.0)];
         for (u, p) in plan.units.iter().zip(&picks) {
-            if let Some(j) = p.landed {
+            // A unit cut short where the leaf comes to rest (the last, along the trend) may end before its accent.
+            if let Some(j) = p.landed
+                && self.candidates[p.candidate].accent_frames <= u.example_frames
+            {
                 let nominal = u.nominal_start + rhythm.accent_offset(p.candidate);
                 knots.push((rhythm.grid()[j].time, nominal));
             }
@@ -333,13 +413,13 @@ impl UnitLibrary {
                 if matches!(allowed, Allowed::AllBut) && self.is_excluded(c, edits) {
                     continue;
                 }
-                if !self.may_follow(head.last, c, &allowed, edits) {
+                if !self.may_follow(o.placement, head.last, c, &allowed, edits) {
                     continue;
                 }
                 let bound = best.map_or(f64::INFINITY, |b| b.0 - jit[c]);
-                if let Some((cost, end, arc)) = self.match_cost(c, &head, track, bound) {
+                if let Some((cost, end, arc)) = self.match_cost(c, &head, track, o.placement, bound) {
                     for (extra, grid, landed) in landings(self, rhythm, &head, c) {
-                        let cost = cost + jit[c] + extra;
+                        let cost = cost + jit[c] + extra + self.reuse_cost(o.placement, &head, c);
                         if best.is_none_or(|b| cost < b.0) {
                             best = Some((cost, c, end, arc, grid, landed));
                         }
@@ -352,12 +432,7 @@ impl UnitLibrary {
                 arc_start: head.arc,
                 landed,
             });
-            head = Head {
-                end: Some(end),
-                arc,
-                last: Some(c),
-                grid,
-            };
+            head = head.then(end, arc, c, self.candidates[c].source, grid);
             if arc >= track.stop_at {
                 break;
             }
@@ -404,14 +479,14 @@ impl UnitLibrary {
                     if matches!(allowed, Allowed::AllBut) && self.is_excluded(c, edits) {
                         continue;
                     }
-                    if !self.may_follow(head.last, c, &allowed, edits) {
+                    if !self.may_follow(o.placement, head.last, c, &allowed, edits) {
                         continue;
                     }
                     let cand = &self.candidates[c];
-                    let seam = head.last.map_or(0.0, |p| self.seam(p, c));
+                    let seam = head.last.map_or(0.0, |p| self.seam(o.placement, p, c));
                     let fixed = cost0 + o.lambda * seam;
-                    let weight = cand.trend_len / leaf;
-                    let arc_new = head.arc + cand.trend_len;
+                    let weight = cand.arc_len(o.placement) / leaf;
+                    let arc_new = head.arc + cand.arc_len(o.placement);
                     // The largest match that could still enter the beam (or beat the best finished chain).
                     let budget = if arc_new >= track.stop_at {
                         best_done.map_or(f64::INFINITY, |d| d.0)
@@ -419,20 +494,15 @@ impl UnitLibrary {
                         kept.threshold() * arc_new.max(1e-9)
                     };
                     let bound = (budget - fixed) / weight - jit[c];
-                    let Some((m, end, arc)) = self.match_cost(c, &head, track, bound) else {
+                    let Some((m, end, arc)) = self.match_cost(c, &head, track, o.placement, bound) else {
                         continue;
                     };
                     // Match integrated over the arc length it covers, so sequences of different unit counts compare.
-                    let matched = fixed + (m + jit[c]) * weight;
+                    let matched = fixed + (m + jit[c] + self.reuse_cost(o.placement, &head, c)) * weight;
                     for (extra, grid, landed) in landings(self, rhythm, &head, c) {
                         let cost = matched + extra * weight;
                         arena.push(Node {
-                            head: Head {
-                                end: Some(end),
-                                arc,
-                                last: Some(c),
-                                grid,
-                            },
+                            head: head.then(end, arc, c, cand.source, grid),
                             cost,
                             parent: b,
                             arc_start: head.arc,

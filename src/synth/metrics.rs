@@ -7,44 +7,46 @@ use serde::{Deserialize, Serialize};
 use super::library::{UnitLibrary, angle_between, rms_distance, speed_ratio};
 use super::plan::Plan;
 use crate::trajectory::ArcPath;
-use crate::trajectory::path::distance_to_polyline;
-use crate::trajectory::units::{lateral_turning_points, robust_half_range};
+use crate::trajectory::path::{distance_to_polyline, project_onto_polyline};
+use crate::trajectory::units::{robust_half_range, visible_turns};
 
-/// Swing statistics of a trajectory's detail.
+/// Swing statistics of a trajectory's detail, measured across its trend: the signed offset along the trend's
+/// normal, and turns per leaf length of travel along the trend, so a slant or a hook does not change them.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct DetailStats {
-    /// Mean half peak-to-peak lateral swing between consecutive turning points, leaf lengths.
+    /// Mean half peak-to-peak offset between consecutive visible turns, leaf lengths.
     pub swing_amplitude: f64,
-    /// Lateral turning points per leaf length of descent.
+    /// Visible turns per leaf length of travel along the trend.
     pub swings_per_length: f64,
-    /// Robust lateral detail half-range, leaf lengths.
+    /// Robust half-range of the offset, leaf lengths.
     pub detail_half_range: f64,
 }
 
 impl DetailStats {
-    /// Statistics of the detail `path - trend`, both sampled per frame.
+    /// Statistics of `path` (one sample per frame) about the polyline `trend` it follows: offsets across it, turns
+    /// found by [`visible_turns`].
     pub fn of(path: &[DVec2], trend: &[DVec2], leaf: f64) -> Self {
-        let detail: Vec<DVec2> = path.iter().zip(trend).map(|(p, d)| *p - *d).collect();
-        let turns = lateral_turning_points(&detail, leaf);
+        let projected: Vec<(f64, f64)> = path.iter().map(|p| project_onto_polyline(trend, *p)).collect();
+        let offsets: Vec<f64> = projected.iter().map(|p| p.1).collect();
+        let turns = visible_turns(&offsets);
         let swing_amplitude = if turns.len() >= 2 {
             turns
                 .windows(2)
-                .map(|w| (detail[w[1]].x - detail[w[0]].x).abs() / 2.0)
+                .map(|w| (offsets[w[1]] - offsets[w[0]]).abs() / 2.0)
                 .sum::<f64>()
                 / (turns.len() - 1) as f64
                 / leaf
         } else {
             0.0
         };
-        let descent = match (trend.first(), trend.last()) {
-            (Some(a), Some(b)) if a.y - b.y > 1e-9 => a.y - b.y,
-            _ => ArcPath::new(trend).length(),
-        };
-        let xs: Vec<f64> = detail.iter().map(|d| d.x).collect();
+        let (lo, hi) = projected
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.0), hi.max(p.0)));
+        let travel = if hi > lo { hi - lo } else { 0.0 };
         Self {
             swing_amplitude,
-            swings_per_length: turns.len() as f64 / (descent / leaf).max(1e-9),
-            detail_half_range: robust_half_range(&xs) / leaf,
+            swings_per_length: turns.len() as f64 / (travel / leaf).max(1e-9),
+            detail_half_range: robust_half_range(&offsets) / leaf,
         }
     }
 }
@@ -63,10 +65,13 @@ pub struct StepChange {
 /// The metrics of one plan.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Metrics {
-    /// Mean distance from T's re-extracted trend to D, leaf lengths.
+    /// Mean distance of T's macro-movement from D, leaf lengths: T's offset across D, smoothed over one swing.
     pub trend_mean: f64,
-    /// Hausdorff distance between T's re-extracted trend and D, leaf lengths.
+    /// Hausdorff distance between T's macro-movement (D plus the smoothed offset) and D, leaf lengths.
     pub trend_max: f64,
+    /// Distance from where the leaf ends to D's end, leaf lengths.
+    #[serde(default)]
+    pub end_gap: f64,
     /// Largest C0 gap at a unit junction, leaf lengths (0 by construction).
     pub seam_gap_max: f64,
     /// Mean of the frame-step changes across junctions.
@@ -97,13 +102,26 @@ impl Metrics {
         let fps = traj.fps;
         let dt = 1.0 / fps;
         // Sample at the example's rate in nominal time (the same places along the path whatever the music's time
-        // warp: these statistics are spatial) and re-extract the trend with the example's operator and period.
+        // warp: these statistics are spatial). The path's offset across D is smoothed over one swing with the
+        // example's operator: what is left is how far the macro-movement strays from D. (Smoothing the path itself
+        // would also smooth D's curvature away: on an S of 7 leaf lengths' sway, D alone, smoothed over a tumble's
+        // swing, sits 0.4 leaf lengths off D.)
         let t_path = plan.sample_nominal(lib, fps);
-        let t_trend = traj.operator.extract(&t_path, traj.period_frames);
-        let to_d = t_trend.iter().map(|p| trend.distance_to(*p));
-        let trend_mean = to_d.clone().sum::<f64>() / t_trend.len() as f64 / leaf;
+        let projected: Vec<(f64, f64)> = t_path.iter().map(|p| project_onto_polyline(trend.points(), *p)).collect();
+        let offsets: Vec<DVec2> = projected.iter().map(|p| DVec2::new(p.1, 0.0)).collect();
+        let smooth = traj.operator.extract(&offsets, lib.swing_frames);
+        let t_trend: Vec<DVec2> = projected
+            .iter()
+            .zip(&smooth)
+            .map(|((arc, _), o)| trend.at(*arc) + trend.tangent_at(*arc).perp() * o.x)
+            .collect();
+        let trend_mean = smooth.iter().map(|o| o.x.abs()).sum::<f64>() / smooth.len().max(1) as f64 / leaf;
         let from_d = trend.points().iter().map(|p| distance_to_polyline(&t_trend, *p));
-        let trend_max = to_d.chain(from_d).fold(0.0, f64::max) / leaf;
+        let trend_max = smooth.iter().map(|o| o.x.abs()).chain(from_d).fold(0.0, f64::max) / leaf;
+        let end_gap = match (t_path.last(), trend.points().last()) {
+            (Some(a), Some(b)) => a.distance(*b) / leaf,
+            _ => f64::INFINITY,
+        };
 
         let mut seams = Vec::new();
         let mut seam_gap_max: f64 = 0.0;
@@ -167,6 +185,7 @@ impl Metrics {
         Self {
             trend_mean,
             trend_max,
+            end_gap,
             seam_gap_max,
             seam_mean: StepChange {
                 angle: mean(|s| s.angle),
@@ -184,8 +203,9 @@ impl Metrics {
             } else {
                 flagged as f64 / seams.len() as f64
             },
-            detail: DetailStats::of(&t_path, &t_trend, leaf),
-            example_detail: DetailStats::of(&traj.origins, &traj.trend, leaf),
+            detail: DetailStats::of(&t_path, trend.points(), leaf),
+            // The example's own detail, about the trend its units' detail is laid relative to.
+            example_detail: DetailStats::of(&traj.origins, lib.path_trend(), leaf),
             longest_run,
             distinct_sources: sources.len(),
             units: plan.units.len(),

@@ -1,11 +1,12 @@
 //! Trajectory synthesis (paper section III): match example units to the drawn trend D and chain them into T.
 
+pub mod eval;
 pub mod library;
 pub mod matching;
 pub mod metrics;
 pub mod plan;
 
-pub use library::{Candidate, UnitLibrary};
+pub use library::{Candidate, Placement, UnitLibrary};
 pub use matching::{Edits, MatchMode, SynthOptions, TrendTrack};
 pub use metrics::{DetailStats, Metrics};
 pub use plan::{Plan, PlannedUnit};

@@ -1,13 +1,16 @@
 //! The plan: which unit goes where, and how output time maps to example time. Evaluating it gives the synthesized
 //! trajectory T at any time, so any output frame rate works.
 
+use std::sync::Arc;
+
 use glam::DVec2;
 use serde::{Deserialize, Serialize};
 
-use super::library::UnitLibrary;
-use super::matching::Pick;
+use super::library::{Placement, UnitLibrary};
+use super::matching::{Pick, TrendTrack};
 use crate::sync::intensity::LeafIntensity;
 use crate::sync::warp::TimeWarp;
+use crate::trajectory::UniformPath;
 use crate::trajectory::units::mirror;
 
 /// One unit of the synthesized trajectory T_i.
@@ -23,7 +26,7 @@ pub struct PlannedUnit {
     pub example_start: usize,
     /// Its length in example frames.
     pub example_frames: usize,
-    /// Where the example's start point is placed: T at the unit's start.
+    /// T at the unit's start (for rigid placement, where the example's start point is placed).
     pub position: DVec2,
     /// Output time at which the unit starts, seconds.
     pub start_time: f64,
@@ -33,6 +36,14 @@ pub struct PlannedUnit {
     pub rate: f64,
     /// Arc length along the drawn trend D where the unit's trend starts.
     pub arc_start: f64,
+    /// Arc length of D the unit covers (its example trend's length, scaled so the chain ends at D's end).
+    #[serde(default)]
+    pub arc_len: f64,
+    /// Detail offset at the unit's start that joins it to the end of the unit before (placement along the trend),
+    /// eased out to zero over the unit with a smoothstep, so T stays continuous and the turning points at both
+    /// ends keep their timing.
+    #[serde(default)]
+    pub shift: DVec2,
 }
 
 impl PlannedUnit {
@@ -58,43 +69,116 @@ pub struct Plan {
     /// Swing gain and gusts from the music (music sync); not serialized, it refers to shared curves.
     #[serde(skip)]
     pub intensity: Option<LeafIntensity>,
+    /// How units are placed along D.
+    #[serde(default)]
+    pub placement: Placement,
+    /// The drawn trend D the plan was made along (shared, not serialized).
+    #[serde(skip)]
+    pub trend: Arc<UniformPath>,
+}
+
+/// Smoothstep 3s^2 - 2s^3 on [0, 1]: eases with zero slope at both ends.
+#[inline]
+fn smoothstep(s: f64) -> f64 {
+    let s = s.clamp(0.0, 1.0);
+    s * s * (3.0 - 2.0 * s)
 }
 
 impl Plan {
     /// Builds the timing of a chain of units: each starts where the previous ends, at playback rate 1. Start times
-    /// come from integer frame counts divided once, never from a running sum of float durations.
-    pub(crate) fn chain(lib: &UnitLibrary, picks: &[Pick], start: DVec2) -> Self {
+    /// come from integer frame counts divided once, never from a running sum of float durations. Along the trend,
+    /// the units' arc lengths are scaled by one factor so the chain ends at D's end, and each unit's start detail
+    /// is joined to the end of the one before.
+    pub(crate) fn chain(lib: &UnitLibrary, picks: &[Pick], track: &TrendTrack, placement: Placement) -> Self {
         let fps = lib.trajectory.fps;
         let mut units = Vec::with_capacity(picks.len());
-        let mut position = start;
+        let mut position = track.at(0.0) + lib.candidates[picks[0].candidate].start_detail;
         let mut frames_before = 0usize;
-        for p in picks {
+        // Along the trend the last unit ends where its detail crosses D, so the leaf comes to rest on D's end.
+        let frames_of = |k: usize| {
+            let c = picks[k].candidate;
+            if placement.along_trend() && k + 1 == picks.len() {
+                lib.settle_frames(c)
+            } else {
+                lib.candidates[c].len_frames
+            }
+        };
+        let arc_of = |k: usize| {
+            let cand = &lib.candidates[picks[k].candidate];
+            if placement.along_trend() {
+                lib.trend_arc_between(cand.start_frame, cand.start_frame + frames_of(k))
+            } else {
+                cand.trend_len
+            }
+        };
+        let covered: f64 = (0..picks.len()).map(arc_of).sum();
+        // One factor for the whole chain keeps the speed along D uniform; the matcher stops within half a unit of
+        // D's end, so it is close to 1 on any trend longer than a few units.
+        // The leaf ends on D's end: the chain's arc stops short of it (or runs past it) by the last frame's detail
+        // along D.
+        let along_end = picks.last().map_or(0.0, |p| {
+            let c = &lib.candidates[p.candidate];
+            let d = lib.detail_at((c.start_frame + frames_of(picks.len() - 1)) as f64, c.mirrored, placement);
+            match placement {
+                Placement::Trend => d.x,
+                Placement::Upright => d.dot(track.path().tangent_at(track.length(), lib.leaf_length())),
+                Placement::Rigid => 0.0,
+            }
+        });
+        let target = (track.length() - along_end).max(0.5 * track.length());
+        let scale = if placement.along_trend() && covered > 0.0 {
+            (target / covered).clamp(0.5, 2.0)
+        } else {
+            1.0
+        };
+        let mut arc = 0.0;
+        for (k, p) in picks.iter().enumerate() {
             let c = p.candidate;
             let cand = &lib.candidates[c];
             let start_time = frames_before as f64 / fps;
+            let shift = match k.checked_sub(1).map(|j| &lib.candidates[picks[j].candidate]) {
+                Some(prev) if placement.along_trend() => {
+                    lib.detail_at((prev.start_frame + prev.len_frames) as f64, prev.mirrored, placement)
+                        - lib.detail_at(cand.start_frame as f64, cand.mirrored, placement)
+                }
+                _ => DVec2::ZERO,
+            };
+            let frames = frames_of(k);
             units.push(PlannedUnit {
                 candidate: c,
                 source: cand.source,
                 mirrored: cand.mirrored,
                 example_start: cand.start_frame,
-                example_frames: cand.len_frames,
+                example_frames: frames,
                 position,
                 start_time,
                 nominal_start: start_time,
                 rate: 1.0,
-                arc_start: p.arc_start,
+                arc_start: if placement.along_trend() { arc } else { p.arc_start },
+                arc_len: arc_of(k) * scale,
+                shift,
             });
+            arc += arc_of(k) * scale;
             position += cand.end_offset;
-            frames_before += cand.len_frames;
+            frames_before += frames;
         }
-        Self {
+        let mut plan = Self {
             units,
             example_fps: fps,
             duration: frames_before as f64 / fps,
             nominal_duration: frames_before as f64 / fps,
             warp: None,
             intensity: None,
+            placement,
+            trend: track.shared(),
+        };
+        if placement.along_trend() {
+            for i in 0..plan.units.len() {
+                let f = plan.units[i].example_start as f64;
+                plan.units[i].position = plan.unit_point(lib, i, f).1;
+            }
         }
+        plan
     }
 
     /// Retimes the plan through warp knots (output time, nominal time), rates kept within `bounds`: unit start
@@ -182,7 +266,7 @@ impl Plan {
     /// [`Plan::place`], with the search for the unit starting at `hint` (see [`Plan::locate_near`]).
     pub fn place_near(&self, lib: &UnitLibrary, t: f64, hint: usize) -> (usize, f64, DVec2) {
         let (i, f) = self.locate_near(t, hint);
-        let o = self.unit_origin_at(lib, i, f);
+        let (d, o) = self.unit_point(lib, i, f);
         let Some(x) = &self.intensity else {
             return (i, f, o);
         };
@@ -190,24 +274,65 @@ impl Plan {
         // along x. Both are taken at the unit's ends (its accents) and eased between them with a smoothstep, so
         // they change mid-swing and never move a turning point off its beat.
         let u = &self.units[i];
-        let arc = u.arc_start + lib.trend_arc_at(f) - lib.trend_arc_at(u.example_start as f64);
-        let d = x.trend.at_extended(arc);
         let end = self.units.get(i + 1).map_or(self.duration, |n| n.start_time);
         let (m0, m1) = (x.music_start + u.start_time, x.music_start + end);
-        let s = ((f - u.example_start as f64) / u.example_frames.max(1) as f64).clamp(0.0, 1.0);
-        let w = s * s * (3.0 - 2.0 * s);
+        let w = smoothstep((f - u.example_start as f64) / u.example_frames.max(1) as f64);
         let ease = |a: f64, b: f64| a + (b - a) * w;
         let g = ease(x.dynamics.gain_at(m0), x.dynamics.gain_at(m1));
         let push = ease(x.dynamics.gust_at(m0), x.dynamics.gust_at(m1)) * lib.leaf_length();
         (i, f, d + g * (o - d) + DVec2::new(push, 0.0))
     }
 
+    /// Arc length along D reached in unit `i` at example frame position `f`: the unit's arc start plus its share
+    /// of the example trend's arc length covered so far, so s(t) advances at the example trend's own speed.
+    pub fn arc_at(&self, lib: &UnitLibrary, i: usize, f: f64) -> f64 {
+        let u = &self.units[i];
+        let (lo, hi) = (u.example_start as f64, (u.example_start + u.example_frames) as f64);
+        let f = f.clamp(lo, hi);
+        let (a0, a1) = (lib.trend_arc_at(lo), lib.trend_arc_at(hi));
+        let share = if a1 - a0 > 1e-12 {
+            (lib.trend_arc_at(f) - a0) / (a1 - a0)
+        } else {
+            (f - lo) / (hi - lo).max(1e-12)
+        };
+        u.arc_start + u.arc_len * share
+    }
+
+    /// D at the arc length reached and T, for unit `i` at example frame position `f` (which may be the unit's
+    /// last frame, shared with the next unit).
+    pub fn unit_point(&self, lib: &UnitLibrary, i: usize, f: f64) -> (DVec2, DVec2) {
+        let u = &self.units[i];
+        let s = self.arc_at(lib, i, f);
+        let d = self.trend.at_extended(s);
+        let (lo, hi) = (u.example_start, u.example_start + u.example_frames);
+        match self.placement {
+            Placement::Rigid => {
+                let start = lib.trajectory.origins[lo];
+                (d, u.position + mirror(lib.origin_at(f, lo, hi) - start, u.mirrored))
+            }
+            placement => {
+                let w = smoothstep((f - lo as f64) / u.example_frames.max(1) as f64);
+                let detail = lib.detail_at(f, u.mirrored, placement) + u.shift * (1.0 - w);
+                let offset = if placement == Placement::Trend {
+                    let t = self.tangent_at(lib, s);
+                    t * detail.x + t.perp() * detail.y
+                } else {
+                    detail
+                };
+                (d, d + offset)
+            }
+        }
+    }
+
+    /// Unit tangent of D at arc length `s`, taken over a window of a leaf length or half a unit either side so the
+    /// detail frame turns smoothly through a polyline's corners.
+    pub fn tangent_at(&self, lib: &UnitLibrary, s: f64) -> DVec2 {
+        self.trend.tangent_at(s, lib.leaf_length().max(0.5 * lib.median_trend_len))
+    }
+
     /// T of unit `i` at example frame position `f` (which may be the unit's last frame, shared with the next unit).
     pub fn unit_origin_at(&self, lib: &UnitLibrary, i: usize, f: f64) -> DVec2 {
-        let u = &self.units[i];
-        let (lo, hi) = (u.example_start, u.example_start + u.example_frames);
-        let start = lib.trajectory.origins[lo];
-        u.position + mirror(lib.origin_at(f, lo, hi) - start, u.mirrored)
+        self.unit_point(lib, i, f).1
     }
 
     /// The example's drawn leaf at output time `t`, relative to T(t).

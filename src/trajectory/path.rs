@@ -97,6 +97,16 @@ pub struct UniformPath {
     points: Vec<DVec2>,
 }
 
+impl Default for UniformPath {
+    /// A path of one point at the origin (what a plan read back from a file has until it is given its trend).
+    fn default() -> Self {
+        Self {
+            step: 1.0,
+            points: vec![DVec2::ZERO],
+        }
+    }
+}
+
 impl UniformPath {
     /// Total arc length.
     pub fn length(&self) -> f64 {
@@ -123,6 +133,13 @@ impl UniformPath {
         self.points[i].lerp(self.points[i + 1], x - i as f64)
     }
 
+    /// Unit tangent at arc length `s`, taken over `h` either side (straight down for a path of one point).
+    pub fn tangent_at(&self, s: f64, h: f64) -> DVec2 {
+        (self.at_extended(s + h) - self.at_extended(s - h))
+            .try_normalize()
+            .unwrap_or(DVec2::NEG_Y)
+    }
+
     /// The point at arc length `s`, continued along the end tangents beyond either end (a chain may run a little
     /// past its trend).
     pub fn at_extended(&self, s: f64) -> DVec2 {
@@ -137,6 +154,32 @@ impl UniformPath {
         };
         b + (b - a) / self.step * (s - from).abs()
     }
+}
+
+/// Where `p` projects onto a polyline: the arc length of its nearest point and its signed distance, positive on
+/// the side of the segment direction's left-hand normal (for a path going down, +x). `(0, inf)` for no points.
+pub fn project_onto_polyline(points: &[DVec2], p: DVec2) -> (f64, f64) {
+    if points.len() < 2 {
+        return (0.0, points.first().map_or(f64::INFINITY, |q| q.distance(p)));
+    }
+    let mut best = (f64::INFINITY, 0.0, 0.0);
+    let mut arc = 0.0;
+    for w in points.windows(2) {
+        let d = w[1] - w[0];
+        let len = d.length();
+        if len <= 0.0 {
+            continue;
+        }
+        let u = ((p - w[0]).dot(d) / (len * len)).clamp(0.0, 1.0);
+        let q = w[0] + d * u;
+        let dist = q.distance(p);
+        if dist < best.0 {
+            best = (dist, arc + u * len, (p - q).dot(d.perp() / len));
+        }
+        arc += len;
+    }
+    // Beyond a corner the perpendicular part is shorter than the distance: keep the distance, with its side.
+    (best.1, best.0.copysign(if best.2 == 0.0 { 1.0 } else { best.2 }))
 }
 
 /// Distance from `p` to the nearest point of a polyline.

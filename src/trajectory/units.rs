@@ -50,18 +50,45 @@ pub fn lateral_turning_points(detail: &[DVec2], leaf_length: f64) -> Vec<usize> 
     if amp < MIN_SWING * leaf_length {
         return Vec::new();
     }
-    let h = HYSTERESIS * amp;
+    turning_points(&xs, HYSTERESIS * amp)
+}
+
+/// Share of the offset's standard deviation by which it must retrace for an extreme to count as a visible turn.
+pub const VISIBLE_RETRACE: f64 = 0.3;
+
+/// Visible turns of a signed offset from a trend (one sample per frame): extremes after which the offset retraces
+/// by at least [`VISIBLE_RETRACE`] of its standard deviation (ALGORITHMS.md section 6: an accent is seen only where
+/// the motion really turns against the trend). Alternating maxima and minima, in order.
+pub fn visible_turns(offsets: &[f64]) -> Vec<usize> {
+    if offsets.len() < 3 {
+        return Vec::new();
+    }
+    let n = offsets.len() as f64;
+    let mean = offsets.iter().sum::<f64>() / n;
+    let std = (offsets.iter().map(|o| (o - mean).powi(2)).sum::<f64>() / n).sqrt();
+    if std <= 1e-12 {
+        return Vec::new();
+    }
+    turning_points(offsets, VISIBLE_RETRACE * std)
+}
+
+/// Zigzag with hysteresis `h`: indices where `xs` reaches an extreme and then reverses by more than `h`.
+/// Alternating maxima and minima, in order.
+pub fn turning_points(xs: &[f64], h: f64) -> Vec<usize> {
     let mut turns = Vec::new();
-    // Zigzag: follow the running extreme in the current direction until the signal has reversed by h.
-    let (mut ext_i, mut ext_v) = (0usize, xs[0]);
+    let Some(&x0) = xs.first() else {
+        return turns;
+    };
+    // Follow the running extreme in the current direction until the signal has reversed by h.
+    let (mut ext_i, mut ext_v) = (0usize, x0);
     let mut dir = 0i8;
     for (i, &x) in xs.iter().enumerate().skip(1) {
         match dir {
             0 => {
-                if x - xs[0] > h {
+                if x - x0 > h {
                     dir = 1;
                     (ext_i, ext_v) = (i, x);
-                } else if xs[0] - x > h {
+                } else if x0 - x > h {
                     dir = -1;
                     (ext_i, ext_v) = (i, x);
                 }

@@ -103,6 +103,17 @@ struct SynthArgs {
     /// Matcher: paper (greedy eq. 1) or global (beam search with seam cost).
     #[arg(long, value_enum, default_value_t = MatchMode::default())]
     mode: MatchMode,
+    /// Placement: trend (the example's detail laid along the drawn trend, turning with it), upright (along the
+    /// trend, detail frame kept upright) or rigid (the paper's translated units, each carrying its own drift).
+    #[arg(long, value_enum, default_value_t = Placement::default())]
+    placement: Placement,
+    /// Pin a unit at a step of the sequence: STEP=UNIT, or STEP=UNITm for the mirrored unit (repeatable). `plot`
+    /// numbers the units, `synth --json` lists each step's `source` and `mirrored`.
+    #[arg(long = "pin", value_name = "STEP=UNIT[m]", value_parser = parse_pin)]
+    pins: Vec<(usize, (usize, bool))>,
+    /// Example units never to use (comma-separated unit numbers), unless pinned.
+    #[arg(long, value_delimiter = ',', value_name = "UNIT,...")]
+    exclude: Vec<usize>,
     /// Output frame rate (default: the example's).
     #[arg(long)]
     fps: Option<f64>,
@@ -118,6 +129,30 @@ struct SynthArgs {
     /// A fixed tempo overriding the detected beats: BPM, or BPM@OFFSET (first beat, seconds).
     #[arg(long, requires = "music")]
     tempo: Option<String>,
+}
+
+/// `STEP=UNIT` or `STEP=UNITm` (mirrored).
+fn parse_pin(v: &str) -> Result<(usize, (usize, bool)), String> {
+    let bad = || format!("`{v}` is not STEP=UNIT or STEP=UNITm (step and unit are whole numbers)");
+    let (step, unit) = v.split_once('=').ok_or_else(bad)?;
+    let (unit, mirrored) = match unit.trim().strip_suffix('m') {
+        Some(u) => (u, true),
+        None => (unit.trim(), false),
+    };
+    Ok((
+        step.trim().parse().map_err(|_| bad())?,
+        (unit.parse().map_err(|_| bad())?, mirrored),
+    ))
+}
+
+impl SynthArgs {
+    /// The pins and exclusions given.
+    fn edits(&self) -> Edits {
+        Edits {
+            pins: self.pins.iter().copied().collect(),
+            excluded: self.exclude.iter().copied().collect(),
+        }
+    }
 }
 
 /// A failure, with the exit code it maps to: 2 for bad input, 1 for anything else.
@@ -307,8 +342,10 @@ impl Synthesis {
         let options = SynthOptions {
             mode: a.mode,
             seed: a.seed,
+            placement: a.placement,
             ..SynthOptions::default()
         };
+        let edits = a.edits();
         let track = TrendTrack::new(&drawn, &lib);
         let music = match &a.music {
             Some(path) => Some(Music {
@@ -318,8 +355,8 @@ impl Synthesis {
             None => None,
         };
         let plan = match &music {
-            Some(m) => m.sync.plan(&lib, &track, &options, &Edits::default(), m.start),
-            None => lib.plan(&track, &options, &Edits::default()),
+            Some(m) => m.sync.plan(&lib, &track, &options, &edits, m.start),
+            None => lib.plan(&track, &options, &edits),
         }
         .map_err(|e| fail(2, e.to_string()))?;
         let metrics = Metrics::measure(&lib, &plan, &drawn);
@@ -331,19 +368,6 @@ impl Synthesis {
             fps,
             music,
         })
-    }
-
-    /// Output times (plan seconds) of every unit's accent.
-    fn accents(&self) -> Vec<f64> {
-        self.plan
-            .units
-            .iter()
-            .map(|u| {
-                let c = &self.lib.candidates[u.candidate];
-                self.plan
-                    .output_time(u.nominal_start + c.accent_frames as f64 / self.plan.example_fps)
-            })
-            .collect()
     }
 
     fn json(&self) -> serde_json::Value {
@@ -373,19 +397,30 @@ impl Synthesis {
         });
         if let Some(m) = &self.music {
             // Accents as planned, and as found again in the output motion, both in music seconds.
-            let accents: Vec<f64> = self.accents().iter().map(|a| a + m.start).collect();
+            let accents: Vec<f64> = sync::detect::planned_accents(&self.lib, &self.plan)
+                .iter()
+                .map(|a| a + m.start)
+                .collect();
             let found: Vec<f64> = sync::output_accents(&self.lib, &self.plan, self.fps)
                 .iter()
                 .map(|a| a + m.start)
                 .collect();
             let mut report = sync::SyncReport::new();
-            report.add(&found, &m.sync.rhythm.beats, 1.0 / self.fps, &self.plan);
+            report.add(
+                &found,
+                &accents,
+                &m.sync.rhythm.beats,
+                1.0 / self.fps + sync::detect::TOLERANCE_EXTRA,
+                &self.plan,
+            );
             out["accents_s"] = json!(accents);
             out["music"] = json!({
                 "start_s": m.start,
                 "beats_s": m.sync.rhythm.beats,
                 "output_accents_s": found,
                 "on_beat_share": report.share(),
+                "on_grid_share": report.grid_share(),
+                "visible_per_planned": report.visible_per_planned(),
                 "mean_abs_ln_rate": report.mean_abs_ln_rate,
                 "rate_range": [report.rate_min, report.rate_max],
             });
