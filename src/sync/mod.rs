@@ -13,6 +13,7 @@ pub mod detect;
 pub mod grid;
 pub mod intensity;
 pub mod rhythm;
+pub mod sweep;
 pub mod warp;
 
 use std::sync::Arc;

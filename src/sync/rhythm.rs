@@ -37,7 +37,7 @@ impl Default for RhythmOptions {
     fn default() -> Self {
         Self {
             rate: (0.7, 1.4),
-            weight: 0.05,
+            weight: 0.4,
             half_beats: true,
             max_span: 4,
             beam_width: 12,
@@ -47,10 +47,13 @@ impl Default for RhythmOptions {
 
 /// Cost weights of a landing choice (see the module docs). A free accent costs `MISS`; every landing costs less.
 const W_RATE: f64 = 1.0;
-const W_SMOOTH: f64 = 2.0;
+const W_SMOOTH: f64 = 1.0;
+/// Cost of landing on a downbeat, a beat, or a half beat: half beats are allowed (spans of 1/2 and 3/2 beats fit
+/// units that whole beats cannot at a rate near 1) but cost enough that most accents stay on beats.
+const LEVEL_COST: [f64; 3] = [0.0, 0.005, 0.1];
 const W_SPAN: f64 = 0.02;
 const W_PHASE: f64 = 0.01;
-const LEVEL_COST: [f64; 3] = [0.0, 0.005, 0.3];
+
 
 /// Landing options kept per extension (the best few; the beam sorts them out).
 const OPTIONS_KEPT: usize = 1;

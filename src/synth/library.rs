@@ -409,14 +409,13 @@ impl UnitLibrary {
 impl UnitLibrary {
     fn follows_matrix(&self, placement: Placement) -> Vec<bool> {
         let n = self.candidates.len();
-        if self.trajectory.cut_rule != CutRule::HalfTurns {
-            let way = &self.ways;
+        let way = &self.ways;
+        let alternates = |a: usize, b: usize| !placement.along_trend() || way[a] == 0.0 || way[a] != way[b];
+        if self.clip.kind != crate::example::DetailKind::Tumble {
             let mut out = vec![true; n * n];
-            if placement.along_trend() {
-                for a in 0..n {
-                    for b in 0..n {
-                        out[a * n + b] = way[a] == 0.0 || way[a] != way[b];
-                    }
+            for a in 0..n {
+                for b in 0..n {
+                    out[a * n + b] = alternates(a, b);
                 }
             }
             return out;
@@ -433,7 +432,7 @@ impl UnitLibrary {
             let (dir_a, spin_a) = (midrib(end, ca.mirrored), spin(end - 1, ca.mirrored));
             for (b, cb) in self.candidates.iter().enumerate() {
                 let (dir_b, spin_b) = (midrib(cb.start_frame, cb.mirrored), spin(cb.start_frame, cb.mirrored));
-                out[a * n + b] = dir_a.dot(dir_b) > 0.0 && spin_a == spin_b;
+                out[a * n + b] = dir_a.dot(dir_b) > 0.0 && spin_a == spin_b && alternates(a, b);
             }
         }
         out
@@ -441,21 +440,25 @@ impl UnitLibrary {
 }
 
 impl UnitLibrary {
-    /// Which way each candidate swings: the sign of its lateral detail change, start to end; 0 where units are not
-    /// cut at lateral turning points (tumbles, fixed cuts).
+    /// Which way each candidate swings: the sign of its detail's change across D', start to end; 0 where units are
+    /// not cut at turning points of a swing (half-turns, fixed cuts).
     fn swing_ways(&self) -> Vec<f64> {
         let traj = &self.trajectory;
-        let detail: Vec<DVec2> = (0..traj.frame_count()).map(|f| traj.detail(f)).collect();
-        let swings = traj.cut_rule == CutRule::LateralTurns
-            && !crate::trajectory::units::lateral_turning_points(&detail, traj.leaf_length).is_empty();
+        // Across the trend D' (for an upright example, x): the sign of the detail's change over the unit.
+        let across = |f: usize| {
+            let d = &traj.trend;
+            let (a, b) = (f.saturating_sub(1), (f + 1).min(d.len() - 1));
+            let t = (d[b] - d[a]).try_normalize().unwrap_or(DVec2::NEG_Y);
+            traj.detail(f).dot(t.perp())
+        };
         self.candidates
             .iter()
             .map(|c| {
-                if !swings {
+                if !traj.swings {
                     return 0.0;
                 }
-                let end = traj.detail(c.start_frame + c.len_frames);
-                mirror(end - traj.detail(c.start_frame), c.mirrored).x.signum()
+                let change = across(c.start_frame + c.len_frames) - across(c.start_frame);
+                if c.mirrored { -change.signum() } else { change.signum() }
             })
             .collect()
     }

@@ -35,6 +35,9 @@ pub struct ExampleTrajectory {
     pub operator: TrendOperator,
     /// How the units were cut.
     pub cut_rule: CutRule,
+    /// Whether the units were cut at turning points of a swing (rather than at fixed lengths or half-turns).
+    #[serde(default)]
+    pub swings: bool,
     /// The units, covering every frame once.
     pub units: Vec<Unit>,
 }
@@ -47,14 +50,28 @@ impl ExampleTrajectory {
         let period_frames = trend::dominant_period(&origins).unwrap_or(FALLBACK_PERIOD_S * clip.fps);
         let trend = operator.extract(&origins, period_frames);
         let detail: Vec<DVec2> = origins.iter().zip(&trend).map(|(o, d)| *o - *d).collect();
+        // A tumble is cut where its path turns across its trend: a tumbling plate's lift changes with its angle,
+        // so its path swings twice a half-turn, and those turns are what the eye sees (and what music lands on).
+        // Half-turns remain where the path shows no turn at all.
         let (cut_rule, turns) = if clip.kind == DetailKind::Tumble {
-            (CutRule::HalfTurns, units::half_turn_points(&clip.midrib_angles()))
+            let across: Vec<DVec2> = (0..origins.len())
+                .map(|f| {
+                    let (a, b) = (f.saturating_sub(1), (f + 1).min(origins.len() - 1));
+                    let t = (trend[b] - trend[a]).try_normalize().unwrap_or(DVec2::NEG_Y);
+                    DVec2::new(detail[f].dot(t.perp()), 0.0)
+                })
+                .collect();
+            match units::lateral_turning_points(&across, leaf_length) {
+                turns if turns.len() >= 3 => (CutRule::LateralTurns, turns),
+                _ => (CutRule::HalfTurns, units::half_turn_points(&clip.midrib_angles())),
+            }
         } else {
             (
                 CutRule::LateralTurns,
                 units::lateral_turning_points(&detail, leaf_length),
             )
         };
+        let swings = cut_rule == CutRule::LateralTurns && !turns.is_empty();
         let fallback = (0.5 * period_frames).round().max(2.0) as usize;
         let mut units = units::cut(&turns, origins.len(), fallback);
         if let Some(accents) = &clip.accents {
@@ -68,6 +85,7 @@ impl ExampleTrajectory {
             period_frames,
             operator,
             cut_rule,
+            swings,
             units,
         }
     }

@@ -1,0 +1,66 @@
+//! Music sync on a seeded tempo sweep (`leafsong::sync::sweep::tempo_sweep`): every example with swings, on every
+//! song, on a vertical and a slanted trend. For each: visible turns on the beat grid (beat or half beat) and on
+//! beats, visible turns per planned accent, mean |ln rate| and the rate range.
+//!
+//! ```sh
+//! cargo run --release --example sync_sweep [-- --seed N] [--examples a,b] [--seconds S]
+//! ```
+
+use leafsong::example::{self, DetailKind};
+use leafsong::prelude::*;
+use leafsong::sync::{MusicSync, SyncOptions, detect, sweep};
+use leafsong::synth::eval::trend_set;
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let value = |flag: &str| args.iter().position(|a| a == flag).and_then(|i| args.get(i + 1)).cloned();
+    let seed: u64 = value("--seed").and_then(|v| v.parse().ok()).unwrap_or(1);
+    let seconds: f64 = value("--seconds").and_then(|v| v.parse().ok()).unwrap_or(40.0);
+    let only = value("--examples");
+    let songs = sweep::tempo_sweep(seed, seconds);
+    println!("| example | trend | song | on grid | on beats | visible / planned | mean abs ln r | rates |");
+    println!("|---|---|---|---|---|---|---|---|");
+    let (mut total, mut passed) = (0, 0);
+    for name in example::builtin_names() {
+        if only.as_ref().is_some_and(|o| !o.split(',').any(|n| n == name)) {
+            continue;
+        }
+        let clip = example::builtin(name).expect("built-in");
+        if clip.kind == DetailKind::None {
+            continue;
+        }
+        let lib = UnitLibrary::new(clip, TrendOperator::default()).expect("built-in clips plan");
+        let trends = trend_set(lib.leaf_length(), 40.0, seed);
+        for t in trends.iter().filter(|t| t.name == "vertical" || t.name == "slant") {
+            let drawn = t.curve.to_path().expect("valid trend");
+            for s in &songs {
+                let sync = MusicSync::new(s.rhythm.clone(), SyncOptions::default());
+                let starts: Vec<f64> = (0..).map(|k| k as f64 * 2.0).take_while(|&x| x < 0.5 * seconds).collect();
+                let options = SynthOptions { seed, ..SynthOptions::default() };
+                let e = detect::evaluate(&lib, &drawn, &sync, &options, &starts, 30.0).expect("plans");
+                let r = &e.synced;
+                let ok = r.grid_share() >= 0.9
+                    && r.share() >= 0.6
+                    && r.visible_per_planned() >= 0.7
+                    && r.mean_abs_ln_rate <= 0.15
+                    && r.rate_min >= 0.7 - 1e-9
+                    && r.rate_max <= 1.4 + 1e-9;
+                total += 1;
+                passed += ok as usize;
+                println!(
+                    "| {name} | {} | {} | {:.0}% | {:.0}% | {:.2} | {:.3} | {:.2}-{:.2} |{}",
+                    t.name,
+                    s.name,
+                    100.0 * r.grid_share(),
+                    100.0 * r.share(),
+                    r.visible_per_planned(),
+                    r.mean_abs_ln_rate,
+                    r.rate_min,
+                    r.rate_max,
+                    if ok { "" } else { " MISS" }
+                );
+            }
+        }
+    }
+    println!("\n{passed} of {total} pass (seed {seed}, {seconds} s songs)");
+}
