@@ -3,6 +3,7 @@
 use glam::DVec2;
 use leafsong::example::{DetailKind, Sketch, builtin};
 use leafsong::prelude::*;
+use leafsong::synth::eval::{TrendGoals, trend_set};
 use leafsong::synth::library::Candidate;
 use leafsong::trajectory::curve;
 use leafsong::trajectory::units::mirror;
@@ -84,7 +85,10 @@ proptest! {
         let lib = library(name);
         let options = SynthOptions { mode, seed, ..SynthOptions::default() };
         let plan = lib.plan(&track(&lib, &trend), &options, &Edits::default()).unwrap();
-        let bound = largest_example_step(&lib) * (1.0 + 1e-9) + 1e-12;
+        // Along the trend a step can be longer than the example's own largest: the speed along D is scaled (by at
+        // most 4/3) so the leaf ends on D's end, the detail is joined across each seam (eased in over the next
+        // unit) and it turns with D through a corner. A jump would be many steps long.
+        let bound = 2.0 * largest_example_step(&lib) + 1e-12;
         for fps in [lib.trajectory.fps, 2.0 * lib.trajectory.fps] {
             let path = plan.sample(&lib, fps);
             let scale = lib.trajectory.fps / fps;
@@ -178,18 +182,28 @@ fn units_are_cut_at_turning_points_and_half_turns() {
         // And each unit swings across: its detail changes side.
         assert!(x(u.frames.start).signum() != x(u.frames.end).signum());
     }
+    // A tumble is cut where its path turns across its trend: the turns alternate sides, two a half-turn.
     let tumble = library("tumble_sketch");
-    let clip = &tumble.clip;
-    let angle = |f: usize| {
-        let m = clip.midrib(&clip.frames[f]);
-        let d = m[m.len() - 1] - m[0];
-        d.y.atan2(d.x)
+    let traj = &tumble.trajectory;
+    let across = |f: usize| {
+        let d = &traj.trend;
+        let t = (d[(f + 1).min(d.len() - 1)] - d[f.saturating_sub(1)]).normalize();
+        traj.detail(f).dot(t.perp())
     };
-    // The sketch turns once per 1.2 s from angle 0: half-turns every 18 frames.
-    for u in tumble.trajectory.units.iter().filter(|u| u.complete) {
-        assert!((17..=19).contains(&u.frames.len()), "{:?}", u.frames);
-        assert!(angle(u.accent).sin().abs() < 0.2, "half-turn at {}", u.accent);
+    let complete: Vec<_> = traj.units.iter().filter(|u| u.complete).collect();
+    assert!(complete.len() >= 10, "{}", complete.len());
+    for u in &complete {
+        let a = u.accent;
+        let side = across(a).signum();
+        assert!(
+            side * across(a) >= side * across(a - 2) && side * across(a) >= side * across(a + 2),
+            "accent {a}"
+        );
+        assert!(across(u.frames.start).signum() != across(u.frames.end).signum(), "{:?}", u.frames);
     }
+    // The sketch turns once per 1.2 s: a half-turn every 18 frames, so units of about 9.
+    let mean = complete.iter().map(|u| u.frames.len()).sum::<usize>() as f64 / complete.len() as f64;
+    assert!((7.0..=11.0).contains(&mean), "{mean}");
 }
 
 #[test]
@@ -263,8 +277,11 @@ fn pins_and_exclusions_resynthesize_the_rest() {
             (pin.source, pin.mirrored)
         );
         if mode == MatchMode::Paper {
-            // The greedy matcher decides step by step: everything before the pin stays.
-            assert_eq!(pinned.units[..4], base.units[..4]);
+            // The greedy matcher decides step by step: every unit before the pin stays.
+            let picks = |p: &leafsong::synth::Plan| -> Vec<(usize, bool)> {
+                p.units[..4].iter().map(|u| (u.source, u.mirrored)).collect()
+            };
+            assert_eq!(picks(&pinned), picks(&base));
         }
         // Exclude the most used example unit: it is gone, and the plan still covers the trend.
         let mut counts = std::collections::BTreeMap::new();
@@ -293,41 +310,55 @@ fn clip_round_trips_through_ron() {
     assert_eq!(back, clip);
 }
 
+/// Every built-in example on every trend family of the evaluation set (vertical, slant, diagonal, bend, S, hook;
+/// 40 leaf lengths), drawn with seeds picked after the code was written: the macro-movement within 0.3 leaf
+/// lengths of D on average, the leaf ending within 1 leaf length of D's end, and the swing's amplitude and turns
+/// per leaf length of travel within 25% of the example's (a swingless clip within 0.1 leaf lengths).
 #[test]
-fn every_builtin_example_synthesizes_along_trends_it_can_follow() {
+fn every_example_follows_every_trend_of_the_set() {
+    let goals = TrendGoals::default();
+    let mut failures = Vec::new();
+    let mut checked = 0;
     for name in leafsong::example::builtin_names() {
         let lib = library(name);
-        // A line along the example's own drift, 1.5 times as long, and the built-in trends. Tumbles glide far
-        // sideways (the physics ones at about 35 degrees from the horizontal) and units can only be translated or
-        // mirrored, so the near-vertical built-in trends are out of their reach (docs/synthesis.md).
-        let d = &lib.trajectory.trend;
-        let mut trends = vec![(
-            "own drift",
-            TrendCurve::polyline(vec![DVec2::ZERO, (d[d.len() - 1] - d[0]) * 1.5]),
-        )];
-        if lib.clip.kind != DetailKind::Tumble {
-            trends.extend(curve::BUILTIN_NAMES.iter().map(|n| (*n, curve::builtin(n).unwrap())));
-        }
-        for (trend, curve) in trends {
-            let drawn = curve.to_path().unwrap();
-            let plan = lib
-                .plan(
-                    &TrendTrack::new(&drawn, &lib),
-                    &SynthOptions::default(),
-                    &Edits::default(),
-                )
-                .unwrap();
-            // The plan walks the whole drawn trend: it ends near D's end, give or take the example's swing.
-            let end = plan.origin_at(&lib, plan.duration);
-            let goal = drawn.at(drawn.length());
-            let swing = (0..lib.trajectory.frame_count())
-                .map(|f| lib.trajectory.detail(f).length())
-                .fold(0.0, f64::max);
-            assert!(
-                end.distance(goal) < 0.25 * drawn.length() + swing,
-                "{name} on {trend}: ends at {end}, D ends at {goal}"
-            );
-            assert!(plan.units.len() >= 3, "{name} on {trend}");
+        for seed in [11, 12] {
+            for t in trend_set(lib.leaf_length(), 40.0, seed) {
+                let drawn = t.curve.to_path().unwrap();
+                let options = SynthOptions {
+                    seed,
+                    ..SynthOptions::default()
+                };
+                let plan = lib.plan(&TrendTrack::new(&drawn, &lib), &options, &Edits::default()).unwrap();
+                let m = Metrics::measure(&lib, &plan, &drawn);
+                checked += 1;
+                let misses = goals.misses(&m);
+                if !misses.is_empty() {
+                    failures.push(format!("{name} on {} (seed {seed}): {}", t.name, misses.join("; ")));
+                }
+            }
         }
     }
+    assert_eq!(checked, 15 * 6 * 2);
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// Rigid placement (the paper's translated units) stays available, and does what it did: each unit carries its
+/// own drift, so a tumble glides off a vertical trend that the default placement follows.
+#[test]
+fn rigid_placement_carries_the_example_drift_and_the_default_does_not() {
+    let lib = library("tumble_steady");
+    let drawn = TrendCurve::polyline(vec![DVec2::ZERO, DVec2::new(0.0, -40.0 * lib.leaf_length())])
+        .to_path()
+        .unwrap();
+    let track = TrendTrack::new(&drawn, &lib);
+    let measure = |placement| {
+        let options = SynthOptions {
+            placement,
+            ..SynthOptions::default()
+        };
+        Metrics::measure(&lib, &lib.plan(&track, &options, &Edits::default()).unwrap(), &drawn)
+    };
+    let (trend, rigid) = (measure(Placement::Trend), measure(Placement::Rigid));
+    assert!(trend.trend_mean < 0.3 && trend.end_gap < 1.0, "{trend:?}");
+    assert!(rigid.trend_mean > 2.0, "rigid placement drifts: {}", rigid.trend_mean);
 }

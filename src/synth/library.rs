@@ -444,8 +444,12 @@ impl UnitLibrary {
     /// not cut at turning points of a swing (half-turns, fixed cuts).
     fn swing_ways(&self) -> Vec<f64> {
         let traj = &self.trajectory;
-        // Across the trend D' (for an upright example, x): the sign of the detail's change over the unit.
+        // The sign of the detail's change over the unit, along x as the units were cut (a tumble: across D').
+        let tumble = self.clip.kind == crate::example::DetailKind::Tumble;
         let across = |f: usize| {
+            if !tumble {
+                return traj.detail(f).x;
+            }
             let d = &traj.trend;
             let (a, b) = (f.saturating_sub(1), (f + 1).min(d.len() - 1));
             let t = (d[b] - d[a]).try_normalize().unwrap_or(DVec2::NEG_Y);

@@ -127,7 +127,7 @@ impl Plan {
         });
         let target = (track.length() - along_end).max(0.5 * track.length());
         let scale = if placement.along_trend() && covered > 0.0 {
-            (target / covered).clamp(0.5, 2.0)
+            (target / covered).clamp(0.75, 4.0 / 3.0)
         } else {
             1.0
         };
