@@ -13,7 +13,12 @@ use leafsong::synth::eval::trend_set;
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let value = |flag: &str| args.iter().position(|a| a == flag).and_then(|i| args.get(i + 1)).cloned();
+    let value = |flag: &str| {
+        args.iter()
+            .position(|a| a == flag)
+            .and_then(|i| args.get(i + 1))
+            .cloned()
+    };
     let seed: u64 = value("--seed").and_then(|v| v.parse().ok()).unwrap_or(1);
     let seconds: f64 = value("--seconds").and_then(|v| v.parse().ok()).unwrap_or(40.0);
     let only = value("--examples");
@@ -35,8 +40,14 @@ fn main() {
             let drawn = t.curve.to_path().expect("valid trend");
             for s in &songs {
                 let sync = MusicSync::new(s.rhythm.clone(), SyncOptions::default());
-                let starts: Vec<f64> = (0..).map(|k| k as f64 * 2.0).take_while(|&x| x < 0.5 * seconds).collect();
-                let options = SynthOptions { seed, ..SynthOptions::default() };
+                let starts: Vec<f64> = (0..)
+                    .map(|k| k as f64 * 2.0)
+                    .take_while(|&x| x < 0.5 * seconds)
+                    .collect();
+                let options = SynthOptions {
+                    seed,
+                    ..SynthOptions::default()
+                };
                 let e = detect::evaluate(&lib, &drawn, &sync, &options, &starts, 30.0).expect("plans");
                 let r = &e.synced;
                 let ok = r.grid_share() >= 0.9

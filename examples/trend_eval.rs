@@ -11,7 +11,12 @@ use leafsong::synth::eval::{TrendGoals, trend_set};
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let value = |flag: &str| args.iter().position(|a| a == flag).and_then(|i| args.get(i + 1)).cloned();
+    let value = |flag: &str| {
+        args.iter()
+            .position(|a| a == flag)
+            .and_then(|i| args.get(i + 1))
+            .cloned()
+    };
     let seed: u64 = value("--seed").and_then(|v| v.parse().ok()).unwrap_or(1);
     let height: f64 = value("--height").and_then(|v| v.parse().ok()).unwrap_or(40.0);
     let placement = match value("--placement").as_deref() {
@@ -44,8 +49,22 @@ fn main() {
             let m = Metrics::measure(&lib, &plan, &drawn);
             if std::env::var("DEBUG").is_ok_and(|d| d == format!("{name}/{}", t.name)) {
                 for u in &plan.units {
-                    let (d0, o0) = plan.unit_point(&lib, plan.units.iter().position(|x| std::ptr::eq(x, u)).unwrap(), u.example_start as f64);
-                    eprintln!("src {} m {} arc {:.2}+{:.2} shift {:.2?} start {:.2?} d0 {:.2?} detail {:.2?}", u.source, u.mirrored, u.arc_start, u.arc_len, u.shift, o0, d0, o0 - d0);
+                    let (d0, o0) = plan.unit_point(
+                        &lib,
+                        plan.units.iter().position(|x| std::ptr::eq(x, u)).unwrap(),
+                        u.example_start as f64,
+                    );
+                    eprintln!(
+                        "src {} m {} arc {:.2}+{:.2} shift {:.2?} start {:.2?} d0 {:.2?} detail {:.2?}",
+                        u.source,
+                        u.mirrored,
+                        u.arc_start,
+                        u.arc_len,
+                        u.shift,
+                        o0,
+                        d0,
+                        o0 - d0
+                    );
                 }
                 eprintln!("track len {:.2} leaf {:.3}", track.length(), lib.leaf_length());
             }
@@ -72,7 +91,11 @@ fn main() {
                 m.example_detail.swing_amplitude,
                 m.detail.swings_per_length,
                 m.example_detail.swings_per_length,
-                if misses.is_empty() { "-".to_string() } else { misses.join("; ") }
+                if misses.is_empty() {
+                    "-".to_string()
+                } else {
+                    misses.join("; ")
+                }
             );
         }
     }

@@ -243,7 +243,8 @@ pub fn figure5(lib: &UnitLibrary, plan: &Plan, drawn: &ArcPath) -> Pixmap {
     }
 
     let path = plan.sample(lib, fps);
-    let t_trend = traj.operator.extract(&path, traj.period_frames);
+    // Smoothed over one swing, as the metrics measure it; D is drawn wider so it shows where T's trend lies on it.
+    let t_trend = traj.operator.extract(&path, lib.swing_frames);
     let compare = Panel {
         lines: vec![
             Line {
@@ -254,7 +255,7 @@ pub fn figure5(lib: &UnitLibrary, plan: &Plan, drawn: &ArcPath) -> Pixmap {
             Line {
                 points: drawn.points().to_vec(),
                 color: DRAWN,
-                width: 3.0,
+                width: 6.0,
             },
             Line {
                 points: t_trend,

@@ -65,7 +65,7 @@ fn a_transparent_render_has_alpha_only_where_leaves_are() {
         fps: 30.0,
         transparent: true,
     };
-    let frame = render::frame(&leaves, &scene.canvas, &settings, 45);
+    let frame = render::frame(&leaves, &scene.canvas, &settings, 20);
     let opaque = frame.pixels().iter().filter(|p| p.alpha() == 255).count();
     let clear = frame.pixels().iter().filter(|p| p.alpha() == 0).count();
     assert!(
@@ -80,7 +80,7 @@ fn a_transparent_render_has_alpha_only_where_leaves_are() {
             transparent: false,
             ..settings
         },
-        45,
+        20,
     );
     for (a, b) in frame.pixels().iter().zip(solid.pixels()) {
         if a.alpha() == 255 {

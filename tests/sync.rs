@@ -124,7 +124,10 @@ fn every_swinging_example_on_every_song_of_the_sweep() {
             checked += 1;
             let mut miss = |what: String| failures.push(format!("{name} on {}: {what}", song.name));
             if r.visible_per_planned() < 0.7 {
-                miss(format!("{:.2} visible turns per planned accent", r.visible_per_planned()));
+                miss(format!(
+                    "{:.2} visible turns per planned accent",
+                    r.visible_per_planned()
+                ));
             }
             if r.rate_min < 0.7 - 1e-6 || r.rate_max > 1.4 + 1e-6 {
                 miss(format!("rates {:.3}..{:.3}", r.rate_min, r.rate_max));
@@ -164,7 +167,11 @@ fn the_time_warp_has_no_speed_jump() {
         }
         // A jump between rates inside the bounds is at least a few hundredths; smooth changes move the rate by
         // well under 0.01 per millisecond.
-        assert!(worst < 0.01, "{}: the rate changes by {worst:.4} within 1 ms", song.name);
+        assert!(
+            worst < 0.01,
+            "{}: the rate changes by {worst:.4} within 1 ms",
+            song.name
+        );
         assert!(n > 1000);
     }
 }

@@ -199,7 +199,11 @@ fn units_are_cut_at_turning_points_and_half_turns() {
             side * across(a) >= side * across(a - 2) && side * across(a) >= side * across(a + 2),
             "accent {a}"
         );
-        assert!(across(u.frames.start).signum() != across(u.frames.end).signum(), "{:?}", u.frames);
+        assert!(
+            across(u.frames.start).signum() != across(u.frames.end).signum(),
+            "{:?}",
+            u.frames
+        );
     }
     // The sketch turns once per 1.2 s: a half-turn every 18 frames, so units of about 9.
     let mean = complete.iter().map(|u| u.frames.len()).sum::<usize>() as f64 / complete.len() as f64;
@@ -328,7 +332,9 @@ fn every_example_follows_every_trend_of_the_set() {
                     seed,
                     ..SynthOptions::default()
                 };
-                let plan = lib.plan(&TrendTrack::new(&drawn, &lib), &options, &Edits::default()).unwrap();
+                let plan = lib
+                    .plan(&TrendTrack::new(&drawn, &lib), &options, &Edits::default())
+                    .unwrap();
                 let m = Metrics::measure(&lib, &plan, &drawn);
                 checked += 1;
                 let misses = goals.misses(&m);

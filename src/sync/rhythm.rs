@@ -54,7 +54,6 @@ const LEVEL_COST: [f64; 3] = [0.0, 0.005, 0.1];
 const W_SPAN: f64 = 0.02;
 const W_PHASE: f64 = 0.01;
 
-
 /// Landing options kept per extension (the best few; the beam sorts them out).
 const OPTIONS_KEPT: usize = 1;
 

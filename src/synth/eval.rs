@@ -33,7 +33,7 @@ fn sampled(n: usize, f: impl Fn(f64) -> DVec2) -> TrendCurve {
 pub fn trend_set(leaf: f64, height: f64, seed: u64) -> Vec<EvalTrend> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut uniform = |lo: f64, hi: f64| lo + (hi - lo) * rng.random::<f64>();
-    let side = if seed % 2 == 0 { 1.0 } else { -1.0 };
+    let side = if seed.is_multiple_of(2) { 1.0 } else { -1.0 };
     let h = height * leaf;
     let slant = uniform(15.0, 25.0).to_radians();
     let diagonal = uniform(42.0, 48.0).to_radians();
@@ -140,11 +140,18 @@ impl TrendGoals {
                 ));
             }
         } else {
-            let rel = |a: f64, b: f64| (a / b - 1.0).abs();
-            if !(rel(t.swing_amplitude, e.swing_amplitude) <= self.detail) {
-                out.push(format!("swing {:.3} vs example {:.3}", t.swing_amplitude, e.swing_amplitude));
+            // NaN counts as a miss.
+            let off = |a: f64, b: f64| {
+                let r = (a / b - 1.0).abs();
+                r.is_nan() || r > self.detail
+            };
+            if off(t.swing_amplitude, e.swing_amplitude) {
+                out.push(format!(
+                    "swing {:.3} vs example {:.3}",
+                    t.swing_amplitude, e.swing_amplitude
+                ));
             }
-            if !(rel(t.swings_per_length, e.swings_per_length) <= self.detail) {
+            if off(t.swings_per_length, e.swings_per_length) {
                 out.push(format!(
                     "swings per length {:.3} vs example {:.3}",
                     t.swings_per_length, e.swings_per_length

@@ -145,9 +145,9 @@ impl UnitLibrary {
             .map(|u| u.span(n).len() - 1)
             .collect();
         spans.sort_unstable();
-        let swing_frames = spans
-            .get(spans.len() / 2)
-            .map_or(trajectory.period_frames, |&m| (2.0 * m as f64).min(trajectory.period_frames));
+        let swing_frames = spans.get(spans.len() / 2).map_or(trajectory.period_frames, |&m| {
+            (2.0 * m as f64).min(trajectory.period_frames)
+        });
         let path_trend = if swing_frames < 0.8 * trajectory.period_frames {
             operator.extract(&trajectory.origins, swing_frames)
         } else {
@@ -217,7 +217,10 @@ impl UnitLibrary {
         lib.ways = lib.swing_ways();
         lib.local = lib.local_details();
         lib.seam = [lib.seam_matrix(Placement::Rigid), lib.seam_matrix(Placement::Trend)];
-        lib.follows = [lib.follows_matrix(Placement::Rigid), lib.follows_matrix(Placement::Trend)];
+        lib.follows = [
+            lib.follows_matrix(Placement::Rigid),
+            lib.follows_matrix(Placement::Trend),
+        ];
         Ok(lib)
     }
 

@@ -41,7 +41,9 @@ impl DetailStats {
         };
         let (lo, hi) = projected
             .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.0), hi.max(p.0)));
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+                (lo.min(p.0), hi.max(p.0))
+            });
         let travel = if hi > lo { hi - lo } else { 0.0 };
         Self {
             swing_amplitude,
@@ -107,7 +109,10 @@ impl Metrics {
         // would also smooth D's curvature away: on an S of 7 leaf lengths' sway, D alone, smoothed over a tumble's
         // swing, sits 0.4 leaf lengths off D.)
         let t_path = plan.sample_nominal(lib, fps);
-        let projected: Vec<(f64, f64)> = t_path.iter().map(|p| project_onto_polyline(trend.points(), *p)).collect();
+        let projected: Vec<(f64, f64)> = t_path
+            .iter()
+            .map(|p| project_onto_polyline(trend.points(), *p))
+            .collect();
         let offsets: Vec<DVec2> = projected.iter().map(|p| DVec2::new(p.1, 0.0)).collect();
         let smooth = traj.operator.extract(&offsets, lib.swing_frames);
         let t_trend: Vec<DVec2> = projected

@@ -118,7 +118,11 @@ impl Plan {
         // along D.
         let along_end = picks.last().map_or(0.0, |p| {
             let c = &lib.candidates[p.candidate];
-            let d = lib.detail_at((c.start_frame + frames_of(picks.len() - 1)) as f64, c.mirrored, placement);
+            let d = lib.detail_at(
+                (c.start_frame + frames_of(picks.len() - 1)) as f64,
+                c.mirrored,
+                placement,
+            );
             match placement {
                 Placement::Trend => d.x,
                 Placement::Upright => d.dot(track.path().tangent_at(track.length(), lib.leaf_length())),
@@ -327,7 +331,8 @@ impl Plan {
     /// Unit tangent of D at arc length `s`, taken over a window of a leaf length or half a unit either side so the
     /// detail frame turns smoothly through a polyline's corners.
     pub fn tangent_at(&self, lib: &UnitLibrary, s: f64) -> DVec2 {
-        self.trend.tangent_at(s, lib.leaf_length().max(0.5 * lib.median_trend_len))
+        self.trend
+            .tangent_at(s, lib.leaf_length().max(0.5 * lib.median_trend_len))
     }
 
     /// T of unit `i` at example frame position `f` (which may be the unit's last frame, shared with the next unit).
