@@ -291,7 +291,7 @@ fn scene_at_fps(fps: f64) -> String {
         seed: 11,
         groups: [
             (example: "tumble_steady", leaf: "maple", count: 8, spawn: Rate(1.5), at_end: LandAndFade(1.0), looping: true,
-             spread: (3.0, 0.5), trend: (kind: Polyline, points: [(0.0, 2.0), (1.0, -6.0)])),
+             spread: (3.0, 0.5), trend: (kind: Polyline, points: [(0.0, 2.0), (2.0, -16.0)])),
             (example: "flutter_swoop", leaf: "ginkgo", count: 3, spawn: Times([0.1, 0.35, 4.2]), at_end: Despawn,
              trend: (kind: Bezier, points: [(4.0, 2.0), (6.0, 0.0), (2.0, -3.0), (4.0, -6.0)])),
         ],
