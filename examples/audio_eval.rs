@@ -3,7 +3,12 @@
 //!
 //! ```sh
 //! cargo run --release --example audio_eval [-- DIR] [--json]
+//! cargo run --release --example audio_eval -- --generated SEED [SEED ...]
 //! ```
+//!
+//! `--generated` renders the generated songs of `audio::testsong` with each seed instead (the hard songs with tempo
+//! steps, rubato, a break and texture changes, and steady songs in 3/4, 4/4 and 6/8 with and without accented
+//! downbeats) and prints, per song, onset F, beat F overall and its lowest 15 s window, and downbeat F.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -14,6 +19,10 @@ use leafsong::audio::{self, AnalysisParams, eval};
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let json = args.iter().any(|a| a == "--json");
+    if let Some(at) = args.iter().position(|a| a == "--generated") {
+        let seeds: Vec<u64> = args[at + 1..].iter().filter_map(|s| s.parse().ok()).collect();
+        return generated(&seeds);
+    }
     let dir = args
         .iter()
         .find(|a| !a.starts_with("--"))
@@ -72,10 +81,77 @@ fn main() -> ExitCode {
                 analysis.tempo_bpm().map_or("-".to_string(), |b| format!("{b:.1}")),
             );
         }
+        if std::env::var_os("AUDIO_EVAL_WINDOWS").is_some()
+            && let Some(Ok(truth)) = song.beats.as_deref().map(eval::read_annotations)
+        {
+            let far = |a: &[f64], b: &[f64]| -> Vec<String> {
+                a.iter()
+                    .filter(|t| b.iter().all(|u| (*t - u).abs() > eval::BEAT_WINDOW))
+                    .map(|t| format!("{t:.3}"))
+                    .collect()
+            };
+            println!("    missed beats: {:?}", far(&truth, &analysis.beats));
+            println!("    extra beats: {:?}", far(&analysis.beats, &truth));
+        }
         scores.push(score);
     }
     if json {
         println!("{}", serde_json::to_string_pretty(&scores).unwrap_or_default());
+    }
+    ExitCode::SUCCESS
+}
+
+/// Scores the generated songs of every seed.
+fn generated(seeds: &[u64]) -> ExitCode {
+    use audio::testsong::{self, Meter};
+    println!(
+        "{:<28} {:>6} {:>7} {:>7} {:>8} {:>7} {:>6} {:>8}",
+        "song", "seed", "on F", "beat F", "min 15s", "down F", "meter", "analysis"
+    );
+    for &seed in seeds {
+        let mut plans = Vec::new();
+        for bpm in [92.0, 128.0] {
+            plans.push((format!("hard_{bpm}"), testsong::hard_plan(seed, bpm)));
+        }
+        for (meter, name, bpm) in [
+            (Meter::ThreeFour, "3/4", 132.0),
+            (Meter::FourFour, "4/4", 104.0),
+            (Meter::SixEight, "6/8", 84.0),
+        ] {
+            for accented in [true, false] {
+                let label = format!("{name}_{}", if accented { "accented" } else { "harmony" });
+                plans.push((label, testsong::meter_plan(seed, meter, bpm, accented)));
+            }
+        }
+        for (label, plan) in plans {
+            let song = testsong::render(&plan, 44_100);
+            let start = Instant::now();
+            let a = match audio::analyze_samples(&song.mono, song.rate, &AnalysisParams::default()) {
+                Ok(a) => a,
+                Err(e) => {
+                    eprintln!("audio_eval: {label}: {e}");
+                    return ExitCode::from(2);
+                }
+            };
+            let took = start.elapsed().as_secs_f64();
+            let on = eval::f_measure(&song.onsets, &a.onset_times(), eval::ONSET_WINDOW);
+            let beat = eval::f_measure(&song.beats, &a.beats, eval::BEAT_WINDOW);
+            let end = song.mono.len() as f64 / song.rate as f64;
+            let windows = eval::windowed_f_measure(&song.beats, &a.beats, eval::BEAT_WINDOW, 15.0, end);
+            let min = windows.iter().map(|(_, s)| s.f_measure).fold(1.0, f64::min);
+            println!(
+                "{:<28} {:>6} {:>7.3} {:>7.3} {:>8.3} {:>7} {:>6} {:>7.3}s",
+                label, seed, on.f_measure, beat.f_measure, min, "-", "-", took
+            );
+            if std::env::var_os("AUDIO_EVAL_WINDOWS").is_some() {
+                for (t, s) in &windows {
+                    println!(
+                        "    {t:>5.0} s: F {:.3} ({} est / {} ref)",
+                        s.f_measure, s.estimated, s.reference
+                    );
+                }
+            }
+        }
     }
     ExitCode::SUCCESS
 }

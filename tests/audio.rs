@@ -8,10 +8,24 @@ use leafsong::audio::{
     self, AnalysisParams, AnalyzeOptions, AudioError, CacheOutcome, CachePolicy, MusicAnalysis, eval, testsong,
 };
 
-/// The shared test data, if this checkout has it beside it.
+/// The shared test data, if this checkout has it beside it. Under `CI=true` its absence fails the test instead of
+/// skipping it.
 fn shared_data() -> Option<PathBuf> {
     let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data");
-    p.is_dir().then_some(p)
+    if p.is_dir() {
+        return Some(p);
+    }
+    missing("../shared/data");
+    None
+}
+
+/// Says that a test input is absent: a skip locally, a failure under `CI=true`.
+fn missing(what: &str) {
+    assert!(
+        std::env::var("CI").as_deref() != Ok("true"),
+        "{what} is absent and CI=true: the test cannot run"
+    );
+    eprintln!("skipped: {what} is absent");
 }
 
 #[derive(Clone, Copy)]
@@ -115,7 +129,7 @@ fn accuracy_targets_on_the_shared_songs() {
     let songs = eval::find_annotated(&data);
     for (name, onset_target, beat_target) in targets {
         let Some(song) = songs.iter().find(|s| s.audio.ends_with(name)) else {
-            eprintln!("skipped {name}: not in ../shared/data");
+            missing(name);
             continue;
         };
         let score = eval::evaluate(song, &params).unwrap();
@@ -134,6 +148,57 @@ fn accuracy_targets_on_the_shared_songs() {
             "{name}: beat F {:.3} < {beat_target}",
             beat.f_measure
         );
+    }
+}
+
+/// Renders a generated song, analyses it and scores its beats: (overall, every 15 s window).
+fn beat_scores(
+    plan: &testsong::SongPlan,
+) -> (
+    testsong::GeneratedSong,
+    MusicAnalysis,
+    eval::Score,
+    Vec<(f64, eval::Score)>,
+) {
+    let song = testsong::render(plan, 44_100);
+    let a = audio::analyze_samples(&song.mono, song.rate, &AnalysisParams::default()).unwrap();
+    assert_well_formed(&a);
+    let overall = eval::f_measure(&song.beats, &a.beats, eval::BEAT_WINDOW);
+    let end = song.mono.len() as f64 / song.rate as f64;
+    let windows = eval::windowed_f_measure(&song.beats, &a.beats, eval::BEAT_WINDOW, 15.0, end);
+    (song, a, overall, windows)
+}
+
+/// The hard generated songs (tempo steps of +-15%, rubato, a ramp, a 4 s break with a new phase after it, drums
+/// out, pads only): beat F(70 ms) >= 0.97 overall and >= 0.9 in every 15 s window, and no beats in the break.
+/// The seeds and tempi were chosen after the tracker was written.
+#[test]
+fn hard_generated_songs_keep_the_beat_in_every_window() {
+    for (seed, bpm) in [(31, 100.0), (1009, 124.0), (4477, 86.0)] {
+        let (song, a, overall, windows) = beat_scores(&testsong::hard_plan(seed, bpm));
+        let report: Vec<String> = windows
+            .iter()
+            .map(|(t, s)| format!("{t:.0}s {:.3}", s.f_measure))
+            .collect();
+        eprintln!(
+            "hard seed {seed} {bpm} BPM: beat F {:.3}; windows {report:?}",
+            overall.f_measure
+        );
+        assert!(
+            overall.f_measure >= 0.97,
+            "seed {seed}: beat F {:.3}",
+            overall.f_measure
+        );
+        for (t, s) in &windows {
+            assert!(s.f_measure >= 0.9, "seed {seed}: window at {t} s: {s:?}");
+        }
+        for (from, to) in &song.breaks {
+            let inside: Vec<&f64> = a.beats.iter().filter(|b| **b > from + 0.1 && **b < to - 0.1).collect();
+            assert!(
+                inside.is_empty(),
+                "seed {seed}: beats in the break {from}-{to}: {inside:?}"
+            );
+        }
     }
 }
 
@@ -278,7 +343,7 @@ fn compressed_formats_give_the_wav_s_beats() {
         match cmd.status() {
             Ok(s) if s.success() => {}
             _ => {
-                eprintln!("skipped {ext}: `{tool}` is not installed (.ci/run installs it)");
+                missing(&format!("`{tool}` (for {ext}; .ci/run installs it)"));
                 continue;
             }
         }

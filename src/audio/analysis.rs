@@ -5,8 +5,9 @@ use serde::{Deserialize, Serialize};
 use super::filterbank::Filterbank;
 use super::onset::{self, SuperFlux};
 use super::params::AnalysisParams;
+use super::params::BeatTracker;
 use super::stft::Stft;
-use super::{ANALYSER_VERSION, beats, peaks, tempo};
+use super::{ANALYSER_VERSION, beats, dbn, peaks, tempo};
 
 /// Rate of the waveform overview, in buckets per second (enough for a plot several thousand pixels wide of a
 /// long song, small enough to cache).
@@ -86,6 +87,16 @@ impl MusicAnalysis {
     pub fn onset_times(&self) -> Vec<f64> {
         self.onsets.iter().map(|o| o.time).collect()
     }
+}
+
+/// Whether music plays at `t`: within `edge` seconds of an onset, or between two onsets less than `silence` apart
+/// (not before the first onset, after the last, or inside a break).
+fn plays(onsets: &[f64], t: f64, edge: f64, silence: f64) -> bool {
+    let i = onsets.partition_point(|o| *o <= t);
+    let prev = i.checked_sub(1).map(|i| onsets[i]);
+    let next = onsets.get(i).copied();
+    let near = |o: Option<f64>| o.is_some_and(|o| (o - t).abs() <= edge);
+    near(prev) || near(next) || matches!((prev, next), (Some(a), Some(b)) if b - a <= silence)
 }
 
 /// The streaming part of the analysis: mono blocks in, onset envelope and waveform overview out.
@@ -172,13 +183,16 @@ impl Pipeline {
         let (beats, tempo) = match (onsets.first(), onsets.last()) {
             (Some(first), Some(last)) => {
                 let curve = tempo::tempo_curve(&envelope, fps, &params.tempo);
-                let edge = params.beats.edge_s;
-                let (from, to) = (first.time - edge, last.time + edge);
-                // The tracker keeps time through anything; beats and tempo are only reported where music plays.
-                let beats = beats::track(&envelope, &curve, &params.beats)
+                let frames = match params.beats.tracker {
+                    BeatTracker::Dbn => dbn::track(&envelope, fps, &curve, &params.beats, &params.tempo),
+                    BeatTracker::Dp => beats::track(&envelope, &curve, &params.beats),
+                };
+                let times: Vec<f64> = onsets.iter().map(|o| o.time).collect();
+                // The tracker keeps time through anything; beats are only reported where music plays.
+                let beats = frames
                     .into_iter()
                     .map(|f| f as f64 / fps)
-                    .filter(|t| (from..=to).contains(t))
+                    .filter(|&t| plays(&times, t, params.beats.edge_s, params.beats.silence_s))
                     .collect();
                 let tempo = curve
                     .frames

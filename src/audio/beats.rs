@@ -21,41 +21,10 @@ pub fn track(envelope: &[f32], tempo: &TempoCurve, p: &BeatParams) -> Vec<usize>
     if n < 2 || tempo.frames.is_empty() {
         return vec![];
     }
-    let mean = envelope.iter().map(|v| *v as f64).sum::<f64>() / n as f64;
-    let var = envelope.iter().map(|v| (*v as f64 - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
-    if var <= 0.0 || !var.is_finite() {
+    let Some(local) = local_score(envelope, tempo) else {
         return vec![];
-    }
-    let scale = 1.0 / var.sqrt();
+    };
     let period: Vec<f64> = (0..n).map(|t| tempo.period_at(t).max(1.0)).collect();
-
-    // Local score: the envelope smoothed by a Gaussian of sigma = period / 32 (librosa's beat local score), with
-    // the period of the tempo step the frame is in (the kernel changes once a step, not every frame).
-    let mut kernel: (f64, Vec<f64>) = (f64::NAN, vec![]);
-    let local: Vec<f64> = (0..n)
-        .map(|t| {
-            let step = tempo.frames.partition_point(|f| *f <= t).saturating_sub(1);
-            let sigma = (tempo.periods[step] / 32.0).max(0.5);
-            if kernel.0 != sigma {
-                let reach = (4.0 * sigma).ceil() as i64;
-                kernel = (
-                    sigma,
-                    (-reach..=reach)
-                        .map(|k| (-0.5 * (k as f64 / sigma).powi(2)).exp())
-                        .collect(),
-                );
-            }
-            let reach = (kernel.1.len() / 2) as i64;
-            let mut s = 0.0;
-            for (j, w) in kernel.1.iter().enumerate() {
-                let at = t as i64 + j as i64 - reach;
-                if at >= 0 && (at as usize) < n {
-                    s += envelope[at as usize] as f64 * w;
-                }
-            }
-            s * scale
-        })
-        .collect();
 
     // ln of every gap the search can meet, so the inner loop has no logarithm.
     let max_gap = period.iter().cloned().fold(0.0, f64::max) * 2.0 + 2.0;
@@ -109,6 +78,51 @@ pub fn track(envelope: &[f32], tempo: &TempoCurve, p: &BeatParams) -> Vec<usize>
     }
     beats.reverse();
     beats
+}
+
+/// The envelope scaled to unit standard deviation and smoothed by a Gaussian of sigma = period / 32 (librosa's beat
+/// local score), with the period of the tempo step each frame is in (the kernel changes once a step, not every
+/// frame). `None` when the envelope is flat (silence) or there is no tempo.
+pub(crate) fn local_score(envelope: &[f32], tempo: &TempoCurve) -> Option<Vec<f64>> {
+    let n = envelope.len();
+    if n < 2 || tempo.frames.is_empty() {
+        return None;
+    }
+    let mean = envelope.iter().map(|v| *v as f64).sum::<f64>() / n as f64;
+    let var = envelope.iter().map(|v| (*v as f64 - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
+    if var <= 0.0 || !var.is_finite() {
+        return None;
+    }
+    let scale = 1.0 / var.sqrt();
+
+    // Local score: the envelope smoothed by a Gaussian of sigma = period / 32 (librosa's beat local score), with
+    // the period of the tempo step the frame is in (the kernel changes once a step, not every frame).
+    let mut kernel: (f64, Vec<f64>) = (f64::NAN, vec![]);
+    let local: Vec<f64> = (0..n)
+        .map(|t| {
+            let step = tempo.frames.partition_point(|f| *f <= t).saturating_sub(1);
+            let sigma = (tempo.periods[step] / 32.0).max(0.5);
+            if kernel.0 != sigma {
+                let reach = (4.0 * sigma).ceil() as i64;
+                kernel = (
+                    sigma,
+                    (-reach..=reach)
+                        .map(|k| (-0.5 * (k as f64 / sigma).powi(2)).exp())
+                        .collect(),
+                );
+            }
+            let reach = (kernel.1.len() / 2) as i64;
+            let mut s = 0.0;
+            for (j, w) in kernel.1.iter().enumerate() {
+                let at = t as i64 + j as i64 - reach;
+                if at >= 0 && (at as usize) < n {
+                    s += envelope[at as usize] as f64 * w;
+                }
+            }
+            s * scale
+        })
+        .collect();
+    Some(local)
 }
 
 #[cfg(test)]

@@ -79,6 +79,33 @@ pub fn f_measure(reference: &[f64], estimated: &[f64], window: f64) -> Score {
     }
 }
 
+/// The F-measure in every `length`-second window from 0 (the last one ending at `end`): (window start, score) for
+/// each window that holds a reference event. A tracker that collapses after a tempo change or a break fails its
+/// windows even where the whole-song F-measure still looks good.
+pub fn windowed_f_measure(
+    reference: &[f64],
+    estimated: &[f64],
+    window: f64,
+    length: f64,
+    end: f64,
+) -> Vec<(f64, Score)> {
+    let mut out = Vec::new();
+    if !(length > 0.0 && end.is_finite()) {
+        return out;
+    }
+    let mut from = 0.0;
+    while from < end {
+        let to = from + length;
+        let inside = |v: &[f64]| -> Vec<f64> { v.iter().copied().filter(|t| (from..to).contains(t)).collect() };
+        let r = inside(reference);
+        if !r.is_empty() {
+            out.push((from, f_measure(&r, &inside(estimated), window)));
+        }
+        from = to;
+    }
+    out
+}
+
 /// Reads an annotation file: one event a line, its time in seconds in the first column; blank lines and lines
 /// starting with `#` are skipped (the madmom annotations carry a header and beat numbers in a second column).
 pub fn read_annotations(path: &Path) -> Result<Vec<f64>, FileError> {

@@ -39,6 +39,7 @@ pub mod analysis;
 pub mod beats;
 pub mod cache;
 pub mod chart;
+pub mod dbn;
 pub mod decode;
 pub mod eval;
 pub mod filterbank;
@@ -55,11 +56,11 @@ use std::sync::{Arc, Mutex};
 
 pub use analysis::{MusicAnalysis, Onset, TempoPoint, Waveform};
 pub use cache::{CacheOutcome, CachePolicy};
-pub use params::{AnalysisParams, BeatParams, PeakParams, SpectrumParams, TempoParams};
+pub use params::{AnalysisParams, BeatParams, BeatTracker, PeakParams, SpectrumParams, TempoParams};
 
 /// Bumped whenever a change to the code changes what an analysis contains, so cached results of older code are
 /// not reused (it is part of the cache key, with the parameters).
-pub const ANALYSER_VERSION: u32 = 1;
+pub const ANALYSER_VERSION: u32 = 2;
 
 /// Lowest sample rate analysed, in Hz.
 pub const MIN_SAMPLE_RATE: u32 = 8_000;

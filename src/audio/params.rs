@@ -130,9 +130,33 @@ impl Default for TempoParams {
     }
 }
 
-/// Beat tracking by dynamic programming (Ellis 2007) along the tempo curve.
+/// Which beat tracker runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum BeatTracker {
+    /// Viterbi decoding of the joint tempo-phase state space (madmom's DBN model: Böck, Krebs & Widmer 2014;
+    /// Krebs, Böck & Widmer 2015), periods limited to the tempogram's metrical level: follows tempo steps and
+    /// finds a new phase after a break.
+    #[default]
+    Dbn,
+    /// Ellis (2007) dynamic programming along the tempo curve (the tracker before issue 16).
+    Dp,
+}
+
+/// Beat tracking: the joint tempo-phase Viterbi ([`BeatTracker::Dbn`], the default) or Ellis (2007) dynamic
+/// programming along the tempo curve.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct BeatParams {
+    /// Which tracker.
+    pub tracker: BeatTracker,
+    /// DBN: weight of a tempo change between consecutive beats, P ~ exp(-lambda |tau2 / tau1 - 1|) (madmom: 100).
+    pub transition_lambda: f64,
+    /// DBN: the first 1 / lambda of every beat expects the beat (madmom: 16).
+    pub observation_lambda: f64,
+    /// DBN: periods within this factor of the tempogram's period are open (1.3: a +-15% step fits while the
+    /// tempogram lags, a 3:2 or 2:1 level does not).
+    pub tempo_band: f64,
+    /// No beats are reported inside a silence (a gap between onsets) longer than this, seconds: a break.
+    pub silence_s: f64,
     /// Weight of the squared log deviation of each beat interval from the local period (librosa: 100, on an
     /// envelope scaled to unit standard deviation).
     pub tightness: f64,
@@ -144,6 +168,11 @@ pub struct BeatParams {
 impl Default for BeatParams {
     fn default() -> Self {
         Self {
+            tracker: BeatTracker::Dbn,
+            transition_lambda: 100.0,
+            observation_lambda: 16.0,
+            tempo_band: 1.3,
+            silence_s: 3.0,
             tightness: 100.0,
             edge_s: 0.05,
         }
@@ -157,7 +186,7 @@ impl AnalysisParams {
         let p = &self.peaks;
         let t = &self.tempo;
         let b = &self.beats;
-        let checks: [(bool, &str); 19] = [
+        let checks: [(bool, &str); 20] = [
             (
                 s.fps.is_finite() && (10.0..=1000.0).contains(&s.fps),
                 "spectrum.fps must be 10-1000",
@@ -233,6 +262,17 @@ impl AnalysisParams {
             (
                 b.tightness.is_finite() && b.tightness >= 0.0 && b.edge_s.is_finite() && b.edge_s >= 0.0,
                 "beats.tightness and beats.edge_s must be >= 0",
+            ),
+            (
+                b.transition_lambda.is_finite()
+                    && b.transition_lambda >= 0.0
+                    && b.observation_lambda.is_finite()
+                    && b.observation_lambda > 1.0
+                    && b.tempo_band.is_finite()
+                    && b.tempo_band >= 1.0
+                    && b.silence_s.is_finite()
+                    && b.silence_s > 0.0,
+                "beats needs transition_lambda >= 0, observation_lambda > 1, tempo_band >= 1, silence_s > 0",
             ),
         ];
         match checks.iter().find(|(ok, _)| !ok) {

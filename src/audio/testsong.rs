@@ -180,3 +180,413 @@ pub fn song(rate: u32, seconds: f64, bpm_start: f64, bpm_end: f64) -> TestSong {
         onsets: merged,
     }
 }
+
+/// A bar's metre in the generated songs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Meter {
+    /// Three quarter-note beats a bar, each split in two eighths.
+    ThreeFour,
+    /// Four quarter-note beats a bar, each split in two eighths.
+    FourFour,
+    /// Two dotted-quarter beats a bar, each split in three eighths (the beat is the dotted quarter).
+    SixEight,
+}
+
+impl Meter {
+    /// Beats per bar (6/8: 2, the dotted quarters).
+    pub fn beats_per_bar(self) -> usize {
+        match self {
+            Meter::ThreeFour => 3,
+            Meter::FourFour => 4,
+            Meter::SixEight => 2,
+        }
+    }
+
+    /// Subdivisions of one beat (6/8: 3 eighths).
+    pub fn subdivisions(self) -> usize {
+        match self {
+            Meter::SixEight => 3,
+            _ => 2,
+        }
+    }
+}
+
+/// Which instruments play in a section.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Texture {
+    /// Kick, snare (where downbeats are accented), hi-hat on every subdivision, bass, pad and melody.
+    Full,
+    /// The drums drop out: bass, pad and melody.
+    NoDrums,
+    /// Only the pad, re-bowed softly on every beat (a 60 ms attack), its chord changing each bar.
+    PadsOnly,
+}
+
+/// One section of a [`SongPlan`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Section {
+    /// Bars in the section.
+    pub bars: usize,
+    /// Tempo at the section's first beat, BPM (of the beat: the dotted quarter in 6/8).
+    pub bpm_start: f64,
+    /// Tempo at its end (linear in time between): equal to `bpm_start` for a steady section. A step is a section
+    /// whose start differs from the previous one's end.
+    pub bpm_end: f64,
+    /// Rubato: the tempo is also multiplied by 1 + `rubato` sin(2 pi t / 7 s) (0 for none).
+    pub rubato: f64,
+    /// Its metre.
+    pub meter: Meter,
+    /// Its instruments.
+    pub texture: Texture,
+    /// Seconds of silence after the section (a break): the next section starts afresh after it, on a new phase.
+    pub break_after: f64,
+}
+
+/// A generated song: sections of given tempo, metre and texture, rendered with [`render`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct SongPlan {
+    /// The sections, in order.
+    pub sections: Vec<Section>,
+    /// Accented downbeats (a louder kick on beat 1, snare on the back beats). Without, every beat has the same
+    /// percussion and only the harmony (bass root and chord, which change every bar) marks the downbeat.
+    pub accented: bool,
+    /// Seed of the chord progression, the melody and the timing jitter.
+    pub seed: u64,
+    /// Amplitude of the seeded background noise (0 for none; 0.01 is about -40 dB against the mix).
+    pub noise: f64,
+}
+
+/// What [`render`] made: the mono mix and its exact ground truth.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GeneratedSong {
+    /// Sample rate, Hz.
+    pub rate: u32,
+    /// The mix, peak 0.9.
+    pub mono: Vec<f32>,
+    /// Beat times, seconds (none in breaks).
+    pub beats: Vec<f64>,
+    /// The first beat of every bar, seconds.
+    pub downbeats: Vec<f64>,
+    /// Every note start (merged within 30 ms), seconds.
+    pub onsets: Vec<f64>,
+    /// The breaks, (start, end) in seconds.
+    pub breaks: Vec<(f64, f64)>,
+}
+
+/// splitmix64: a tiny seeded generator, so the songs are the same on every machine.
+struct Rng(u64);
+
+impl Rng {
+    fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in [0, 1).
+    fn unit(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    fn below(&mut self, n: usize) -> usize {
+        (self.next_u64() % n.max(1) as u64) as usize
+    }
+}
+
+/// Renders a [`SongPlan`] at `rate` Hz: 0.5 s of silence, the sections, and 2 s for the last notes to ring.
+pub fn render(plan: &SongPlan, rate: u32) -> GeneratedSong {
+    let r = rate as f64;
+    let mut rng = Rng(plan.seed);
+    // Beat grid, section by section.
+    struct Bar {
+        beats: Vec<f64>,
+        end: f64,
+        meter: Meter,
+        texture: Texture,
+    }
+    let mut bars: Vec<Bar> = Vec::new();
+    let mut breaks = Vec::new();
+    let mut t = 0.5;
+    for s in &plan.sections {
+        let start = t;
+        let beats_total = (s.bars * s.meter.beats_per_bar()).max(1);
+        // Tempo linear in the section's beat index (a ramp), times the rubato.
+        for bar in 0..s.bars {
+            let mut beats = Vec::new();
+            for _ in 0..s.meter.beats_per_bar() {
+                beats.push(t);
+                let k = (bar * s.meter.beats_per_bar() + beats.len() - 1) as f64 / beats_total as f64;
+                let bpm =
+                    (s.bpm_start + (s.bpm_end - s.bpm_start) * k) * (1.0 + s.rubato * (TAU * (t - start) / 7.0).sin());
+                t += 60.0 / bpm.max(10.0);
+            }
+            bars.push(Bar {
+                beats,
+                end: t,
+                meter: s.meter,
+                texture: s.texture,
+            });
+        }
+        if s.break_after > 0.0 {
+            breaks.push((t, t + s.break_after));
+            t += s.break_after;
+        }
+    }
+    let seconds = t + 2.0;
+    let n = (seconds * r).round() as usize;
+    let mut mix = vec![0.0f32; n];
+    let mut onsets = Vec::new();
+    let mut beats = Vec::new();
+    let mut downbeats = Vec::new();
+    let roots = [110.0, 87.31, 130.81, 98.0, 146.83, 82.41]; // A2, F2, C3, G2, D3, E2
+    let scale = [440.0, 493.88, 523.25, 587.33, 659.25, 698.46, 783.99, 880.0];
+    let metal: Vec<Partial> = (0..12)
+        .map(|k| Partial {
+            hz: 6000.0 + 731.0 * k as f64 + 97.0 * ((k * k) % 7) as f64,
+            amp: 0.02,
+        })
+        .collect();
+    let snare: Vec<Partial> = [185.0, 330.0, 1220.0, 1870.0, 2650.0, 3710.0, 4430.0]
+        .iter()
+        .map(|hz| Partial { hz: *hz, amp: 0.08 })
+        .collect();
+    let mut root_index = 0;
+    for bar in &bars {
+        // A new chord every bar, never the same as the last.
+        root_index = (root_index + 1 + rng.below(roots.len() - 1)) % roots.len();
+        let root = roots[root_index];
+        let bar_len = bar.end - bar.beats[0];
+        downbeats.push(bar.beats[0]);
+        let chord: Vec<Partial> = [2.0, 2.52, 3.0]
+            .iter()
+            .flat_map(|m| {
+                [1.0, 2.0].map(|h| Partial {
+                    hz: root * 2.0 * m * h,
+                    amp: 0.05 / h,
+                })
+            })
+            .collect();
+        if bar.texture != Texture::PadsOnly {
+            add_note(&mut mix, r, bar.beats[0], bar_len, 0.03, 1.5, &chord);
+            onsets.push(bar.beats[0]);
+        }
+        let sub = bar.meter.subdivisions();
+        for (k, &b) in bar.beats.iter().enumerate() {
+            let period = bar.beats.get(k + 1).copied().unwrap_or(bar.end) - b;
+            beats.push(b);
+            let down = k == 0;
+            if bar.texture == Texture::PadsOnly {
+                let soft: Vec<Partial> = chord
+                    .iter()
+                    .map(|p| Partial {
+                        hz: p.hz,
+                        amp: p.amp * 1.6,
+                    })
+                    .collect();
+                add_note(&mut mix, r, b, period, 0.06, 2.0, &soft);
+                onsets.push(b);
+                continue;
+            }
+            add_note(
+                &mut mix,
+                r,
+                b,
+                period * 0.9,
+                0.005,
+                0.4,
+                &[
+                    Partial { hz: root, amp: 0.3 },
+                    Partial {
+                        hz: 2.0 * root,
+                        amp: 0.15,
+                    },
+                    Partial {
+                        hz: 3.0 * root,
+                        amp: 0.07,
+                    },
+                ],
+            );
+            onsets.push(b);
+            if bar.texture == Texture::Full {
+                let kick = if plan.accented && !down { 0.6 } else { 1.0 };
+                add_note(
+                    &mut mix,
+                    r,
+                    b,
+                    0.3,
+                    0.002,
+                    0.07,
+                    &[
+                        Partial {
+                            hz: 55.0,
+                            amp: 0.6 * kick,
+                        },
+                        Partial {
+                            hz: 110.0,
+                            amp: 0.3 * kick,
+                        },
+                        Partial {
+                            hz: 2500.0,
+                            amp: 0.05 * kick,
+                        },
+                    ],
+                );
+                let backbeat = match bar.meter {
+                    Meter::FourFour => k % 2 == 1,
+                    Meter::ThreeFour => k > 0,
+                    Meter::SixEight => k == 1,
+                };
+                if plan.accented && backbeat {
+                    add_note(&mut mix, r, b, 0.25, 0.001, 0.05, &snare);
+                }
+                for j in 0..sub {
+                    let at = b + period * j as f64 / sub as f64;
+                    add_note(&mut mix, r, at, 0.08, 0.001, 0.02, &metal);
+                    onsets.push(at);
+                }
+            }
+            // The melody: subdivisions with rests, soft attacks, +-10 ms of timing jitter.
+            for j in 0..sub {
+                if rng.unit() < 0.35 {
+                    continue;
+                }
+                let at = b + period * j as f64 / sub as f64 + (rng.unit() - 0.5) * 0.02;
+                let hz = scale[rng.below(scale.len())];
+                let attack = 0.01 + 0.03 * rng.unit();
+                add_note(
+                    &mut mix,
+                    r,
+                    at,
+                    0.9 * period / sub as f64,
+                    attack,
+                    0.3,
+                    &[
+                        Partial { hz, amp: 0.2 },
+                        Partial {
+                            hz: 2.0 * hz,
+                            amp: 0.05,
+                        },
+                    ],
+                );
+                onsets.push(at);
+            }
+        }
+    }
+    if plan.noise > 0.0 {
+        let mut noise = Rng(plan.seed ^ 0x5EED);
+        for x in mix.iter_mut() {
+            *x += ((noise.unit() * 2.0 - 1.0) * plan.noise) as f32;
+        }
+    }
+    let peak = mix.iter().fold(0.0f32, |m, x| m.max(x.abs()));
+    if peak > 0.0 {
+        for x in mix.iter_mut() {
+            *x *= 0.9 / peak;
+        }
+    }
+    onsets.sort_by(f64::total_cmp);
+    let mut merged: Vec<f64> = Vec::new();
+    for o in onsets {
+        if merged.last().is_none_or(|l| o - l > 0.03) {
+            merged.push(o);
+        }
+    }
+    GeneratedSong {
+        rate,
+        mono: mix,
+        beats,
+        downbeats,
+        onsets: merged,
+        breaks,
+    }
+}
+
+/// The hard songs of the beat tests: a tempo step up and one down (+-15%), rubato, a ramp, a 4 s break after
+/// which the music comes back on a new phase, and texture changes (drums out, pads only), in 4/4 with accents.
+pub fn hard_plan(seed: u64, bpm: f64) -> SongPlan {
+    let sec = |bars, a: f64, b: f64, rubato, texture, break_after| Section {
+        bars,
+        bpm_start: a,
+        bpm_end: b,
+        rubato,
+        meter: Meter::FourFour,
+        texture,
+        break_after,
+    };
+    SongPlan {
+        sections: vec![
+            sec(8, bpm, bpm, 0.0, Texture::Full, 0.0),
+            sec(8, bpm * 1.15, bpm * 1.15, 0.0, Texture::Full, 0.0),
+            sec(6, bpm * 1.15, bpm * 1.15, 0.0, Texture::NoDrums, 4.0),
+            sec(8, bpm, bpm, 0.05, Texture::Full, 0.0),
+            sec(6, bpm, bpm, 0.05, Texture::PadsOnly, 0.0),
+            sec(8, bpm * 0.85, bpm * 0.85, 0.0, Texture::Full, 0.0),
+            sec(8, bpm * 0.85, bpm * 1.1, 0.03, Texture::NoDrums, 0.0),
+            sec(6, bpm * 1.1, bpm * 1.1, 0.0, Texture::Full, 0.0),
+        ],
+        accented: true,
+        seed,
+        noise: 0.01,
+    }
+}
+
+/// A song in one metre, steady apart from a little rubato, with or without accented downbeats.
+pub fn meter_plan(seed: u64, meter: Meter, bpm: f64, accented: bool) -> SongPlan {
+    let sec = |bars, texture| Section {
+        bars,
+        bpm_start: bpm,
+        bpm_end: bpm,
+        rubato: 0.02,
+        meter,
+        texture,
+        break_after: 0.0,
+    };
+    SongPlan {
+        sections: vec![sec(8, Texture::Full), sec(6, Texture::NoDrums), sec(8, Texture::Full)],
+        accented,
+        seed,
+        noise: 0.005,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn generated_ground_truth_is_consistent() {
+        for meter in [Meter::ThreeFour, Meter::FourFour, Meter::SixEight] {
+            let plan = meter_plan(3, meter, 120.0, false);
+            let song = render(&plan, 16_000);
+            let bars: usize = plan.sections.iter().map(|s| s.bars).sum();
+            assert_eq!(song.downbeats.len(), bars);
+            assert_eq!(song.beats.len(), bars * meter.beats_per_bar());
+            assert!(song.downbeats.iter().all(|d| song.beats.contains(d)));
+            assert!(song.beats.windows(2).all(|w| w[1] - w[0] > 0.3 && w[1] - w[0] < 0.7));
+            assert!(song.mono.iter().all(|x| x.is_finite() && x.abs() <= 0.9 + 1e-6));
+        }
+    }
+
+    #[test]
+    fn a_break_is_silent_and_has_no_beats() {
+        let plan = hard_plan(5, 120.0);
+        let song = render(&plan, 16_000);
+        assert_eq!(song.breaks.len(), 1);
+        let (from, to) = song.breaks[0];
+        assert!((to - from - 4.0).abs() < 1e-9);
+        assert!(!song.beats.iter().any(|b| *b > from && *b < to));
+        // Quiet once the last notes have rung out (noise only).
+        let r = song.rate as f64;
+        let quiet = &song.mono[((from + 1.0) * r) as usize..((to - 0.01) * r) as usize];
+        let loud = song.mono.iter().fold(0.0f32, |m, x| m.max(x.abs()));
+        assert!(quiet.iter().all(|x| x.abs() < 0.05 * loud));
+        // The tempo steps: the second section is 15% faster.
+        let gap = |t: f64| {
+            let i = song.beats.partition_point(|b| *b < t);
+            song.beats[i + 1] - song.beats[i]
+        };
+        assert!((gap(5.0) / gap(20.0) - 1.15).abs() < 0.01);
+    }
+}
