@@ -139,9 +139,11 @@ fn generated(seeds: &[u64]) -> ExitCode {
             let end = song.mono.len() as f64 / song.rate as f64;
             let windows = eval::windowed_f_measure(&song.beats, &a.beats, eval::BEAT_WINDOW, 15.0, end);
             let min = windows.iter().map(|(_, s)| s.f_measure).fold(1.0, f64::min);
+            let down = eval::f_measure(&song.downbeats, &a.downbeats, eval::BEAT_WINDOW);
+            let meter = a.meter.map_or("-".to_string(), |m| m.to_string());
             println!(
-                "{:<28} {:>6} {:>7.3} {:>7.3} {:>8.3} {:>7} {:>6} {:>7.3}s",
-                label, seed, on.f_measure, beat.f_measure, min, "-", "-", took
+                "{:<28} {:>6} {:>7.3} {:>7.3} {:>8.3} {:>7.3} {:>6} {:>7.3}s",
+                label, seed, on.f_measure, beat.f_measure, min, down.f_measure, meter, took
             );
             if std::env::var_os("AUDIO_EVAL_WINDOWS").is_some() {
                 for (t, s) in &windows {

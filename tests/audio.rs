@@ -202,6 +202,41 @@ fn hard_generated_songs_keep_the_beat_in_every_window() {
     }
 }
 
+/// Downbeats and metre on generated songs in 3/4, 4/4 and 6/8, with accented downbeats and with downbeats that are
+/// no louder than the other beats (only the chord changes): downbeat F(70 ms) >= 0.9 and the right metre. Also the
+/// hard songs (tempo steps, a break, texture changes). Seeds chosen after the code was written.
+#[test]
+fn downbeats_and_meter_on_generated_songs() {
+    use testsong::Meter as M;
+    let mut cases = Vec::new();
+    for (seed, meter, name, bpm) in [
+        (58, M::ThreeFour, "3/4", 138.0),
+        (913, M::FourFour, "4/4", 96.0),
+        (2207, M::SixEight, "6/8", 88.0),
+    ] {
+        for accented in [true, false] {
+            cases.push((
+                format!("{name} seed {seed} accented {accented}"),
+                testsong::meter_plan(seed, meter, bpm, accented),
+                name,
+            ));
+        }
+    }
+    cases.push(("hard seed 31".into(), testsong::hard_plan(31, 100.0), "4/4"));
+    for (label, plan, meter) in cases {
+        let (song, a, _, _) = beat_scores(&plan);
+        let down = eval::f_measure(&song.downbeats, &a.downbeats, eval::BEAT_WINDOW);
+        let got = a.meter.map(|m| m.to_string());
+        eprintln!(
+            "{label}: downbeat F {:.3} ({} of {}), meter {got:?}",
+            down.f_measure, down.estimated, down.reference
+        );
+        assert!(down.f_measure >= 0.9, "{label}: {down:?}");
+        assert_eq!(got.as_deref(), Some(meter), "{label}");
+        assert!(a.downbeats.iter().all(|d| a.beats.contains(d)), "{label}");
+    }
+}
+
 #[test]
 fn decodes_the_madmom_stereo_flac() {
     let Some(data) = shared_data() else {

@@ -2,6 +2,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::downbeats::{self, Meter};
+use super::features::{Bands, Features};
 use super::filterbank::Filterbank;
 use super::onset::{self, SuperFlux};
 use super::params::AnalysisParams;
@@ -40,6 +42,9 @@ pub struct Waveform {
     pub min: Vec<f32>,
     /// Largest sample of each bucket.
     pub max: Vec<f32>,
+    /// Root mean square of each bucket (linear; `MusicAnalysis::loudness_db` gives dBFS).
+    #[serde(default)]
+    pub rms: Vec<f32>,
 }
 
 /// What the music analysis found in one piece of audio. Times are in seconds from the first sample.
@@ -61,10 +66,16 @@ pub struct MusicAnalysis {
     pub onsets: Vec<Onset>,
     /// Beat times, in order.
     pub beats: Vec<f64>,
+    /// Downbeat times (the first beat of each bar; a subset of `beats`), in order.
+    pub downbeats: Vec<f64>,
+    /// The metre (the most frequent bar length and the beat's subdivision); `None` with fewer than two bars.
+    pub meter: Option<Meter>,
     /// The tempo curve over the music (between the first and last onset), one point per tempo step.
     pub tempo: Vec<TempoPoint>,
     /// Waveform overview.
     pub waveform: Waveform,
+    /// Band levels (four bands, 50 per second), for editors and scenes.
+    pub bands: Bands,
 }
 
 impl MusicAnalysis {
@@ -87,6 +98,40 @@ impl MusicAnalysis {
     pub fn onset_times(&self) -> Vec<f64> {
         self.onsets.iter().map(|o| o.time).collect()
     }
+
+    /// The tempo the beats keep: at the middle of every beat interval, 60 / the interval, median of five
+    /// neighbouring intervals. Intervals across a break (longer than 60 / 50 BPM) are left out.
+    pub fn beat_tempo_curve(&self) -> Vec<TempoPoint> {
+        let gaps: Vec<(f64, f64)> = self
+            .beats
+            .windows(2)
+            .map(|w| (0.5 * (w[0] + w[1]), w[1] - w[0]))
+            .filter(|(_, d)| *d > 0.0 && *d <= 60.0 / 50.0)
+            .collect();
+        (0..gaps.len())
+            .map(|i| {
+                let mut near: Vec<f64> = gaps[i.saturating_sub(2)..(i + 3).min(gaps.len())]
+                    .iter()
+                    .filter(|(t, _)| (t - gaps[i].0).abs() < 5.0)
+                    .map(|(_, d)| *d)
+                    .collect();
+                near.sort_by(f64::total_cmp);
+                TempoPoint {
+                    time: gaps[i].0,
+                    bpm: 60.0 / near[near.len() / 2],
+                }
+            })
+            .collect()
+    }
+
+    /// Loudness per waveform bucket (1 / `waveform.rate` s), dBFS (-120 for silence).
+    pub fn loudness_db(&self) -> Vec<f32> {
+        self.waveform
+            .rms
+            .iter()
+            .map(|r| if *r > 1e-6 { 20.0 * r.log10() } else { -120.0 })
+            .collect()
+    }
 }
 
 /// Whether music plays at `t`: within `edge` seconds of an onset, or between two onsets less than `silence` apart
@@ -105,7 +150,11 @@ pub(crate) struct Pipeline {
     fps: f64,
     stft: Stft,
     flux: SuperFlux,
+    features: Features,
     samples: u64,
+    /// Sum of squares of the current waveform bucket.
+    square_sum: f64,
+    bucket_len: u64,
     waveform: Waveform,
     /// First sample after the waveform's current bucket.
     bucket_end: u64,
@@ -123,9 +172,13 @@ impl Pipeline {
         let stft = Stft::new(rate, s.fps, s.frame_s, gain);
         let filterbank = Filterbank::new(stft.bins(), stft.frame_len(), rate, s.bands_per_octave, s.fmin, s.fmax);
         let lag = onset::diff_frames(stft.window(), rate as f64 / s.fps, s.diff_ratio);
+        let features = Features::new(stft.bins(), stft.frame_len(), rate, s.fps, lag);
         Self {
             rate,
             fps: s.fps,
+            features,
+            square_sum: 0.0,
+            bucket_len: 0,
             flux: SuperFlux::new(filterbank, s.log_mul, s.max_bins, lag),
             stft,
             samples: 0,
@@ -134,13 +187,17 @@ impl Pipeline {
                 rate: WAVEFORM_RATE,
                 min: vec![],
                 max: vec![],
+                rms: vec![],
             },
         }
     }
 
     pub(crate) fn push(&mut self, block: &[f32]) {
-        let flux = &mut self.flux;
-        self.stft.push(block, &mut |m| flux.push(m));
+        let (flux, features) = (&mut self.flux, &mut self.features);
+        self.stft.push(block, &mut |m| {
+            flux.push(m);
+            features.push(m);
+        });
         // Waveform overview: bucket b holds samples floor(b * rate / 50) up to the next bucket's first.
         let w = &mut self.waveform;
         let per = self.rate as f64 / WAVEFORM_RATE;
@@ -148,6 +205,11 @@ impl Pipeline {
         while i < block.len() {
             let at = self.samples + i as u64;
             if w.min.is_empty() || at >= self.bucket_end {
+                if !w.min.is_empty() {
+                    w.rms
+                        .push((self.square_sum / self.bucket_len.max(1) as f64).sqrt() as f32);
+                }
+                (self.square_sum, self.bucket_len) = (0.0, 0);
                 w.min.push(f32::INFINITY);
                 w.max.push(f32::NEG_INFINITY);
                 self.bucket_end = ((w.min.len() as f64 * per).floor() as u64).max(at + 1);
@@ -160,6 +222,8 @@ impl Pipeline {
                     // vectorize.
                     (if x < lo { x } else { lo }, if x > hi { x } else { hi })
                 });
+            self.square_sum += block[i..i + run].iter().map(|x| (*x as f64) * (*x as f64)).sum::<f64>();
+            self.bucket_len += run as u64;
             let b = w.min.len() - 1;
             w.min[b] = w.min[b].min(lo);
             w.max[b] = w.max[b].max(hi);
@@ -169,9 +233,18 @@ impl Pipeline {
     }
 
     pub(crate) fn finish(mut self, channels: u16, params: &AnalysisParams) -> MusicAnalysis {
-        let flux = &mut self.flux;
-        self.stft.finish(&mut |m| flux.push(m));
+        let (flux, features) = (&mut self.flux, &mut self.features);
+        self.stft.finish(&mut |m| {
+            flux.push(m);
+            features.push(m);
+        });
         let envelope = self.flux.finish();
+        if !self.waveform.min.is_empty() {
+            let w = &mut self.waveform;
+            w.rms
+                .push((self.square_sum / self.bucket_len.max(1) as f64).sqrt() as f32);
+        }
+        let bands = self.features.finish();
         let fps = self.fps;
         let onsets: Vec<Onset> = peaks::pick(&envelope, fps, &params.peaks)
             .into_iter()
@@ -180,7 +253,7 @@ impl Pipeline {
                 strength: envelope[f],
             })
             .collect();
-        let (beats, tempo) = match (onsets.first(), onsets.last()) {
+        let (beats, tempo): (Vec<f64>, Vec<TempoPoint>) = match (onsets.first(), onsets.last()) {
             (Some(first), Some(last)) => {
                 let curve = tempo::tempo_curve(&envelope, fps, &params.tempo);
                 let frames = match params.beats.tracker {
@@ -208,6 +281,17 @@ impl Pipeline {
             }
             _ => (vec![], vec![]),
         };
+        let (downbeats, meter) = downbeats::track(
+            &downbeats::Inputs {
+                beats: &beats,
+                envelope: &envelope,
+                low_flux: &self.features.low_flux,
+                fps,
+                chroma: &self.features.chroma,
+                chroma_s: self.features.bucket_s(),
+            },
+            &params.downbeats,
+        );
         MusicAnalysis {
             analyser_version: ANALYSER_VERSION,
             duration: self.samples as f64 / self.rate as f64,
@@ -217,8 +301,11 @@ impl Pipeline {
             onset_envelope: envelope,
             onsets,
             beats,
+            downbeats,
+            meter,
             tempo,
             waveform: self.waveform,
+            bands,
         }
     }
 }

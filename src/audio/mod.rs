@@ -41,7 +41,9 @@ pub mod cache;
 pub mod chart;
 pub mod dbn;
 pub mod decode;
+pub mod downbeats;
 pub mod eval;
+pub mod features;
 pub mod filterbank;
 pub mod onset;
 pub mod params;
@@ -56,7 +58,9 @@ use std::sync::{Arc, Mutex};
 
 pub use analysis::{MusicAnalysis, Onset, TempoPoint, Waveform};
 pub use cache::{CacheOutcome, CachePolicy};
-pub use params::{AnalysisParams, BeatParams, BeatTracker, PeakParams, SpectrumParams, TempoParams};
+pub use downbeats::Meter;
+pub use features::Bands;
+pub use params::{AnalysisParams, BeatParams, BeatTracker, DownbeatParams, PeakParams, SpectrumParams, TempoParams};
 
 /// Bumped whenever a change to the code changes what an analysis contains, so cached results of older code are
 /// not reused (it is part of the cache key, with the parameters).

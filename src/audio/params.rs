@@ -16,6 +16,27 @@ pub struct AnalysisParams {
     pub tempo: TempoParams,
     /// Beat tracking.
     pub beats: BeatParams,
+    /// Downbeats and metre.
+    pub downbeats: DownbeatParams,
+}
+
+/// Downbeats and metre ([`super::downbeats`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DownbeatParams {
+    /// Beats per bar where the user knows it (`--meter N`); `None` chooses among 2 (2/4, 6/8), 3 and 4.
+    pub beats_per_bar: Option<usize>,
+    /// Cost of a bar that does not follow on from the last (another length, a lost beat), in units of the z-scored
+    /// downbeat evidence: about the evidence of three clear downbeats.
+    pub reset_cost: f64,
+}
+
+impl Default for DownbeatParams {
+    fn default() -> Self {
+        Self {
+            beats_per_bar: None,
+            reset_cost: 5.0,
+        }
+    }
 }
 
 /// Framing, spectrum and onset strength: SuperFlux (Böck & Widmer, "Maximum filter vibrato suppression for onset
@@ -186,7 +207,7 @@ impl AnalysisParams {
         let p = &self.peaks;
         let t = &self.tempo;
         let b = &self.beats;
-        let checks: [(bool, &str); 20] = [
+        let checks: [(bool, &str); 21] = [
             (
                 s.fps.is_finite() && (10.0..=1000.0).contains(&s.fps),
                 "spectrum.fps must be 10-1000",
@@ -273,6 +294,12 @@ impl AnalysisParams {
                     && b.silence_s.is_finite()
                     && b.silence_s > 0.0,
                 "beats needs transition_lambda >= 0, observation_lambda > 1, tempo_band >= 1, silence_s > 0",
+            ),
+            (
+                self.downbeats.beats_per_bar.is_none_or(|m| (1..=16).contains(&m))
+                    && self.downbeats.reset_cost.is_finite()
+                    && self.downbeats.reset_cost >= 0.0,
+                "downbeats.beats_per_bar must be 1-16 and reset_cost >= 0",
             ),
         ];
         match checks.iter().find(|(ok, _)| !ok) {

@@ -566,6 +566,9 @@ mod tests {
             assert!(song.downbeats.iter().all(|d| song.beats.contains(d)));
             assert!(song.beats.windows(2).all(|w| w[1] - w[0] > 0.3 && w[1] - w[0] < 0.7));
             assert!(song.mono.iter().all(|x| x.is_finite() && x.abs() <= 0.9 + 1e-6));
+            let accented = render(&meter_plan(3, meter, 120.0, true), 16_000);
+            assert_eq!(accented.beats, song.beats);
+            assert_ne!(accented.mono, song.mono);
         }
     }
 

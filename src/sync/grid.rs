@@ -90,9 +90,15 @@ impl Rhythm {
             .zip(&a.waveform.max)
             .map(|(lo, hi)| 0.5 * (hi - lo))
             .collect();
+        // The analysed downbeats are beats; their indices (an override such as `bar` replaces them).
+        let downbeats = a
+            .downbeats
+            .iter()
+            .filter_map(|d| a.beats.iter().position(|b| b == d))
+            .collect();
         Self {
             beats: a.beats.clone(),
-            downbeats: Vec::new(),
+            downbeats,
             markers: Vec::new(),
             onsets: a.onsets.clone(),
             loudness: Loudness {
@@ -103,7 +109,8 @@ impl Rhythm {
         }
     }
 
-    /// Replaces the beats by a fixed tempo from `offset` to the end of the music.
+    /// Replaces the beats by a fixed tempo from `offset` to the end of the music (and forgets the analysed
+    /// downbeats, which were indices into the old beats).
     pub fn with_tempo(mut self, bpm: f64, offset: f64) -> Result<Self, GridError> {
         if !(bpm.is_finite() && bpm > 0.0) {
             return Err(GridError::BadTempo(bpm));
@@ -113,16 +120,18 @@ impl Rhythm {
         let n = ((self.duration - first) / period).floor().max(0.0) as usize + 1;
         // Beat k from its index, never by adding periods up.
         self.beats = (0..n).map(|k| first + k as f64 * period).collect();
+        self.downbeats.clear();
         self.check()?;
         Ok(self)
     }
 
-    /// Replaces the beats by given times (sorted; duplicates dropped).
+    /// Replaces the beats by given times (sorted; duplicates dropped), forgetting the analysed downbeats.
     pub fn with_beats(mut self, mut beats: Vec<f64>) -> Result<Self, GridError> {
         beats.retain(|t| t.is_finite());
         beats.sort_by(f64::total_cmp);
         beats.dedup_by(|a, b| (*a - *b).abs() < 1e-6);
         self.beats = beats;
+        self.downbeats.clear();
         self.check()?;
         Ok(self)
     }
@@ -394,6 +403,22 @@ mod tests {
         assert_eq!(down.len(), 1);
         assert!((down[0] - 1.9).abs() < 1e-12);
         assert!(r.local_grid(0.6, false).iter().all(|p| p.level != Level::HalfBeat));
+    }
+
+    #[test]
+    fn analysed_downbeats_fill_the_grid_and_bar_overrides_them() {
+        let song = crate::audio::testsong::render(
+            &crate::audio::testsong::meter_plan(11, crate::audio::testsong::Meter::ThreeFour, 120.0, false),
+            16_000,
+        );
+        let a = crate::audio::analyze_samples(&song.mono, song.rate, &Default::default()).unwrap();
+        let r = Rhythm::from_analysis(&a);
+        let times: Vec<f64> = r.downbeats.iter().map(|&i| r.beats[i]).collect();
+        assert_eq!(times, a.downbeats);
+        assert!(r.downbeats.len() * 3 >= r.beats.len() - 3, "{:?}", r.downbeats);
+        let barred = r.clone().with_bar(4, 0).unwrap();
+        assert_eq!(barred.downbeats[1], 4);
+        assert!(r.with_tempo(100.0, 0.0).unwrap().downbeats.is_empty());
     }
 
     #[test]

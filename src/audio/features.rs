@@ -1,0 +1,151 @@
+//! Frame features besides the onset strength, from the same STFT magnitudes: a chromagram and a low-band flux for
+//! the downbeats ([`super::downbeats`]), and a few band levels for editors and scenes.
+//!
+//! - Chroma: the log-compressed magnitude log10(1 + |X|) of every bin between 200 Hz and 4 kHz, summed by pitch
+//!   class (the nearest equal-tempered semitone to A4 = 440 Hz), averaged over each 20 ms bucket.
+//! - Low-band flux: SuperFlux's positive log difference two frames back, on the bins below 200 Hz only (kick and
+//!   bass, where a bar's first beat is often marked: Durand et al., "Robust downbeat tracking using an ensemble of
+//!   convolutional networks", IEEE/ACM TASLP 2017, use such a low-frequency feature stream).
+//! - Bands: log10(1 + sum |X|) over four bands (below 200 Hz, 200-800 Hz, 800 Hz-3.2 kHz, above 3.2 kHz), averaged
+//!   over each bucket and scaled so each band's loudest bucket is 1.
+
+use serde::{Deserialize, Serialize};
+
+use super::onset::log10;
+
+/// Buckets per second of the chroma and band levels (the waveform overview's rate).
+pub const FEATURE_RATE: f64 = 50.0;
+
+/// The band edges in Hz (the last band runs to the Nyquist frequency).
+pub const BAND_EDGES_HZ: [f64; 4] = [0.0, 200.0, 800.0, 3200.0];
+
+/// Band levels over time, for editors and scenes.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct Bands {
+    /// Buckets per second.
+    pub rate: f64,
+    /// Lower edge of each band, Hz (each band runs to the next edge, the last to the Nyquist frequency).
+    pub edges_hz: Vec<f64>,
+    /// Per band, its level per bucket in 0..1 (log10(1 + summed magnitude), over the band's loudest bucket).
+    pub values: Vec<Vec<f32>>,
+}
+
+/// The streaming feature extractor, fed one magnitude frame at a time.
+pub(crate) struct Features {
+    fps: f64,
+    frames_per_bucket: usize,
+    frame: usize,
+    /// (first bin, pitch class) runs for the chroma.
+    chroma_bins: Vec<(usize, usize)>,
+    band_bins: Vec<(usize, usize)>,
+    lag: usize,
+    low_history: Vec<Vec<f32>>,
+    low_log: Vec<f32>,
+    acc_chroma: [f32; 12],
+    acc_bands: Vec<f32>,
+    pub(crate) chroma: Vec<[f32; 12]>,
+    pub(crate) low_flux: Vec<f32>,
+    bands: Vec<Vec<f32>>,
+}
+
+impl Features {
+    /// For `bins` magnitude bins of a `frame_len`-sample FFT at `rate` Hz, frames at `fps`, the flux `lag` frames
+    /// back.
+    pub(crate) fn new(bins: usize, frame_len: usize, rate: u32, fps: f64, lag: usize) -> Self {
+        let hz = |k: usize| k as f64 * rate as f64 / frame_len as f64;
+        let chroma_bins = (1..bins)
+            .filter(|k| (200.0..4000.0).contains(&hz(*k)))
+            .map(|k| {
+                let semis = (12.0 * (hz(k) / 440.0).log2()).round() as i64;
+                (k, semis.rem_euclid(12) as usize)
+            })
+            .collect();
+        let low_bins = (0..bins).take_while(|k| hz(*k) < 200.0).count().max(1).min(bins);
+        let mut band_bins = Vec::new();
+        for (i, lo) in BAND_EDGES_HZ.iter().enumerate() {
+            let hi = BAND_EDGES_HZ.get(i + 1).copied().unwrap_or(f64::INFINITY);
+            let a = (0..bins).find(|k| hz(*k) >= *lo).unwrap_or(bins);
+            let b = (0..bins).find(|k| hz(*k) >= hi).unwrap_or(bins);
+            band_bins.push((a, b.max(a)));
+        }
+        Self {
+            fps,
+            frames_per_bucket: ((fps / FEATURE_RATE).round() as usize).max(1),
+            frame: 0,
+            chroma_bins,
+            lag: lag.max(1),
+            low_history: vec![vec![0.0; low_bins]; lag.max(1)],
+            low_log: vec![0.0; low_bins],
+            acc_chroma: [0.0; 12],
+            acc_bands: vec![0.0; band_bins.len()],
+            bands: vec![Vec::new(); band_bins.len()],
+            band_bins,
+            chroma: Vec::new(),
+            low_flux: Vec::new(),
+        }
+    }
+
+    pub(crate) fn push(&mut self, m: &[f32]) {
+        for &(k, pc) in &self.chroma_bins {
+            self.acc_chroma[pc] += log10(1.0 + m[k]);
+        }
+        for (acc, &(a, b)) in self.acc_bands.iter_mut().zip(&self.band_bins) {
+            let sum: f32 = m[a.min(m.len())..b.min(m.len())].iter().sum();
+            *acc += log10(1.0 + sum);
+        }
+        for (l, v) in self.low_log.iter_mut().zip(m) {
+            *l = log10(1.0 + v);
+        }
+        let slot = self.frame % self.lag;
+        let flux = if self.frame >= self.lag {
+            self.low_log
+                .iter()
+                .zip(&self.low_history[slot])
+                .map(|(a, b)| (a - b).max(0.0))
+                .sum()
+        } else {
+            0.0
+        };
+        self.low_flux.push(flux);
+        self.low_history[slot].copy_from_slice(&self.low_log);
+        self.frame += 1;
+        if self.frame.is_multiple_of(self.frames_per_bucket) {
+            self.close_bucket();
+        }
+    }
+
+    fn close_bucket(&mut self) {
+        let k = self.frames_per_bucket as f32;
+        self.chroma.push(self.acc_chroma.map(|v| v / k));
+        self.acc_chroma = [0.0; 12];
+        for (band, acc) in self.bands.iter_mut().zip(self.acc_bands.iter_mut()) {
+            band.push(*acc / k);
+            *acc = 0.0;
+        }
+    }
+
+    /// The band levels, each scaled to its loudest bucket.
+    pub(crate) fn finish(&mut self) -> Bands {
+        if !self.frame.is_multiple_of(self.frames_per_bucket) {
+            self.close_bucket();
+        }
+        let values = self
+            .bands
+            .iter()
+            .map(|b| {
+                let top = b.iter().cloned().fold(0.0f32, f32::max);
+                b.iter().map(|v| if top > 0.0 { v / top } else { 0.0 }).collect()
+            })
+            .collect();
+        Bands {
+            rate: self.fps / self.frames_per_bucket as f64,
+            edges_hz: BAND_EDGES_HZ.to_vec(),
+            values,
+        }
+    }
+
+    /// Seconds per chroma bucket.
+    pub(crate) fn bucket_s(&self) -> f64 {
+        self.frames_per_bucket as f64 / self.fps
+    }
+}
