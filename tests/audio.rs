@@ -604,7 +604,36 @@ fn analyze_command_prints_the_json_contract_and_plots() {
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let keys: Vec<&str> = v.as_object().unwrap().keys().map(String::as_str).collect();
-    assert_eq!(keys, ["beats_s", "duration_s", "onsets_s", "tempo_bpm"]);
+    assert_eq!(
+        keys,
+        [
+            "bands",
+            "beats_s",
+            "downbeats_s",
+            "duration_s",
+            "fps",
+            "loudness",
+            "meter",
+            "onset_strength",
+            "onsets_s",
+            "tempo_bpm",
+            "tempo_curve"
+        ]
+    );
+    // 30 frames a second of curves, for 8 s.
+    assert_eq!(v["fps"].as_f64(), Some(30.0));
+    assert_eq!(v["loudness"].as_array().unwrap().len(), 240);
+    assert_eq!(v["onset_strength"].as_array().unwrap().len(), 240);
+    let bands = v["bands"].as_array().unwrap();
+    assert_eq!(bands.len(), 4);
+    assert!(bands.iter().all(|b| b["values"].as_array().unwrap().len() == 240));
+    let curve = v["tempo_curve"].as_array().unwrap();
+    assert!(curve.len() >= 10);
+    assert!(
+        curve.iter().all(|p| (p[1].as_f64().unwrap() - 120.0).abs() < 3.0),
+        "{curve:?}"
+    );
+    assert_eq!(v["meter"].as_str(), Some("4/4"));
     assert_eq!(v["duration_s"].as_f64().unwrap(), 8.0);
     assert!((v["tempo_bpm"].as_f64().unwrap() - 120.0).abs() < 2.0);
     let beats: Vec<f64> = v["beats_s"]
@@ -632,6 +661,96 @@ fn analyze_command_prints_the_json_contract_and_plots() {
     let out = leafsong(&["analyze", silence.to_str().unwrap(), "--json", "--no-cache"]);
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert!(v["tempo_bpm"].is_null() && v["beats_s"].as_array().unwrap().is_empty());
+}
+
+/// `--format csv` and `--format audacity`, `--fps`, `--meter` and `--tempo-hint` on a generated song in 3/4.
+#[test]
+fn analyze_command_writes_csv_and_audacity_labels() {
+    let dir = tempfile::tempdir().unwrap();
+    let song = testsong::render(
+        &testsong::meter_plan(77, testsong::Meter::ThreeFour, 126.0, false),
+        44_100,
+    );
+    let path = dir.path().join("waltz.wav");
+    write_wav(&path, 44_100, std::slice::from_ref(&song.mono), Format::I16);
+    let p = path.to_str().unwrap();
+    let duration = song.mono.len() as f64 / 44_100.0;
+
+    let out = leafsong(&["analyze", p, "--no-cache", "--format", "csv", "--fps", "24"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8(out.stdout).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(header[..3], ["frame", "time_s", "loudness_db"]);
+    assert_eq!(
+        header[header.len() - 4..],
+        ["onset_strength", "beat", "downbeat", "onset"]
+    );
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len(), (duration * 24.0).ceil() as usize);
+    assert!(rows.iter().all(|r| r.len() == header.len()));
+    let column = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let downbeat_frames = rows.iter().filter(|r| r[column("downbeat")] == 1.0).count();
+    assert!(downbeat_frames.abs_diff(song.downbeats.len()) <= 1, "{downbeat_frames}");
+    // The loudness is low in the lead-in (background noise only) and high in the music.
+    assert!(
+        rows[2][2] < -40.0 && rows[240][2] > -30.0,
+        "{:?} {:?}",
+        rows[2],
+        rows[240]
+    );
+
+    let out = leafsong(&["analyze", p, "--no-cache", "--format", "audacity"]);
+    let text = String::from_utf8(out.stdout).unwrap();
+    let labels: Vec<Vec<&str>> = text.lines().map(|l| l.split('\t').collect()).collect();
+    assert!(labels.iter().all(|l| l.len() == 3 && l[0] == l[1]));
+    let ones = labels.iter().filter(|l| l[2] == "1").count();
+    assert!(
+        ones.abs_diff(song.downbeats.len()) <= 1
+            && labels.iter().any(|l| l[2] == "3")
+            && !labels.iter().any(|l| l[2] == "4")
+    );
+    let out = leafsong(&[
+        "analyze",
+        p,
+        "--no-cache",
+        "--format",
+        "audacity",
+        "--labels",
+        "downbeats",
+    ]);
+    let downs: Vec<f64> = String::from_utf8(out.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| l.split('\t').next().unwrap().parse().unwrap())
+        .collect();
+    assert!(eval::f_measure(&song.downbeats, &downs, eval::BEAT_WINDOW).f_measure >= 0.9);
+
+    // --meter 4 imposes four-beat bars; --tempo-hint is accepted in range and refused outside it.
+    let out = leafsong(&[
+        "analyze",
+        p,
+        "--no-cache",
+        "--json",
+        "--meter",
+        "4",
+        "--tempo-hint",
+        "126",
+    ]);
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["meter"].as_str(), Some("4/4"));
+    let beats: Vec<f64> = v["beats_s"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|b| b.as_f64().unwrap())
+        .collect();
+    assert!(eval::f_measure(&song.beats, &beats, eval::BEAT_WINDOW).f_measure >= 0.95);
+    let out = leafsong(&["analyze", p, "--no-cache", "--json", "--tempo-hint", "900"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--tempo-hint"));
 }
 
 #[test]

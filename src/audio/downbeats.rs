@@ -7,11 +7,12 @@
 //!
 //! - harmonic change: 1 - cos between the mean chroma of beats i-2, i-1 and of beats i, i+1 (a chord changes at
 //!   a bar line far more often than inside a bar);
-//! - low-band accent: the largest low-band (< 200 Hz) flux within 30 ms of the beat (kick and bass on beat 1).
+//! - low-band accent: the largest low-band (< 120 Hz) flux within 30 ms of the beat (kick and bass on beat 1).
 //!
 //! Each is z-scored over the song and weighted by its own bar periodicity (the largest autocorrelation of the
 //! beat sequence at lags 2, 3 and 4, floored at 0), so a cue that does not repeat with the bar (an even kick, a
-//! steady bass) adds no noise. Their weighted sum d(i) is the downbeat evidence. A Viterbi path over states (bar
+//! steady bass) adds no noise; the harmonic change, the primary cue (Papadopoulos & Peeters use chroma alone),
+//! counts twice, so a kick on beats 1 and 3 does not make a 4/4 bar two bars of 2/4. Their weighted sum d(i) is the downbeat evidence. A Viterbi path over states (bar
 //! length M in 2, 3, 4 beats, position k in 0..M) collects d(i) at every position 0; positions advance one a beat,
 //! and a jump to any bar start costs `reset_cost` (a bar of another length or a lost beat), which is the bar-pointer
 //! idea of Krebs, Böck & Widmer (ISMIR 2015) at beat rather than frame level, as in Krebs, Böck & Widmer,
@@ -120,9 +121,9 @@ pub(crate) fn track(x: &Inputs, p: &DownbeatParams) -> (Vec<f64>, Option<Meter>)
     let low: Vec<f64> = x.beats.iter().map(|t| near_max(x.low_flux, *t)).collect();
 
     let mut evidence = vec![0.0; n];
-    for feature in [harmonic, low] {
+    for (feature, weight) in [(harmonic, 2.0), (low, 1.0)] {
         let z = zscore(&feature);
-        let w = periodicity(&z);
+        let w = weight * periodicity(&z);
         for (e, v) in evidence.iter_mut().zip(&z) {
             *e += w * v;
         }

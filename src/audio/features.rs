@@ -3,8 +3,8 @@
 //!
 //! - Chroma: the log-compressed magnitude log10(1 + |X|) of every bin between 200 Hz and 4 kHz, summed by pitch
 //!   class (the nearest equal-tempered semitone to A4 = 440 Hz), averaged over each 20 ms bucket.
-//! - Low-band flux: SuperFlux's positive log difference two frames back, on the bins below 200 Hz only (kick and
-//!   bass, where a bar's first beat is often marked: Durand et al., "Robust downbeat tracking using an ensemble of
+//! - Low-band flux: SuperFlux's positive log difference two frames back, on the bins below 120 Hz only (kick and
+//!   low bass, where a bar's first beat is often marked: Durand et al., "Robust downbeat tracking using an ensemble of
 //!   convolutional networks", IEEE/ACM TASLP 2017, use such a low-frequency feature stream).
 //! - Bands: log10(1 + sum |X|) over four bands (below 200 Hz, 200-800 Hz, 800 Hz-3.2 kHz, above 3.2 kHz), averaged
 //!   over each bucket and scaled so each band's loudest bucket is 1.
@@ -15,6 +15,10 @@ use super::onset::log10;
 
 /// Buckets per second of the chroma and band levels (the waveform overview's rate).
 pub const FEATURE_RATE: f64 = 50.0;
+
+/// Upper edge of the low band of the downbeat accent, Hz: the kick's fundamental and the low bass, below a snare's
+/// lowest partials (about 150-200 Hz).
+pub const LOW_HZ: f64 = 120.0;
 
 /// The band edges in Hz (the last band runs to the Nyquist frequency).
 pub const BAND_EDGES_HZ: [f64; 4] = [0.0, 200.0, 800.0, 3200.0];
@@ -60,7 +64,7 @@ impl Features {
                 (k, semis.rem_euclid(12) as usize)
             })
             .collect();
-        let low_bins = (0..bins).take_while(|k| hz(*k) < 200.0).count().max(1).min(bins);
+        let low_bins = (0..bins).take_while(|k| hz(*k) < LOW_HZ).count().max(1).min(bins);
         let mut band_bins = Vec::new();
         for (i, lo) in BAND_EDGES_HZ.iter().enumerate() {
             let hi = BAND_EDGES_HZ.get(i + 1).copied().unwrap_or(f64::INFINITY);
