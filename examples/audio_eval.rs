@@ -101,9 +101,13 @@ fn main() -> ExitCode {
     ExitCode::SUCCESS
 }
 
-/// Scores the generated songs of every seed.
+/// Scores the generated songs of every seed (with `AUDIO_EVAL_TRACKER=dp`, the dynamic-programming tracker).
 fn generated(seeds: &[u64]) -> ExitCode {
     use audio::testsong::{self, Meter};
+    let mut params = AnalysisParams::default();
+    if std::env::var("AUDIO_EVAL_TRACKER").as_deref() == Ok("dp") {
+        params.beats.tracker = audio::BeatTracker::Dp;
+    }
     println!(
         "{:<28} {:>6} {:>7} {:>7} {:>8} {:>7} {:>6} {:>8}",
         "song", "seed", "on F", "beat F", "min 15s", "down F", "meter", "analysis"
@@ -126,7 +130,7 @@ fn generated(seeds: &[u64]) -> ExitCode {
         for (label, plan) in plans {
             let song = testsong::render(&plan, 44_100);
             let start = Instant::now();
-            let a = match audio::analyze_samples(&song.mono, song.rate, &AnalysisParams::default()) {
+            let a = match audio::analyze_samples(&song.mono, song.rate, &params) {
                 Ok(a) => a,
                 Err(e) => {
                     eprintln!("audio_eval: {label}: {e}");

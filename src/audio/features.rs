@@ -39,8 +39,10 @@ pub(crate) struct Features {
     fps: f64,
     frames_per_bucket: usize,
     frame: usize,
-    /// (first bin, pitch class) runs for the chroma.
-    chroma_bins: Vec<(usize, usize)>,
+    /// The chroma's bins, first..first + classes.len(), and the pitch class of each.
+    chroma_first: usize,
+    classes: Vec<u8>,
+    chroma_log: Vec<f32>,
     band_bins: Vec<(usize, usize)>,
     lag: usize,
     low_history: Vec<Vec<f32>>,
@@ -57,12 +59,11 @@ impl Features {
     /// back.
     pub(crate) fn new(bins: usize, frame_len: usize, rate: u32, fps: f64, lag: usize) -> Self {
         let hz = |k: usize| k as f64 * rate as f64 / frame_len as f64;
-        let chroma_bins = (1..bins)
-            .filter(|k| (200.0..4000.0).contains(&hz(*k)))
-            .map(|k| {
-                let semis = (12.0 * (hz(k) / 440.0).log2()).round() as i64;
-                (k, semis.rem_euclid(12) as usize)
-            })
+        let chroma_bins: Vec<usize> = (1..bins).filter(|k| (200.0..4000.0).contains(&hz(*k))).collect();
+        let chroma_first = chroma_bins.first().copied().unwrap_or(0);
+        let classes: Vec<u8> = chroma_bins
+            .iter()
+            .map(|&k| (12.0 * (hz(k) / 440.0).log2()).round().rem_euclid(12.0) as u8)
             .collect();
         let low_bins = (0..bins).take_while(|k| hz(*k) < LOW_HZ).count().max(1).min(bins);
         let mut band_bins = Vec::new();
@@ -76,7 +77,9 @@ impl Features {
             fps,
             frames_per_bucket: ((fps / FEATURE_RATE).round() as usize).max(1),
             frame: 0,
-            chroma_bins,
+            chroma_first,
+            chroma_log: vec![0.0; classes.len()],
+            classes,
             lag: lag.max(1),
             low_history: vec![vec![0.0; low_bins]; lag.max(1)],
             low_log: vec![0.0; low_bins],
@@ -90,8 +93,13 @@ impl Features {
     }
 
     pub(crate) fn push(&mut self, m: &[f32]) {
-        for &(k, pc) in &self.chroma_bins {
-            self.acc_chroma[pc] += log10(1.0 + m[k]);
+        // The logarithms in one contiguous pass (it vectorizes), then summed by pitch class.
+        let first = self.chroma_first.min(m.len());
+        for (l, v) in self.chroma_log.iter_mut().zip(&m[first..]) {
+            *l = log10(1.0 + v);
+        }
+        for (l, c) in self.chroma_log.iter().zip(&self.classes) {
+            self.acc_chroma[*c as usize] += l;
         }
         for (acc, &(a, b)) in self.acc_bands.iter_mut().zip(&self.band_bins) {
             let sum: f32 = m[a.min(m.len())..b.min(m.len())].iter().sum();
