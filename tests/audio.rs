@@ -100,6 +100,13 @@ fn assert_well_formed(a: &MusicAnalysis) {
             .all(|p| (50.0..=230.0).contains(&p.bpm) && (0.0..=end).contains(&p.time))
     );
     assert!(a.waveform.min.iter().zip(&a.waveform.max).all(|(lo, hi)| lo <= hi));
+    assert_eq!(a.waveform.rms.len(), a.waveform.min.len());
+    assert!(a.waveform.rms.iter().all(|r| r.is_finite() && *r >= 0.0));
+    assert!(a.downbeats.windows(2).all(|w| w[0] < w[1]));
+    assert!(a.downbeats.iter().all(|d| a.beats.contains(d)));
+    assert!(a.meter.is_some() || a.downbeats.is_empty());
+    assert!(a.bands.values.iter().flatten().all(|v| (0.0..=1.0).contains(v)));
+    assert!(a.beat_tempo_curve().iter().all(|p| p.bpm.is_finite() && p.bpm >= 50.0));
     if let Some(bpm) = a.tempo_bpm() {
         assert!(bpm.is_finite());
     }
@@ -151,7 +158,8 @@ fn accuracy_targets_on_the_shared_songs() {
     }
 }
 
-/// Renders a generated song, analyses it and scores its beats: (overall, every 15 s window).
+/// Renders a generated song, writes it as a 16-bit WAV, decodes and analyses the file, and scores its beats:
+/// (overall, every 15 s window).
 fn beat_scores(
     plan: &testsong::SongPlan,
 ) -> (
@@ -161,7 +169,10 @@ fn beat_scores(
     Vec<(f64, eval::Score)>,
 ) {
     let song = testsong::render(plan, 44_100);
-    let a = audio::analyze_samples(&song.mono, song.rate, &AnalysisParams::default()).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("song.wav");
+    write_wav(&path, song.rate, std::slice::from_ref(&song.mono), Format::I16);
+    let a = no_cache(&path).unwrap();
     assert_well_formed(&a);
     let overall = eval::f_measure(&song.beats, &a.beats, eval::BEAT_WINDOW);
     let end = song.mono.len() as f64 / song.rate as f64;

@@ -20,6 +20,9 @@ fn check(a: &MusicAnalysis) {
     );
     assert!(a.beats.windows(2).all(|w| w[0] < w[1]));
     assert!(a.beats.iter().all(|b| (0.0..=end).contains(b)));
+    assert!(a.downbeats.windows(2).all(|w| w[0] < w[1]));
+    assert!(a.downbeats.iter().all(|d| a.beats.contains(d)));
+    assert!(a.bands.values.iter().flatten().all(|v| (0.0..=1.0).contains(v)));
     assert!(a.tempo.iter().all(|p| p.bpm.is_finite() && p.bpm > 0.0));
     assert!(a.waveform.min.iter().zip(&a.waveform.max).all(|(lo, hi)| lo <= hi));
     // The result survives the cache's round trip.
