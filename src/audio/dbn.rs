@@ -78,6 +78,8 @@ pub fn track(envelope: &[f32], fps: f64, tempo: &TempoCurve, p: &BeatParams, tp:
             trans[j * m + i] = row[i] - z;
         }
     }
+    // The same, transposed (trans_to[i * m + j] = from j to i), so the search over predecessors reads a row.
+    let trans_to: Vec<f64> = (0..m * m).map(|x| trans[(x % m) * m + x / m]).collect();
     let region: Vec<usize> = taus
         .iter()
         .map(|t| ((*t as f64 / p.observation_lambda).ceil() as usize).clamp(1, *t))
@@ -104,8 +106,10 @@ pub fn track(envelope: &[f32], fps: f64, tempo: &TempoCurve, p: &BeatParams, tp:
     let mut back: Vec<u16> = Vec::new();
     let mut ending = vec![f64::NEG_INFINITY; m];
     let mut starting = vec![f64::NEG_INFINITY; m];
+    // pos[i] = k mod tau_i, kept by increments (a division per period and frame would cost more than the rest).
+    let mut pos = vec![0usize; m];
     let mut prev = (a0, b0);
-    for k in 0..n {
+    for (k, o) in observation.iter().enumerate() {
         let (a, b) = band(k);
         // Periods that leave the band lose their paths; those that enter start without one.
         for (i, s) in score.iter_mut().enumerate() {
@@ -115,29 +119,37 @@ pub fn track(envelope: &[f32], fps: f64, tempo: &TempoCurve, p: &BeatParams, tp:
         }
         prev = (a, b);
         for i in a..=b {
-            ending[i] = score[i][k % taus[i]];
+            ending[i] = score[i][pos[i]];
         }
         offsets.push(back.len());
         open.push((a, b));
         for i in a..=b {
+            let row = &trans_to[i * m + a..=i * m + b];
             let (mut best, mut arg) = (f64::NEG_INFINITY, i);
-            for j in a..=b {
-                let v = ending[j] + trans[j * m + i];
+            for (j, (e, t)) in ending[a..=b].iter().zip(row).enumerate() {
+                let v = e + t;
                 if v > best {
                     best = v;
-                    arg = j;
+                    arg = a + j;
                 }
             }
             starting[i] = best;
             back.push(arg as u16);
         }
-        let o = observation[k];
         for i in a..=b {
-            let tau = taus[i];
+            let (tau, at) = (taus[i], pos[i]);
             let s = &mut score[i];
-            s[k % tau] = starting[i];
+            s[at] = starting[i];
+            // The beat region: positions 0..region of the beats that started at k, k - 1, ...
             for phi in 0..region[i] {
-                s[(k + tau - phi) % tau] += o;
+                let slot = if at >= phi { at - phi } else { at + tau - phi };
+                s[slot] += o;
+            }
+        }
+        for (p, tau) in pos.iter_mut().zip(&taus) {
+            *p += 1;
+            if *p == *tau {
+                *p = 0;
             }
         }
     }
