@@ -3,7 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::downbeats::{self, Meter};
-use super::features::{Bands, Features};
+use super::features::{Bands, Features, lane_square_sum};
 use super::filterbank::Filterbank;
 use super::onset::{self, SuperFlux};
 use super::params::AnalysisParams;
@@ -144,6 +144,11 @@ fn plays(onsets: &[f64], t: f64, edge: f64, silence: f64) -> bool {
     near(prev) || near(next) || matches!((prev, next), (Some(a), Some(b)) if b - a <= silence)
 }
 
+/// Root mean square of a bucket (0 for none).
+fn rms(bucket: &[f32]) -> f32 {
+    (lane_square_sum(bucket) as f64 / bucket.len().max(1) as f64).sqrt() as f32
+}
+
 /// The streaming part of the analysis: mono blocks in, onset envelope and waveform overview out.
 pub(crate) struct Pipeline {
     rate: u32,
@@ -152,9 +157,9 @@ pub(crate) struct Pipeline {
     flux: SuperFlux,
     features: Features,
     samples: u64,
-    /// Sum of squares of the current waveform bucket.
-    square_sum: f64,
-    bucket_len: u64,
+    /// The samples of the current waveform bucket, for its RMS (summed when the bucket closes, so the sum does not
+    /// depend on how the signal was cut into blocks).
+    bucket: Vec<f32>,
     waveform: Waveform,
     /// First sample after the waveform's current bucket.
     bucket_end: u64,
@@ -177,8 +182,7 @@ impl Pipeline {
             rate,
             fps: s.fps,
             features,
-            square_sum: 0.0,
-            bucket_len: 0,
+            bucket: Vec::new(),
             flux: SuperFlux::new(filterbank, s.log_mul, s.max_bins, lag),
             stft,
             samples: 0,
@@ -206,10 +210,9 @@ impl Pipeline {
             let at = self.samples + i as u64;
             if w.min.is_empty() || at >= self.bucket_end {
                 if !w.min.is_empty() {
-                    w.rms
-                        .push((self.square_sum / self.bucket_len.max(1) as f64).sqrt() as f32);
+                    w.rms.push(rms(&self.bucket));
                 }
-                (self.square_sum, self.bucket_len) = (0.0, 0);
+                self.bucket.clear();
                 w.min.push(f32::INFINITY);
                 w.max.push(f32::NEG_INFINITY);
                 self.bucket_end = ((w.min.len() as f64 * per).floor() as u64).max(at + 1);
@@ -222,8 +225,7 @@ impl Pipeline {
                     // vectorize.
                     (if x < lo { x } else { lo }, if x > hi { x } else { hi })
                 });
-            self.square_sum += block[i..i + run].iter().map(|x| (*x as f64) * (*x as f64)).sum::<f64>();
-            self.bucket_len += run as u64;
+            self.bucket.extend_from_slice(&block[i..i + run]);
             let b = w.min.len() - 1;
             w.min[b] = w.min[b].min(lo);
             w.max[b] = w.max[b].max(hi);
@@ -241,8 +243,7 @@ impl Pipeline {
         let envelope = self.flux.finish();
         if !self.waveform.min.is_empty() {
             let w = &mut self.waveform;
-            w.rms
-                .push((self.square_sum / self.bucket_len.max(1) as f64).sqrt() as f32);
+            w.rms.push(rms(&self.bucket));
         }
         let bands = self.features.finish();
         let fps = self.fps;

@@ -102,7 +102,7 @@ impl Features {
             self.acc_chroma[*c as usize] += l;
         }
         for (acc, &(a, b)) in self.acc_bands.iter_mut().zip(&self.band_bins) {
-            let sum: f32 = m[a.min(m.len())..b.min(m.len())].iter().sum();
+            let sum = lane_sum(&m[a.min(m.len())..b.min(m.len())]);
             *acc += log10(1.0 + sum);
         }
         for (l, v) in self.low_log.iter_mut().zip(m) {
@@ -159,5 +159,45 @@ impl Features {
     /// Seconds per chroma bucket.
     pub(crate) fn bucket_s(&self) -> f64 {
         self.frames_per_bucket as f64 / self.fps
+    }
+}
+
+/// A sum in eight interleaved partial sums (a fixed order, so deterministic, and vectorizable: a plain sum of f32
+/// must keep its order and runs one add at a time).
+pub(crate) fn lane_sum(v: &[f32]) -> f32 {
+    let mut lanes = [0.0f32; 8];
+    let chunks = v.chunks_exact(8);
+    let tail: f32 = chunks.remainder().iter().sum();
+    for c in chunks {
+        for i in 0..8 {
+            lanes[i] += c[i];
+        }
+    }
+    lanes.iter().sum::<f32>() + tail
+}
+
+/// The sum of squares, in eight interleaved partial sums.
+pub(crate) fn lane_square_sum(v: &[f32]) -> f32 {
+    let mut lanes = [0.0f32; 8];
+    let chunks = v.chunks_exact(8);
+    let tail: f32 = chunks.remainder().iter().map(|x| x * x).sum();
+    for c in chunks {
+        for i in 0..8 {
+            lanes[i] += c[i] * c[i];
+        }
+    }
+    lanes.iter().sum::<f32>() + tail
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lane_sums_are_sums() {
+        let v: Vec<f32> = (0..29).map(|i| i as f32 * 0.5).collect();
+        assert_eq!(lane_sum(&v), v.iter().sum::<f32>());
+        assert_eq!(lane_square_sum(&v), v.iter().map(|x| x * x).sum::<f32>());
+        assert_eq!(lane_sum(&[]), 0.0);
     }
 }
