@@ -2,7 +2,7 @@
 //!
 //! 1. the waveform (grey: the range of each column);
 //! 2. the onset envelope (dark) with the onsets (red, full height);
-//! 3. the beats (blue);
+//! 3. the beats (blue, 60% of the track) and the downbeats (dark blue, full height, thicker);
 //! 4. the tempo curve (green) on a fixed 40-220 BPM scale with guides every 20 BPM (120 darker), and the tempo
 //!    implied by successive beats (grey).
 //!
@@ -31,6 +31,7 @@ const WAVE: [u8; 4] = [110, 110, 110, 255];
 const ENVELOPE: [u8; 4] = [40, 40, 40, 255];
 const ONSET: [u8; 4] = [220, 60, 50, 150];
 const BEAT: [u8; 4] = [40, 80, 200, 255];
+const DOWNBEAT: [u8; 4] = [10, 20, 110, 255];
 const TEMPO: [u8; 4] = [30, 140, 60, 255];
 const BEAT_TEMPO: [u8; 4] = [150, 150, 150, 255];
 const GUIDE: [u8; 4] = [200, 196, 186, 255];
@@ -95,10 +96,14 @@ pub fn render(a: &MusicAnalysis) -> Pixmap {
         .collect();
     push_line(&mut panel, points, ENVELOPE, 1.2);
 
-    // 3. Beats.
+    // 3. Beats and downbeats.
     let y0 = track_y(2);
     for b in &a.beats {
-        panel.lines.push(vline(x(*b), y0, y0 + TRACK_H, BEAT, 1.5));
+        if a.downbeats.binary_search_by(|d| d.total_cmp(b)).is_ok() {
+            panel.lines.push(vline(x(*b), y0, y0 + TRACK_H, DOWNBEAT, 3.0));
+        } else {
+            panel.lines.push(vline(x(*b), y0, y0 + 0.6 * TRACK_H, BEAT, 1.5));
+        }
     }
 
     // 4. Tempo: guides, the beat-to-beat tempo, the tempo curve.

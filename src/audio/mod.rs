@@ -1,4 +1,5 @@
-//! Music analysis: decode, onset strength, onsets, tempo curve and beats (issue 5).
+//! Music analysis: decode, onset strength, onsets, tempo curve and beats (issue 5); beats through tempo changes
+//! and breaks, downbeats and metre, loudness and band curves (issue 16).
 //!
 //! The pipeline, one concept a file:
 //!
@@ -19,8 +20,11 @@
 //!    |-- peaks: adaptive peak picking  -> onsets (time, strength) |
 //!    |-- tempo: tempogram (windowed autocorrelation), log-normal  |
 //!    |          prior, Viterbi path -> tempo curve                |
-//!    '-- beats: Ellis dynamic programming along the tempo curve   |
-//!               -> beats                                         v
+//!    '-- dbn: joint tempo-phase Viterbi (madmom's DBN model)      |
+//!             within 1.3x of the tempo curve -> beats             |
+//! features (same frames): chroma, low-band flux, band levels     |
+//!    '-- downbeats: beat-synchronous harmonic change and low-band |
+//!        accent, Viterbi over bar positions -> downbeats, metre  v
 //! MusicAnalysis (serde) ------------------------------------> cache file (JSON)
 //! ```
 //!
