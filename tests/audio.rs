@@ -248,6 +248,34 @@ fn downbeats_and_meter_on_generated_songs() {
     }
 }
 
+/// The madmom sample's annotated beats are at about 88 BPM, where the tracker alone reads 117 (see docs/audio.md);
+/// `--tempo-hint 88`, a user who knows the tempo, brings the beats onto the annotation.
+#[test]
+fn a_tempo_hint_puts_the_beats_on_the_known_level() {
+    let Some(data) = shared_data() else {
+        return;
+    };
+    let wav = data.join("madmom-sample/sample.wav");
+    let truth = eval::read_annotations(&data.join("madmom-sample/sample.beats")).unwrap();
+    let score = |extra: &[&str]| {
+        let mut args = vec!["analyze", wav.to_str().unwrap(), "--json", "--no-cache"];
+        args.extend_from_slice(extra);
+        let out = leafsong(&args);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let beats: Vec<f64> = v["beats_s"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|b| b.as_f64().unwrap())
+            .collect();
+        eval::f_measure(&truth, &beats, eval::BEAT_WINDOW).f_measure
+    };
+    let (plain, hinted) = (score(&[]), score(&["--tempo-hint", "88"]));
+    eprintln!("madmom sample beat F: {plain:.3} without a hint, {hinted:.3} with --tempo-hint 88");
+    assert!(hinted >= 0.9, "{hinted}");
+}
+
 #[test]
 fn decodes_the_madmom_stereo_flac() {
     let Some(data) = shared_data() else {

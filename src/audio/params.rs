@@ -201,6 +201,23 @@ impl Default for BeatParams {
 }
 
 impl AnalysisParams {
+    /// These parameters for a user who knows the tempo (`leafsong analyze --tempo-hint`): the tempo prior centred on
+    /// `bpm`, a quarter octave wide (instead of 120 BPM and an octave), and the beats kept within 1.15x of the tempo
+    /// curve (instead of 1.3x), which rules out the 4:3 and 3:4 levels too while a +-15% step still fits. An error
+    /// where `bpm` is outside the tempo range.
+    pub fn with_tempo_hint(mut self, bpm: f64) -> Result<Self, AudioError> {
+        let t = &mut self.tempo;
+        if !(bpm.is_finite() && (t.min_bpm..=t.max_bpm).contains(&bpm)) {
+            return Err(AudioError::Params(format!(
+                "the tempo hint must be {}-{} BPM, got {bpm}",
+                t.min_bpm, t.max_bpm
+            )));
+        }
+        (t.prior_bpm, t.prior_octaves) = (bpm, 0.25);
+        self.beats.tempo_band = 1.15;
+        Ok(self)
+    }
+
     /// Checks that every parameter is in range, so the analysis itself never meets a degenerate value.
     pub fn validate(&self) -> Result<(), AudioError> {
         let s = &self.spectrum;
@@ -325,5 +342,17 @@ mod tests {
         let mut p = AnalysisParams::default();
         (p.spectrum.fps, p.tempo.min_bpm) = (1000.0, 10.0);
         assert!(p.validate().unwrap_err().to_string().contains("too wide"));
+    }
+
+    #[test]
+    fn a_tempo_hint_centres_the_prior_and_narrows_the_band() {
+        let p = AnalysisParams::default().with_tempo_hint(88.0).unwrap();
+        assert_eq!(
+            (p.tempo.prior_bpm, p.tempo.prior_octaves, p.beats.tempo_band),
+            (88.0, 0.25, 1.15)
+        );
+        assert!(p.validate().is_ok());
+        assert!(AnalysisParams::default().with_tempo_hint(20.0).is_err());
+        assert!(AnalysisParams::default().with_tempo_hint(f64::NAN).is_err());
     }
 }

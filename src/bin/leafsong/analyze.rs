@@ -54,7 +54,8 @@ pub(crate) struct AnalyzeArgs {
     /// Video frames per second of the curves (loudness, bands, onset strength) in JSON and CSV.
     #[arg(long, value_name = "N", default_value_t = 30.0)]
     fps: f64,
-    /// The tempo, where you know it better than the tracker: the tempo prior is centred here, a quarter octave wide.
+    /// The tempo, where you know it better than the tracker: the tempo prior is centred here, a quarter octave wide,
+    /// and the beats keep within 1.15x of the tempo curve (instead of 1.3x).
     #[arg(long, value_name = "BPM")]
     tempo_hint: Option<f64>,
     /// Beats per bar, where you know it (the downbeats then use only this bar length).
@@ -86,14 +87,10 @@ pub(crate) fn run(args: AnalyzeArgs) -> Result<(), Failure> {
         ..AnalyzeOptions::default()
     };
     if let Some(bpm) = args.tempo_hint {
-        let t = &mut options.params.tempo;
-        if !(bpm.is_finite() && (t.min_bpm..=t.max_bpm).contains(&bpm)) {
-            return Err(fail(
-                2,
-                format!("--tempo-hint: must be {}-{} BPM, got {bpm}", t.min_bpm, t.max_bpm),
-            ));
-        }
-        (t.prior_bpm, t.prior_octaves) = (bpm, 0.25);
+        options.params = options
+            .params
+            .with_tempo_hint(bpm)
+            .map_err(|e| fail(2, format!("--tempo-hint: {e}")))?;
     }
     if let Some(n) = args.meter {
         if !(1..=16).contains(&n) {
