@@ -127,6 +127,13 @@ fn generated(seeds: &[u64]) -> ExitCode {
                 plans.push((label, testsong::meter_plan(seed, meter, bpm, accented)));
             }
         }
+        for (meter, name, bpm) in [(Meter::FourFour, "4/4", 112.0), (Meter::ThreeFour, "3/4", 120.0)] {
+            let plan = testsong::SongPlan {
+                anticipated: true,
+                ..testsong::meter_plan(seed, meter, bpm, false)
+            };
+            plans.push((format!("{name}_anticipated"), plan));
+        }
         for (label, plan) in plans {
             let song = testsong::render(&plan, 44_100);
             let start = Instant::now();

@@ -5,8 +5,10 @@
 //! low-frequency content; Peeters & Papadopoulos, "Simultaneous beat and downbeat-tracking using a probabilistic
 //! framework", IEEE TASLP 2011: chroma change at bar starts):
 //!
-//! - harmonic change: 1 - cos between the mean chroma of beats i-2, i-1 and of beats i, i+1 (a chord changes at
-//!   a bar line far more often than inside a bar);
+//! - harmonic change: 1 - cos between the summed chroma of beats i-2, i-1 and of beats i, i+1 (a chord changes at
+//!   a bar line far more often than inside a bar), the chroma of a beat taken over its first half: a chord struck
+//!   on the beat sounds there, while one anticipated on the "and" of the bar's last beat (common in pop) does not
+//!   yet colour that beat, so the change still reads on the downbeat;
 //! - low-band accent: the largest low-band (< 120 Hz) flux within 30 ms of the beat (kick and bass on beat 1).
 //!
 //! Each is z-scored over the song and weighted by its own bar periodicity (the largest autocorrelation of the
@@ -75,11 +77,11 @@ pub(crate) fn track(x: &Inputs, p: &DownbeatParams) -> (Vec<f64>, Option<Meter>)
             x.beats[i] - x.beats[i - 1]
         }
     };
-    // Mean chroma of each beat, unit length.
+    // Summed chroma over the first half of each beat.
     let chroma: Vec<[f64; 12]> = (0..n)
         .map(|i| {
             let a = (x.beats[i] / x.chroma_s).floor().max(0.0) as usize;
-            let b = (((x.beats[i] + period(i)) / x.chroma_s).ceil() as usize).min(x.chroma.len());
+            let b = (((x.beats[i] + 0.5 * period(i)) / x.chroma_s).ceil() as usize).min(x.chroma.len());
             let mut c = [0.0f64; 12];
             for bucket in x.chroma.get(a..b.max(a)).unwrap_or(&[]) {
                 for (c, v) in c.iter_mut().zip(bucket) {

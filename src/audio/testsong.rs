@@ -250,6 +250,9 @@ pub struct SongPlan {
     /// Accented downbeats (a louder kick on beat 1, snare on the back beats). Without, every beat has the same
     /// percussion and only the harmony (bass root and chord, which change every bar) marks the downbeat.
     pub accented: bool,
+    /// The pad anticipates each bar's chord by half a beat (struck on the "and" of the bar's last beat, as pop
+    /// piano often is), so the chord change comes before the downbeat; the bass still changes on it.
+    pub anticipated: bool,
     /// Seed of the chord progression, the melody and the timing jitter.
     pub seed: u64,
     /// Amplitude of the seeded background noise (0 for none; 0.01 is about -40 dB against the mix).
@@ -352,12 +355,25 @@ pub fn render(plan: &SongPlan, rate: u32) -> GeneratedSong {
         .iter()
         .map(|hz| Partial { hz: *hz, amp: 0.08 })
         .collect();
+    // Where each bar's pad chord starts: on the downbeat, or half a beat early where anticipated (and the bar
+    // follows on from the last, not after a break).
+    let follows = |j: usize| j > 0 && j < bars.len() && (bars[j - 1].end - bars[j].beats[0]).abs() < 1e-9;
+    let chord_start: Vec<f64> = (0..bars.len())
+        .map(|j| {
+            let b = &bars[j];
+            if plan.anticipated && follows(j) {
+                let last = bars[j - 1].beats.last().copied().unwrap_or(b.beats[0]);
+                b.beats[0] - 0.5 * (b.beats[0] - last)
+            } else {
+                b.beats[0]
+            }
+        })
+        .collect();
     let mut root_index = 0;
-    for bar in &bars {
+    for (j, bar) in bars.iter().enumerate() {
         // A new chord every bar, never the same as the last.
         root_index = (root_index + 1 + rng.below(roots.len() - 1)) % roots.len();
         let root = roots[root_index];
-        let bar_len = bar.end - bar.beats[0];
         downbeats.push(bar.beats[0]);
         let chord: Vec<Partial> = [2.0, 2.52, 3.0]
             .iter()
@@ -369,8 +385,9 @@ pub fn render(plan: &SongPlan, rate: u32) -> GeneratedSong {
             })
             .collect();
         if bar.texture != Texture::PadsOnly {
-            add_note(&mut mix, r, bar.beats[0], bar_len, 0.03, 1.5, &chord);
-            onsets.push(bar.beats[0]);
+            let end = if follows(j + 1) { chord_start[j + 1] } else { bar.end };
+            add_note(&mut mix, r, chord_start[j], end - chord_start[j], 0.03, 1.5, &chord);
+            onsets.push(chord_start[j]);
         }
         let sub = bar.meter.subdivisions();
         for (k, &b) in bar.beats.iter().enumerate() {
@@ -527,6 +544,7 @@ pub fn hard_plan(seed: u64, bpm: f64) -> SongPlan {
             sec(6, bpm * 1.1, bpm * 1.1, 0.0, Texture::Full, 0.0),
         ],
         accented: true,
+        anticipated: false,
         seed,
         noise: 0.01,
     }
@@ -546,6 +564,7 @@ pub fn meter_plan(seed: u64, meter: Meter, bpm: f64, accented: bool) -> SongPlan
     SongPlan {
         sections: vec![sec(8, Texture::Full), sec(6, Texture::NoDrums), sec(8, Texture::Full)],
         accented,
+        anticipated: false,
         seed,
         noise: 0.005,
     }
