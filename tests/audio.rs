@@ -8,10 +8,24 @@ use leafsong::audio::{
     self, AnalysisParams, AnalyzeOptions, AudioError, CacheOutcome, CachePolicy, MusicAnalysis, eval, testsong,
 };
 
-/// The shared test data, if this checkout has it beside it.
+/// The shared test data, if this checkout has it beside it. Under `CI=true` its absence fails the test instead of
+/// skipping it.
 fn shared_data() -> Option<PathBuf> {
     let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data");
-    p.is_dir().then_some(p)
+    if p.is_dir() {
+        return Some(p);
+    }
+    missing("../shared/data");
+    None
+}
+
+/// Says that a test input is absent: a skip locally, a failure under `CI=true`.
+fn missing(what: &str) {
+    assert!(
+        std::env::var("CI").as_deref() != Ok("true"),
+        "{what} is absent and CI=true: the test cannot run"
+    );
+    eprintln!("skipped: {what} is absent");
 }
 
 #[derive(Clone, Copy)]
@@ -86,6 +100,13 @@ fn assert_well_formed(a: &MusicAnalysis) {
             .all(|p| (50.0..=230.0).contains(&p.bpm) && (0.0..=end).contains(&p.time))
     );
     assert!(a.waveform.min.iter().zip(&a.waveform.max).all(|(lo, hi)| lo <= hi));
+    assert_eq!(a.waveform.rms.len(), a.waveform.min.len());
+    assert!(a.waveform.rms.iter().all(|r| r.is_finite() && *r >= 0.0));
+    assert!(a.downbeats.windows(2).all(|w| w[0] < w[1]));
+    assert!(a.downbeats.iter().all(|d| a.beats.contains(d)));
+    assert!(a.meter.is_some() || a.downbeats.is_empty());
+    assert!(a.bands.values.iter().flatten().all(|v| (0.0..=1.0).contains(v)));
+    assert!(a.beat_tempo_curve().iter().all(|p| p.bpm.is_finite() && p.bpm >= 50.0));
     if let Some(bpm) = a.tempo_bpm() {
         assert!(bpm.is_finite());
     }
@@ -115,7 +136,7 @@ fn accuracy_targets_on_the_shared_songs() {
     let songs = eval::find_annotated(&data);
     for (name, onset_target, beat_target) in targets {
         let Some(song) = songs.iter().find(|s| s.audio.ends_with(name)) else {
-            eprintln!("skipped {name}: not in ../shared/data");
+            missing(name);
             continue;
         };
         let score = eval::evaluate(song, &params).unwrap();
@@ -135,6 +156,132 @@ fn accuracy_targets_on_the_shared_songs() {
             beat.f_measure
         );
     }
+}
+
+/// Renders a generated song, writes it as a 16-bit WAV, decodes and analyses the file, and scores its beats:
+/// (overall, every 15 s window).
+fn beat_scores(
+    plan: &testsong::SongPlan,
+) -> (
+    testsong::GeneratedSong,
+    MusicAnalysis,
+    eval::Score,
+    Vec<(f64, eval::Score)>,
+) {
+    let song = testsong::render(plan, 44_100);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("song.wav");
+    write_wav(&path, song.rate, std::slice::from_ref(&song.mono), Format::I16);
+    let a = no_cache(&path).unwrap();
+    assert_well_formed(&a);
+    let overall = eval::f_measure(&song.beats, &a.beats, eval::BEAT_WINDOW);
+    let end = song.mono.len() as f64 / song.rate as f64;
+    let windows = eval::windowed_f_measure(&song.beats, &a.beats, eval::BEAT_WINDOW, 15.0, end);
+    (song, a, overall, windows)
+}
+
+/// The hard generated songs (tempo steps of +-15%, rubato, a ramp, a 4 s break with a new phase after it, drums
+/// out, pads only): beat F(70 ms) >= 0.97 overall and >= 0.9 in every 15 s window, and no beats in the break.
+/// The seeds and tempi were chosen after the tracker was written.
+#[test]
+fn hard_generated_songs_keep_the_beat_in_every_window() {
+    for (seed, bpm) in [(31, 100.0), (1009, 124.0), (4477, 86.0)] {
+        let (song, a, overall, windows) = beat_scores(&testsong::hard_plan(seed, bpm));
+        let report: Vec<String> = windows
+            .iter()
+            .map(|(t, s)| format!("{t:.0}s {:.3}", s.f_measure))
+            .collect();
+        eprintln!(
+            "hard seed {seed} {bpm} BPM: beat F {:.3}; windows {report:?}",
+            overall.f_measure
+        );
+        assert!(
+            overall.f_measure >= 0.97,
+            "seed {seed}: beat F {:.3}",
+            overall.f_measure
+        );
+        for (t, s) in &windows {
+            assert!(s.f_measure >= 0.9, "seed {seed}: window at {t} s: {s:?}");
+        }
+        for (from, to) in &song.breaks {
+            let inside: Vec<&f64> = a.beats.iter().filter(|b| **b > from + 0.1 && **b < to - 0.1).collect();
+            assert!(
+                inside.is_empty(),
+                "seed {seed}: beats in the break {from}-{to}: {inside:?}"
+            );
+        }
+    }
+}
+
+/// Downbeats and metre on generated songs in 3/4, 4/4 and 6/8, with accented downbeats and with downbeats that are
+/// no louder than the other beats (only the chord changes): downbeat F(70 ms) >= 0.9 and the right metre. Also the
+/// hard songs (tempo steps, a break, texture changes). Seeds chosen after the code was written.
+#[test]
+fn downbeats_and_meter_on_generated_songs() {
+    use testsong::Meter as M;
+    let mut cases = Vec::new();
+    for (seed, meter, name, bpm) in [
+        (58, M::ThreeFour, "3/4", 138.0),
+        (913, M::FourFour, "4/4", 96.0),
+        (2207, M::SixEight, "6/8", 88.0),
+    ] {
+        for accented in [true, false] {
+            cases.push((
+                format!("{name} seed {seed} accented {accented}"),
+                testsong::meter_plan(seed, meter, bpm, accented),
+                name,
+            ));
+        }
+    }
+    cases.push(("hard seed 31".into(), testsong::hard_plan(31, 100.0), "4/4"));
+    // Chords anticipated by half a beat (the change before the bar line), no accents.
+    for (seed, meter, name, bpm) in [(612, M::FourFour, "4/4", 112.0), (8080, M::ThreeFour, "3/4", 120.0)] {
+        let plan = testsong::SongPlan {
+            anticipated: true,
+            ..testsong::meter_plan(seed, meter, bpm, false)
+        };
+        cases.push((format!("{name} seed {seed} anticipated"), plan, name));
+    }
+    for (label, plan, meter) in cases {
+        let (song, a, _, _) = beat_scores(&plan);
+        let down = eval::f_measure(&song.downbeats, &a.downbeats, eval::BEAT_WINDOW);
+        let got = a.meter.map(|m| m.to_string());
+        eprintln!(
+            "{label}: downbeat F {:.3} ({} of {}), meter {got:?}",
+            down.f_measure, down.estimated, down.reference
+        );
+        assert!(down.f_measure >= 0.9, "{label}: {down:?}");
+        assert_eq!(got.as_deref(), Some(meter), "{label}");
+        assert!(a.downbeats.iter().all(|d| a.beats.contains(d)), "{label}");
+    }
+}
+
+/// The madmom sample's annotated beats are at about 88 BPM, where the tracker alone reads 117 (see docs/audio.md);
+/// `--tempo-hint 88`, a user who knows the tempo, brings the beats onto the annotation.
+#[test]
+fn a_tempo_hint_puts_the_beats_on_the_known_level() {
+    let Some(data) = shared_data() else {
+        return;
+    };
+    let wav = data.join("madmom-sample/sample.wav");
+    let truth = eval::read_annotations(&data.join("madmom-sample/sample.beats")).unwrap();
+    let score = |extra: &[&str]| {
+        let mut args = vec!["analyze", wav.to_str().unwrap(), "--json", "--no-cache"];
+        args.extend_from_slice(extra);
+        let out = leafsong(&args);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let beats: Vec<f64> = v["beats_s"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|b| b.as_f64().unwrap())
+            .collect();
+        eval::f_measure(&truth, &beats, eval::BEAT_WINDOW).f_measure
+    };
+    let (plain, hinted) = (score(&[]), score(&["--tempo-hint", "88"]));
+    eprintln!("madmom sample beat F: {plain:.3} without a hint, {hinted:.3} with --tempo-hint 88");
+    assert!(hinted >= 0.9, "{hinted}");
 }
 
 #[test]
@@ -278,7 +425,7 @@ fn compressed_formats_give_the_wav_s_beats() {
         match cmd.status() {
             Ok(s) if s.success() => {}
             _ => {
-                eprintln!("skipped {ext}: `{tool}` is not installed (.ci/run installs it)");
+                missing(&format!("`{tool}` (for {ext}; .ci/run installs it)"));
                 continue;
             }
         }
@@ -504,7 +651,39 @@ fn analyze_command_prints_the_json_contract_and_plots() {
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let keys: Vec<&str> = v.as_object().unwrap().keys().map(String::as_str).collect();
-    assert_eq!(keys, ["beats_s", "duration_s", "onsets_s", "tempo_bpm"]);
+    assert_eq!(
+        keys,
+        [
+            "bands",
+            "beats_s",
+            "downbeats_s",
+            "duration_s",
+            "fps",
+            "loudness",
+            "meter",
+            "onset_strength",
+            "onsets_s",
+            "tempo_bpm",
+            "tempo_curve"
+        ]
+    );
+    // 30 frames a second of curves, for 8 s.
+    assert_eq!(v["fps"].as_f64(), Some(30.0));
+    assert_eq!(v["loudness"].as_array().unwrap().len(), 240);
+    assert_eq!(v["onset_strength"].as_array().unwrap().len(), 240);
+    let bands = v["bands"].as_array().unwrap();
+    assert_eq!(bands.len(), 4);
+    assert!(bands.iter().all(|b| b["values"].as_array().unwrap().len() == 240));
+    let curve = v["tempo_curve"].as_array().unwrap();
+    assert!(curve.len() >= 10);
+    assert!(
+        curve.iter().all(|p| (p[1].as_f64().unwrap() - 120.0).abs() < 3.0),
+        "{curve:?}"
+    );
+    // Four bars are too few to tell 4/4 from 2/4 here (it reads 2/4); the metre itself is tested on longer songs.
+    assert!(matches!(v["meter"].as_str(), Some("2/4" | "4/4")), "{}", v["meter"]);
+    let beats_s = v["beats_s"].as_array().unwrap();
+    assert!(v["downbeats_s"].as_array().unwrap().iter().all(|d| beats_s.contains(d)));
     assert_eq!(v["duration_s"].as_f64().unwrap(), 8.0);
     assert!((v["tempo_bpm"].as_f64().unwrap() - 120.0).abs() < 2.0);
     let beats: Vec<f64> = v["beats_s"]
@@ -532,6 +711,96 @@ fn analyze_command_prints_the_json_contract_and_plots() {
     let out = leafsong(&["analyze", silence.to_str().unwrap(), "--json", "--no-cache"]);
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert!(v["tempo_bpm"].is_null() && v["beats_s"].as_array().unwrap().is_empty());
+}
+
+/// `--format csv` and `--format audacity`, `--fps`, `--meter` and `--tempo-hint` on a generated song in 3/4.
+#[test]
+fn analyze_command_writes_csv_and_audacity_labels() {
+    let dir = tempfile::tempdir().unwrap();
+    let song = testsong::render(
+        &testsong::meter_plan(77, testsong::Meter::ThreeFour, 126.0, false),
+        44_100,
+    );
+    let path = dir.path().join("waltz.wav");
+    write_wav(&path, 44_100, std::slice::from_ref(&song.mono), Format::I16);
+    let p = path.to_str().unwrap();
+    let duration = song.mono.len() as f64 / 44_100.0;
+
+    let out = leafsong(&["analyze", p, "--no-cache", "--format", "csv", "--fps", "24"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8(out.stdout).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(header[..3], ["frame", "time_s", "loudness_db"]);
+    assert_eq!(
+        header[header.len() - 4..],
+        ["onset_strength", "beat", "downbeat", "onset"]
+    );
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len(), (duration * 24.0).ceil() as usize);
+    assert!(rows.iter().all(|r| r.len() == header.len()));
+    let column = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let downbeat_frames = rows.iter().filter(|r| r[column("downbeat")] == 1.0).count();
+    assert!(downbeat_frames.abs_diff(song.downbeats.len()) <= 1, "{downbeat_frames}");
+    // The loudness is low in the lead-in (background noise only) and high in the music.
+    assert!(
+        rows[2][2] < -40.0 && rows[240][2] > -30.0,
+        "{:?} {:?}",
+        rows[2],
+        rows[240]
+    );
+
+    let out = leafsong(&["analyze", p, "--no-cache", "--format", "audacity"]);
+    let text = String::from_utf8(out.stdout).unwrap();
+    let labels: Vec<Vec<&str>> = text.lines().map(|l| l.split('\t').collect()).collect();
+    assert!(labels.iter().all(|l| l.len() == 3 && l[0] == l[1]));
+    let ones = labels.iter().filter(|l| l[2] == "1").count();
+    assert!(
+        ones.abs_diff(song.downbeats.len()) <= 1
+            && labels.iter().any(|l| l[2] == "3")
+            && !labels.iter().any(|l| l[2] == "4")
+    );
+    let out = leafsong(&[
+        "analyze",
+        p,
+        "--no-cache",
+        "--format",
+        "audacity",
+        "--labels",
+        "downbeats",
+    ]);
+    let downs: Vec<f64> = String::from_utf8(out.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| l.split('\t').next().unwrap().parse().unwrap())
+        .collect();
+    assert!(eval::f_measure(&song.downbeats, &downs, eval::BEAT_WINDOW).f_measure >= 0.9);
+
+    // --meter 4 imposes four-beat bars; --tempo-hint is accepted in range and refused outside it.
+    let out = leafsong(&[
+        "analyze",
+        p,
+        "--no-cache",
+        "--json",
+        "--meter",
+        "4",
+        "--tempo-hint",
+        "126",
+    ]);
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["meter"].as_str(), Some("4/4"));
+    let beats: Vec<f64> = v["beats_s"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|b| b.as_f64().unwrap())
+        .collect();
+    assert!(eval::f_measure(&song.beats, &beats, eval::BEAT_WINDOW).f_measure >= 0.95);
+    let out = leafsong(&["analyze", p, "--no-cache", "--json", "--tempo-hint", "900"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--tempo-hint"));
 }
 
 #[test]

@@ -2,11 +2,14 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::downbeats::{self, Meter};
+use super::features::{Bands, Features, lane_square_sum};
 use super::filterbank::Filterbank;
 use super::onset::{self, SuperFlux};
 use super::params::AnalysisParams;
+use super::params::BeatTracker;
 use super::stft::Stft;
-use super::{ANALYSER_VERSION, beats, peaks, tempo};
+use super::{ANALYSER_VERSION, beats, dbn, peaks, tempo};
 
 /// Rate of the waveform overview, in buckets per second (enough for a plot several thousand pixels wide of a
 /// long song, small enough to cache).
@@ -39,6 +42,9 @@ pub struct Waveform {
     pub min: Vec<f32>,
     /// Largest sample of each bucket.
     pub max: Vec<f32>,
+    /// Root mean square of each bucket (linear; `MusicAnalysis::loudness_db` gives dBFS).
+    #[serde(default)]
+    pub rms: Vec<f32>,
 }
 
 /// What the music analysis found in one piece of audio. Times are in seconds from the first sample.
@@ -60,10 +66,16 @@ pub struct MusicAnalysis {
     pub onsets: Vec<Onset>,
     /// Beat times, in order.
     pub beats: Vec<f64>,
+    /// Downbeat times (the first beat of each bar; a subset of `beats`), in order.
+    pub downbeats: Vec<f64>,
+    /// The metre (the most frequent bar length and the beat's subdivision); `None` with fewer than two bars.
+    pub meter: Option<Meter>,
     /// The tempo curve over the music (between the first and last onset), one point per tempo step.
     pub tempo: Vec<TempoPoint>,
     /// Waveform overview.
     pub waveform: Waveform,
+    /// Band levels (four bands, 50 per second), for editors and scenes.
+    pub bands: Bands,
 }
 
 impl MusicAnalysis {
@@ -86,6 +98,55 @@ impl MusicAnalysis {
     pub fn onset_times(&self) -> Vec<f64> {
         self.onsets.iter().map(|o| o.time).collect()
     }
+
+    /// The tempo the beats keep: at the middle of every beat interval, 60 / the interval, median of five
+    /// neighbouring intervals. Intervals across a break (longer than 60 / 50 BPM) are left out.
+    pub fn beat_tempo_curve(&self) -> Vec<TempoPoint> {
+        let gaps: Vec<(f64, f64)> = self
+            .beats
+            .windows(2)
+            .map(|w| (0.5 * (w[0] + w[1]), w[1] - w[0]))
+            .filter(|(_, d)| *d > 0.0 && *d <= 60.0 / 50.0)
+            .collect();
+        (0..gaps.len())
+            .map(|i| {
+                let mut near: Vec<f64> = gaps[i.saturating_sub(2)..(i + 3).min(gaps.len())]
+                    .iter()
+                    .filter(|(t, _)| (t - gaps[i].0).abs() < 5.0)
+                    .map(|(_, d)| *d)
+                    .collect();
+                near.sort_by(f64::total_cmp);
+                TempoPoint {
+                    time: gaps[i].0,
+                    bpm: 60.0 / near[near.len() / 2],
+                }
+            })
+            .collect()
+    }
+
+    /// Loudness per waveform bucket (1 / `waveform.rate` s), dBFS (-120 for silence).
+    pub fn loudness_db(&self) -> Vec<f32> {
+        self.waveform
+            .rms
+            .iter()
+            .map(|r| if *r > 1e-6 { 20.0 * r.log10() } else { -120.0 })
+            .collect()
+    }
+}
+
+/// Whether music plays at `t`: within `edge` seconds of an onset, or between two onsets less than `silence` apart
+/// (not before the first onset, after the last, or inside a break).
+fn plays(onsets: &[f64], t: f64, edge: f64, silence: f64) -> bool {
+    let i = onsets.partition_point(|o| *o <= t);
+    let prev = i.checked_sub(1).map(|i| onsets[i]);
+    let next = onsets.get(i).copied();
+    let near = |o: Option<f64>| o.is_some_and(|o| (o - t).abs() <= edge);
+    near(prev) || near(next) || matches!((prev, next), (Some(a), Some(b)) if b - a <= silence)
+}
+
+/// Root mean square of a bucket (0 for none).
+fn rms(bucket: &[f32]) -> f32 {
+    (lane_square_sum(bucket) as f64 / bucket.len().max(1) as f64).sqrt() as f32
 }
 
 /// The streaming part of the analysis: mono blocks in, onset envelope and waveform overview out.
@@ -94,7 +155,11 @@ pub(crate) struct Pipeline {
     fps: f64,
     stft: Stft,
     flux: SuperFlux,
+    features: Features,
     samples: u64,
+    /// The samples of the current waveform bucket, for its RMS (summed when the bucket closes, so the sum does not
+    /// depend on how the signal was cut into blocks).
+    bucket: Vec<f32>,
     waveform: Waveform,
     /// First sample after the waveform's current bucket.
     bucket_end: u64,
@@ -112,9 +177,12 @@ impl Pipeline {
         let stft = Stft::new(rate, s.fps, s.frame_s, gain);
         let filterbank = Filterbank::new(stft.bins(), stft.frame_len(), rate, s.bands_per_octave, s.fmin, s.fmax);
         let lag = onset::diff_frames(stft.window(), rate as f64 / s.fps, s.diff_ratio);
+        let features = Features::new(stft.bins(), stft.frame_len(), rate, s.fps, lag);
         Self {
             rate,
             fps: s.fps,
+            features,
+            bucket: Vec::new(),
             flux: SuperFlux::new(filterbank, s.log_mul, s.max_bins, lag),
             stft,
             samples: 0,
@@ -123,13 +191,17 @@ impl Pipeline {
                 rate: WAVEFORM_RATE,
                 min: vec![],
                 max: vec![],
+                rms: vec![],
             },
         }
     }
 
     pub(crate) fn push(&mut self, block: &[f32]) {
-        let flux = &mut self.flux;
-        self.stft.push(block, &mut |m| flux.push(m));
+        let (flux, features) = (&mut self.flux, &mut self.features);
+        self.stft.push(block, &mut |m| {
+            flux.push(m);
+            features.push(m);
+        });
         // Waveform overview: bucket b holds samples floor(b * rate / 50) up to the next bucket's first.
         let w = &mut self.waveform;
         let per = self.rate as f64 / WAVEFORM_RATE;
@@ -137,6 +209,10 @@ impl Pipeline {
         while i < block.len() {
             let at = self.samples + i as u64;
             if w.min.is_empty() || at >= self.bucket_end {
+                if !w.min.is_empty() {
+                    w.rms.push(rms(&self.bucket));
+                }
+                self.bucket.clear();
                 w.min.push(f32::INFINITY);
                 w.max.push(f32::NEG_INFINITY);
                 self.bucket_end = ((w.min.len() as f64 * per).floor() as u64).max(at + 1);
@@ -149,6 +225,7 @@ impl Pipeline {
                     // vectorize.
                     (if x < lo { x } else { lo }, if x > hi { x } else { hi })
                 });
+            self.bucket.extend_from_slice(&block[i..i + run]);
             let b = w.min.len() - 1;
             w.min[b] = w.min[b].min(lo);
             w.max[b] = w.max[b].max(hi);
@@ -158,9 +235,17 @@ impl Pipeline {
     }
 
     pub(crate) fn finish(mut self, channels: u16, params: &AnalysisParams) -> MusicAnalysis {
-        let flux = &mut self.flux;
-        self.stft.finish(&mut |m| flux.push(m));
+        let (flux, features) = (&mut self.flux, &mut self.features);
+        self.stft.finish(&mut |m| {
+            flux.push(m);
+            features.push(m);
+        });
         let envelope = self.flux.finish();
+        if !self.waveform.min.is_empty() {
+            let w = &mut self.waveform;
+            w.rms.push(rms(&self.bucket));
+        }
+        let bands = self.features.finish();
         let fps = self.fps;
         let onsets: Vec<Onset> = peaks::pick(&envelope, fps, &params.peaks)
             .into_iter()
@@ -169,16 +254,19 @@ impl Pipeline {
                 strength: envelope[f],
             })
             .collect();
-        let (beats, tempo) = match (onsets.first(), onsets.last()) {
+        let (beats, tempo): (Vec<f64>, Vec<TempoPoint>) = match (onsets.first(), onsets.last()) {
             (Some(first), Some(last)) => {
                 let curve = tempo::tempo_curve(&envelope, fps, &params.tempo);
-                let edge = params.beats.edge_s;
-                let (from, to) = (first.time - edge, last.time + edge);
-                // The tracker keeps time through anything; beats and tempo are only reported where music plays.
-                let beats = beats::track(&envelope, &curve, &params.beats)
+                let frames = match params.beats.tracker {
+                    BeatTracker::Dbn => dbn::track(&envelope, fps, &curve, &params.beats, &params.tempo),
+                    BeatTracker::Dp => beats::track(&envelope, &curve, &params.beats),
+                };
+                let times: Vec<f64> = onsets.iter().map(|o| o.time).collect();
+                // The tracker keeps time through anything; beats are only reported where music plays.
+                let beats = frames
                     .into_iter()
                     .map(|f| f as f64 / fps)
-                    .filter(|t| (from..=to).contains(t))
+                    .filter(|&t| plays(&times, t, params.beats.edge_s, params.beats.silence_s))
                     .collect();
                 let tempo = curve
                     .frames
@@ -194,6 +282,17 @@ impl Pipeline {
             }
             _ => (vec![], vec![]),
         };
+        let (downbeats, meter) = downbeats::track(
+            &downbeats::Inputs {
+                beats: &beats,
+                envelope: &envelope,
+                low_flux: &self.features.low_flux,
+                fps,
+                chroma: &self.features.chroma,
+                chroma_s: self.features.bucket_s(),
+            },
+            &params.downbeats,
+        );
         MusicAnalysis {
             analyser_version: ANALYSER_VERSION,
             duration: self.samples as f64 / self.rate as f64,
@@ -203,8 +302,11 @@ impl Pipeline {
             onset_envelope: envelope,
             onsets,
             beats,
+            downbeats,
+            meter,
             tempo,
             waveform: self.waveform,
+            bands,
         }
     }
 }

@@ -1,4 +1,5 @@
-//! Music analysis: decode, onset strength, onsets, tempo curve and beats (issue 5).
+//! Music analysis: decode, onset strength, onsets, tempo curve and beats (issue 5); beats through tempo changes
+//! and breaks, downbeats and metre, loudness and band curves (issue 16).
 //!
 //! The pipeline, one concept a file:
 //!
@@ -19,8 +20,11 @@
 //!    |-- peaks: adaptive peak picking  -> onsets (time, strength) |
 //!    |-- tempo: tempogram (windowed autocorrelation), log-normal  |
 //!    |          prior, Viterbi path -> tempo curve                |
-//!    '-- beats: Ellis dynamic programming along the tempo curve   |
-//!               -> beats                                         v
+//!    '-- dbn: joint tempo-phase Viterbi (madmom's DBN model)      |
+//!             within 1.3x of the tempo curve -> beats             |
+//! features (same frames): chroma, low-band flux, band levels     |
+//!    '-- downbeats: beat-synchronous harmonic change and low-band |
+//!        accent, Viterbi over bar positions -> downbeats, metre  v
 //! MusicAnalysis (serde) ------------------------------------> cache file (JSON)
 //! ```
 //!
@@ -39,8 +43,11 @@ pub mod analysis;
 pub mod beats;
 pub mod cache;
 pub mod chart;
+pub mod dbn;
 pub mod decode;
+pub mod downbeats;
 pub mod eval;
+pub mod features;
 pub mod filterbank;
 pub mod onset;
 pub mod params;
@@ -55,11 +62,13 @@ use std::sync::{Arc, Mutex};
 
 pub use analysis::{MusicAnalysis, Onset, TempoPoint, Waveform};
 pub use cache::{CacheOutcome, CachePolicy};
-pub use params::{AnalysisParams, BeatParams, PeakParams, SpectrumParams, TempoParams};
+pub use downbeats::Meter;
+pub use features::Bands;
+pub use params::{AnalysisParams, BeatParams, BeatTracker, DownbeatParams, PeakParams, SpectrumParams, TempoParams};
 
 /// Bumped whenever a change to the code changes what an analysis contains, so cached results of older code are
 /// not reused (it is part of the cache key, with the parameters).
-pub const ANALYSER_VERSION: u32 = 1;
+pub const ANALYSER_VERSION: u32 = 2;
 
 /// Lowest sample rate analysed, in Hz.
 pub const MIN_SAMPLE_RATE: u32 = 8_000;

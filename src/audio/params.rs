@@ -16,6 +16,27 @@ pub struct AnalysisParams {
     pub tempo: TempoParams,
     /// Beat tracking.
     pub beats: BeatParams,
+    /// Downbeats and metre.
+    pub downbeats: DownbeatParams,
+}
+
+/// Downbeats and metre ([`super::downbeats`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DownbeatParams {
+    /// Beats per bar where the user knows it (`--meter N`); `None` chooses among 2 (2/4, 6/8), 3 and 4.
+    pub beats_per_bar: Option<usize>,
+    /// Cost of a bar that does not follow on from the last (another length, a lost beat), in units of the z-scored
+    /// downbeat evidence: about the evidence of three clear downbeats.
+    pub reset_cost: f64,
+}
+
+impl Default for DownbeatParams {
+    fn default() -> Self {
+        Self {
+            beats_per_bar: None,
+            reset_cost: 5.0,
+        }
+    }
 }
 
 /// Framing, spectrum and onset strength: SuperFlux (Böck & Widmer, "Maximum filter vibrato suppression for onset
@@ -130,9 +151,33 @@ impl Default for TempoParams {
     }
 }
 
-/// Beat tracking by dynamic programming (Ellis 2007) along the tempo curve.
+/// Which beat tracker runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum BeatTracker {
+    /// Viterbi decoding of the joint tempo-phase state space (madmom's DBN model: Böck, Krebs & Widmer 2014;
+    /// Krebs, Böck & Widmer 2015), periods limited to the tempogram's metrical level: follows tempo steps and
+    /// finds a new phase after a break.
+    #[default]
+    Dbn,
+    /// Ellis (2007) dynamic programming along the tempo curve (the tracker before issue 16).
+    Dp,
+}
+
+/// Beat tracking: the joint tempo-phase Viterbi ([`BeatTracker::Dbn`], the default) or Ellis (2007) dynamic
+/// programming along the tempo curve.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct BeatParams {
+    /// Which tracker.
+    pub tracker: BeatTracker,
+    /// DBN: weight of a tempo change between consecutive beats, P ~ exp(-lambda |tau2 / tau1 - 1|) (madmom: 100).
+    pub transition_lambda: f64,
+    /// DBN: the first 1 / lambda of every beat expects the beat (madmom: 16).
+    pub observation_lambda: f64,
+    /// DBN: periods within this factor of the tempogram's period are open (1.3: a +-15% step fits while the
+    /// tempogram lags, a 3:2 or 2:1 level does not).
+    pub tempo_band: f64,
+    /// No beats are reported inside a silence (a gap between onsets) longer than this, seconds: a break.
+    pub silence_s: f64,
     /// Weight of the squared log deviation of each beat interval from the local period (librosa: 100, on an
     /// envelope scaled to unit standard deviation).
     pub tightness: f64,
@@ -144,6 +189,11 @@ pub struct BeatParams {
 impl Default for BeatParams {
     fn default() -> Self {
         Self {
+            tracker: BeatTracker::Dbn,
+            transition_lambda: 100.0,
+            observation_lambda: 16.0,
+            tempo_band: 1.3,
+            silence_s: 3.0,
             tightness: 100.0,
             edge_s: 0.05,
         }
@@ -151,13 +201,30 @@ impl Default for BeatParams {
 }
 
 impl AnalysisParams {
+    /// These parameters for a user who knows the tempo (`leafsong analyze --tempo-hint`): the tempo prior centred on
+    /// `bpm`, a quarter octave wide (instead of 120 BPM and an octave), and the beats kept within 1.15x of the tempo
+    /// curve (instead of 1.3x), which rules out the 4:3 and 3:4 levels too while a +-15% step still fits. An error
+    /// where `bpm` is outside the tempo range.
+    pub fn with_tempo_hint(mut self, bpm: f64) -> Result<Self, AudioError> {
+        let t = &mut self.tempo;
+        if !(bpm.is_finite() && (t.min_bpm..=t.max_bpm).contains(&bpm)) {
+            return Err(AudioError::Params(format!(
+                "the tempo hint must be {}-{} BPM, got {bpm}",
+                t.min_bpm, t.max_bpm
+            )));
+        }
+        (t.prior_bpm, t.prior_octaves) = (bpm, 0.25);
+        self.beats.tempo_band = 1.15;
+        Ok(self)
+    }
+
     /// Checks that every parameter is in range, so the analysis itself never meets a degenerate value.
     pub fn validate(&self) -> Result<(), AudioError> {
         let s = &self.spectrum;
         let p = &self.peaks;
         let t = &self.tempo;
         let b = &self.beats;
-        let checks: [(bool, &str); 19] = [
+        let checks: [(bool, &str); 21] = [
             (
                 s.fps.is_finite() && (10.0..=1000.0).contains(&s.fps),
                 "spectrum.fps must be 10-1000",
@@ -234,6 +301,23 @@ impl AnalysisParams {
                 b.tightness.is_finite() && b.tightness >= 0.0 && b.edge_s.is_finite() && b.edge_s >= 0.0,
                 "beats.tightness and beats.edge_s must be >= 0",
             ),
+            (
+                b.transition_lambda.is_finite()
+                    && b.transition_lambda >= 0.0
+                    && b.observation_lambda.is_finite()
+                    && b.observation_lambda > 1.0
+                    && b.tempo_band.is_finite()
+                    && b.tempo_band >= 1.0
+                    && b.silence_s.is_finite()
+                    && b.silence_s > 0.0,
+                "beats needs transition_lambda >= 0, observation_lambda > 1, tempo_band >= 1, silence_s > 0",
+            ),
+            (
+                self.downbeats.beats_per_bar.is_none_or(|m| (1..=16).contains(&m))
+                    && self.downbeats.reset_cost.is_finite()
+                    && self.downbeats.reset_cost >= 0.0,
+                "downbeats.beats_per_bar must be 1-16 and reset_cost >= 0",
+            ),
         ];
         match checks.iter().find(|(ok, _)| !ok) {
             Some((_, why)) => Err(AudioError::Params((*why).to_string())),
@@ -258,5 +342,17 @@ mod tests {
         let mut p = AnalysisParams::default();
         (p.spectrum.fps, p.tempo.min_bpm) = (1000.0, 10.0);
         assert!(p.validate().unwrap_err().to_string().contains("too wide"));
+    }
+
+    #[test]
+    fn a_tempo_hint_centres_the_prior_and_narrows_the_band() {
+        let p = AnalysisParams::default().with_tempo_hint(88.0).unwrap();
+        assert_eq!(
+            (p.tempo.prior_bpm, p.tempo.prior_octaves, p.beats.tempo_band),
+            (88.0, 0.25, 1.15)
+        );
+        assert!(p.validate().is_ok());
+        assert!(AnalysisParams::default().with_tempo_hint(20.0).is_err());
+        assert!(AnalysisParams::default().with_tempo_hint(f64::NAN).is_err());
     }
 }
