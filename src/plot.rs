@@ -8,6 +8,45 @@ use tiny_skia::{Color, FillRule, Paint, PathBuilder, Pixmap, Stroke, Transform};
 use crate::synth::{Plan, UnitLibrary};
 use crate::trajectory::ArcPath;
 
+/// Colour of the step numbers.
+const LABEL: [u8; 4] = [20, 20, 20, 255];
+
+/// Segments of a seven-segment digit, as (from, to) corners of a 1 x 2 cell: top, upper right, lower right,
+/// bottom, lower left, upper left, middle (corners: 0 top left, 1 top right, 2 middle left, 3 middle right, 4
+/// bottom left, 5 bottom right).
+const SEGMENTS: [(usize, usize); 7] = [(0, 1), (1, 3), (3, 5), (4, 5), (2, 4), (0, 2), (2, 3)];
+/// Which segments each digit lights, bit k for segment k.
+const DIGITS: [u8; 10] = [
+    0b0111111, 0b0000110, 0b1011011, 0b1001111, 0b1100110, 0b1101101, 0b1111101, 0b0000111, 0b1111111, 0b1101111,
+];
+
+/// `n` in seven-segment strokes `height` tall (data units), its lower left corner at `at`: a label that needs no
+/// font.
+pub fn number_strokes(n: usize, at: DVec2, height: f64) -> Vec<Vec<DVec2>> {
+    let w = 0.5 * height;
+    let corners = |x0: f64| {
+        [
+            DVec2::new(x0, height),
+            DVec2::new(x0 + w, height),
+            DVec2::new(x0, 0.5 * height),
+            DVec2::new(x0 + w, 0.5 * height),
+            DVec2::new(x0, 0.0),
+            DVec2::new(x0 + w, 0.0),
+        ]
+    };
+    let mut out = Vec::new();
+    for (k, ch) in n.to_string().bytes().enumerate() {
+        let c = corners(k as f64 * 1.5 * w);
+        let lit = DIGITS[(ch - b'0') as usize];
+        for (bit, &(a, b)) in SEGMENTS.iter().enumerate() {
+            if lit & (1 << bit) != 0 {
+                out.push(vec![at + c[a], at + c[b]]);
+            }
+        }
+    }
+    out
+}
+
 /// A polyline to draw.
 #[derive(Debug, Clone)]
 pub struct Line {
@@ -240,6 +279,18 @@ pub fn figure5(lib: &UnitLibrary, plan: &Plan, drawn: &ArcPath) -> Pixmap {
             color: UNIT_COLORS[i % 2],
             width: 2.0,
         });
+    }
+
+    // Each unit numbered at its start with its step in the sequence (what `--pin STEP=UNIT` names).
+    let size = 0.5 * lib.leaf_length();
+    for (i, u) in plan.units.iter().enumerate() {
+        for stroke in number_strokes(i, u.position + DVec2::new(0.4 * size, 0.4 * size), size) {
+            synth.lines.push(Line {
+                points: stroke,
+                color: LABEL,
+                width: 1.5,
+            });
+        }
     }
 
     let path = plan.sample(lib, fps);

@@ -18,7 +18,7 @@ use crate::files::FileError;
 use crate::leaf::LeafDrawing;
 use crate::posture::{FitModel, KeyChoice, PostureFit, Retarget};
 use crate::sync::{MusicSync, Rhythm};
-use crate::synth::{Edits, SynthError, SynthOptions, TrendTrack, UnitLibrary};
+use crate::synth::{SynthError, SynthOptions, TrendTrack, UnitLibrary};
 use crate::trajectory::{TrendCurve, TrendOperator};
 
 /// Why a scene's leaves cannot be built.
@@ -144,12 +144,14 @@ impl SceneLeaves {
                 let options = SynthOptions {
                     mode: g.mode,
                     seed: s.seed,
+                    placement: g.placement,
                     ..SynthOptions::default()
                 };
                 let track = TrendTrack::new(&path, lib);
+                let edits = g.edits();
                 let plan = match sync {
-                    Some(m) => m.plan(lib, &track, &options, &Edits::default(), offset + s.spawn),
-                    None => lib.plan(&track, &options, &Edits::default()),
+                    Some(m) => m.plan(lib, &track, &options, &edits, offset + s.spawn),
+                    None => lib.plan(&track, &options, &edits),
                 }
                 .map_err(|source| SceneError::Synth { group: s.group, source })?;
                 Ok(LeafInstance {

@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::files::{self, FileError};
-use crate::synth::MatchMode;
+use crate::synth::{Edits, MatchMode, Placement};
 use crate::trajectory::{CurveKind, TrendCurve};
 
 /// The scene format version this build reads.
@@ -202,7 +202,33 @@ pub struct Group {
     /// Unit matcher.
     #[serde(default)]
     pub mode: MatchMode,
+    /// How units are placed along the trend (default: the detail laid along it; `Rigid`: the paper's translation).
+    #[serde(default)]
+    pub placement: Placement,
+    /// Units pinned at steps of every leaf's sequence: `[(step: 2, unit: 5, mirrored: true)]`. `leafsong plot`
+    /// numbers the units of a plan; `leafsong synth --json` lists each step's `source`.
+    #[serde(default)]
+    pub pins: Vec<Pin>,
+    /// Example units never used (unless pinned).
+    #[serde(default)]
+    pub exclude: Vec<usize>,
 }
+
+/// One pinned unit: example unit `unit` (mirrored or not) at step `step` of a leaf's unit sequence.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Pin {
+    /// Step of the sequence (0 is the first unit).
+    pub step: usize,
+    /// Example unit.
+    pub unit: usize,
+    /// Mirrored about the Y axis.
+    #[serde(default)]
+    pub mirrored: bool,
+}
+
+/// Highest step a pin may name (a 20 s fall is 10-40 units).
+const MAX_PIN_STEP: usize = 10_000;
 
 fn version() -> u32 {
     VERSION
@@ -458,12 +484,57 @@ impl Scene {
             {
                 bad(field("at_end"), format!("fade seconds must not be negative, got {s}"));
             }
+            if !g.pins.is_empty() || !g.exclude.is_empty() {
+                // Pins and exclusions name complete units of the example (what `synth --json` lists as `source`).
+                let clip = crate::example::builtin(&g.example)
+                    .map(Ok)
+                    .unwrap_or_else(|| crate::example::ExampleClip::load(&resolve(base, &g.example)));
+                if let Ok(clip) = clip
+                    && clip.validate().is_ok()
+                {
+                    let traj = crate::trajectory::ExampleTrajectory::analyze(&clip, Default::default());
+                    let complete: Vec<usize> = (traj.units.iter().enumerate())
+                        .filter(|(_, u)| u.complete)
+                        .map(|(j, _)| j)
+                        .collect();
+                    let name = |j: usize| {
+                        format!(
+                            "unit {j} is not a complete unit of `{}` (complete units: {:?})",
+                            g.example, complete
+                        )
+                    };
+                    for (k, p) in g.pins.iter().enumerate() {
+                        if !complete.contains(&p.unit) {
+                            bad(format!("groups[{i}].pins[{k}].unit"), name(p.unit));
+                        }
+                        if p.step > MAX_PIN_STEP {
+                            bad(format!("groups[{i}].pins[{k}].step"), format!("must be 0 to {MAX_PIN_STEP}"));
+                        }
+                    }
+                    for (k, &u) in g.exclude.iter().enumerate() {
+                        if !complete.contains(&u) {
+                            bad(format!("groups[{i}].exclude[{k}]"), name(u));
+                        }
+                    }
+                    if !complete.is_empty() && complete.iter().all(|u| g.exclude.contains(u)) {
+                        bad(field("exclude"), "every unit of the example is excluded".into());
+                    }
+                }
+            }
         }
         out
     }
 }
 
 impl Group {
+    /// The group's pins and exclusions, as the matcher takes them.
+    pub fn edits(&self) -> Edits {
+        Edits {
+            pins: self.pins.iter().map(|p| (p.step, (p.unit, p.mirrored))).collect(),
+            excluded: self.exclude.iter().copied().collect(),
+        }
+    }
+
     /// What names the group's drawing among the scene's drawings: `leaf`, or the group itself for an inline one.
     pub fn drawing_key(&self, index: usize) -> String {
         match self.drawing {

@@ -64,6 +64,34 @@ pub struct StepChange {
     pub posture: f64,
 }
 
+/// The macro-movement of a path along a drawn trend D: its signed offset across D smoothed over one swing (with
+/// the example's trend operator), and D moved across by it. This is what trend fidelity measures and what plots
+/// draw as T's trend.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MacroMovement {
+    /// Smoothed offset across D, per sample (scene units, positive on the left of D's direction).
+    pub offsets: Vec<f64>,
+    /// D at each sample's nearest point, moved across by the smoothed offset.
+    pub path: Vec<DVec2>,
+}
+
+impl MacroMovement {
+    /// The macro-movement of `path` (sampled at the example's rate) about `trend`.
+    pub fn of(lib: &UnitLibrary, path: &[DVec2], trend: &ArcPath) -> Self {
+        let projected: Vec<(f64, f64)> = path.iter().map(|p| project_onto_polyline(trend.points(), *p)).collect();
+        let raw: Vec<DVec2> = projected.iter().map(|p| DVec2::new(p.1, 0.0)).collect();
+        let offsets: Vec<f64> = (lib.trajectory.operator.extract(&raw, lib.swing_frames).iter())
+            .map(|o| o.x)
+            .collect();
+        let path = projected
+            .iter()
+            .zip(&offsets)
+            .map(|((arc, _), o)| trend.at(*arc) + trend.tangent_at(*arc).perp() * *o)
+            .collect();
+        Self { offsets, path }
+    }
+}
+
 /// The metrics of one plan.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Metrics {
@@ -109,20 +137,13 @@ impl Metrics {
         // would also smooth D's curvature away: on an S of 7 leaf lengths' sway, D alone, smoothed over a tumble's
         // swing, sits 0.4 leaf lengths off D.)
         let t_path = plan.sample_nominal(lib, fps);
-        let projected: Vec<(f64, f64)> = t_path
-            .iter()
-            .map(|p| project_onto_polyline(trend.points(), *p))
-            .collect();
-        let offsets: Vec<DVec2> = projected.iter().map(|p| DVec2::new(p.1, 0.0)).collect();
-        let smooth = traj.operator.extract(&offsets, lib.swing_frames);
-        let t_trend: Vec<DVec2> = projected
-            .iter()
-            .zip(&smooth)
-            .map(|((arc, _), o)| trend.at(*arc) + trend.tangent_at(*arc).perp() * o.x)
-            .collect();
-        let trend_mean = smooth.iter().map(|o| o.x.abs()).sum::<f64>() / smooth.len().max(1) as f64 / leaf;
+        let MacroMovement {
+            offsets: smooth,
+            path: t_trend,
+        } = MacroMovement::of(lib, &t_path, trend);
+        let trend_mean = smooth.iter().map(|o| o.abs()).sum::<f64>() / smooth.len().max(1) as f64 / leaf;
         let from_d = trend.points().iter().map(|p| distance_to_polyline(&t_trend, *p));
-        let trend_max = smooth.iter().map(|o| o.x.abs()).chain(from_d).fold(0.0, f64::max) / leaf;
+        let trend_max = smooth.iter().map(|o| o.abs()).chain(from_d).fold(0.0, f64::max) / leaf;
         let end_gap = match (t_path.last(), trend.points().last()) {
             (Some(a), Some(b)) => a.distance(*b) / leaf,
             _ => f64::INFINITY,

@@ -208,6 +208,11 @@ fn run(cli: Cli) -> Result<(), Failure> {
             let s = Synthesis::run(&input)?;
             s.plot(&output)?;
             println!("wrote {}", output.display());
+            // The steps as numbered in the plot: what `--pin STEP=UNIT[m]` and `--exclude UNIT` name.
+            for (i, u) in s.plan.units.iter().enumerate() {
+                let m = if u.mirrored { "m" } else { "" };
+                println!("step {i}: unit {}{m} (--pin {i}={}{m})", u.source, u.source);
+            }
             Ok(())
         }
         Some(Command::Posture {
