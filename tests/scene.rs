@@ -338,7 +338,11 @@ fn a_leaf_drawing_can_be_written_inline() {
 fn groups_pin_and_exclude_units_and_bad_ones_are_named() {
     use leafsong::synth::UnitLibrary;
     use leafsong::trajectory::TrendOperator;
-    let lib = UnitLibrary::new(leafsong::example::builtin("flutter_sketch").unwrap(), TrendOperator::default()).unwrap();
+    let lib = UnitLibrary::new(
+        leafsong::example::builtin("flutter_sketch").unwrap(),
+        TrendOperator::default(),
+    )
+    .unwrap();
     let units: Vec<usize> = lib.candidates.iter().map(|c| c.source).collect();
     let (pin, excluded) = (units[4], units[0]);
     let text = format!(
@@ -346,7 +350,11 @@ fn groups_pin_and_exclude_units_and_bad_ones_are_named() {
           pins: [(step: 1, unit: {pin}, mirrored: true)], exclude: [{excluded}])])"
     );
     let scene = Scene::parse(&text, Path::new("pins.ron")).unwrap();
-    assert!(scene.problems(Path::new(".")).is_empty(), "{:?}", scene.problems(Path::new(".")));
+    assert!(
+        scene.problems(Path::new(".")).is_empty(),
+        "{:?}",
+        scene.problems(Path::new("."))
+    );
     let leaves = SceneLeaves::build(&scene, Path::new(".")).unwrap();
     for leaf in &leaves.leaves {
         let plan = &leaf.animation.plan;
@@ -354,15 +362,27 @@ fn groups_pin_and_exclude_units_and_bad_ones_are_named() {
         assert!(plan.units.iter().all(|u| u.source != excluded));
     }
     // A unit the example does not have is named with its field, and `check` exits 2.
-    let bad = text.replace(&format!("unit: {pin}"), "unit: 999").replace(&format!("[{excluded}]"), "[998]");
+    let bad = text
+        .replace(&format!("unit: {pin}"), "unit: 999")
+        .replace(&format!("[{excluded}]"), "[998]");
     let problems: Vec<String> = Scene::parse(&bad, Path::new("bad.ron"))
         .unwrap()
         .problems(Path::new("."))
         .iter()
         .map(|p| p.to_string())
         .collect();
-    assert!(problems.iter().any(|p| p.contains("groups[0].pins[0].unit") && p.contains("999")), "{problems:?}");
-    assert!(problems.iter().any(|p| p.contains("groups[0].exclude[0]") && p.contains("998")), "{problems:?}");
+    assert!(
+        problems
+            .iter()
+            .any(|p| p.contains("groups[0].pins[0].unit") && p.contains("999")),
+        "{problems:?}"
+    );
+    assert!(
+        problems
+            .iter()
+            .any(|p| p.contains("groups[0].exclude[0]") && p.contains("998")),
+        "{problems:?}"
+    );
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(dir.path().join("bad.ron"), &bad).unwrap();
     let out = leafsong(&["check", "bad.ron"], dir.path());

@@ -315,7 +315,7 @@ fn clip_round_trips_through_ron() {
 }
 
 /// Every built-in example on every trend family of the evaluation set (vertical, slant, diagonal, bend, S, hook;
-/// 40 leaf lengths), drawn with seeds picked after the code was written: the macro-movement within 0.3 leaf
+/// 40 leaf lengths), drawn with seeds 21 and 22, picked after the code was written: the macro-movement within 0.3 leaf
 /// lengths of D on average, the leaf ending within 1 leaf length of D's end, and the swing's amplitude and turns
 /// per leaf length of travel within 25% of the example's (a swingless clip within 0.1 leaf lengths).
 #[test]
@@ -325,7 +325,7 @@ fn every_example_follows_every_trend_of_the_set() {
     let mut checked = 0;
     for name in leafsong::example::builtin_names() {
         let lib = library(name);
-        for seed in [11, 12] {
+        for seed in [21, 22] {
             for t in trend_set(lib.leaf_length(), 40.0, seed) {
                 let drawn = t.curve.to_path().unwrap();
                 let options = SynthOptions {

@@ -508,7 +508,10 @@ impl Scene {
                             bad(format!("groups[{i}].pins[{k}].unit"), name(p.unit));
                         }
                         if p.step > MAX_PIN_STEP {
-                            bad(format!("groups[{i}].pins[{k}].step"), format!("must be 0 to {MAX_PIN_STEP}"));
+                            bad(
+                                format!("groups[{i}].pins[{k}].step"),
+                                format!("must be 0 to {MAX_PIN_STEP}"),
+                            );
                         }
                     }
                     for (k, &u) in g.exclude.iter().enumerate() {

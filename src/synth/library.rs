@@ -137,7 +137,7 @@ impl UnitLibrary {
     /// Analyses the clip (which must be valid) and precomputes its candidates and seam costs.
     pub fn new(clip: ExampleClip, operator: TrendOperator) -> Result<Self, SynthError> {
         clip.validate().map_err(SynthError::Clip)?;
-        let trajectory = ExampleTrajectory::analyze(&clip, operator);
+        let mut trajectory = ExampleTrajectory::analyze(&clip, operator);
         let leaf = trajectory.leaf_length;
         let n = trajectory.frame_count();
         let mut spans: Vec<usize> = (trajectory.units.iter())
@@ -153,6 +153,24 @@ impl UnitLibrary {
         } else {
             trajectory.trend.clone()
         };
+        // A chaotic clip is re-cut where its path turns across the trend its detail is laid from: its D' wobbles,
+        // so turns along x (the first cut) are not where its swing visibly turns against the trend.
+        if clip.kind == crate::example::DetailKind::Chaotic {
+            let across: Vec<DVec2> = (0..n)
+                .map(|f| {
+                    let t = tangent(&path_trend, f);
+                    DVec2::new((trajectory.origins[f] - path_trend[f]).dot(t.perp()), 0.0)
+                })
+                .collect();
+            let turns = crate::trajectory::units::lateral_turning_points(&across, leaf);
+            if turns.len() >= 3 {
+                let fallback = (0.5 * trajectory.period_frames).round().max(2.0) as usize;
+                trajectory.units = crate::trajectory::units::cut(&turns, n, fallback);
+                if let Some(accents) = &clip.accents {
+                    crate::trajectory::units::override_accents(&mut trajectory.units, accents, n);
+                }
+            }
+        }
         let mut arc = 0.0;
         let trend_arc: Vec<f64> = std::iter::once(0.0)
             .chain(path_trend.windows(2).map(|w| {
@@ -214,8 +232,8 @@ impl UnitLibrary {
             trend_arc,
             ways: Vec::new(),
         };
-        lib.ways = lib.swing_ways();
         lib.local = lib.local_details();
+        lib.ways = lib.swing_ways();
         lib.seam = [lib.seam_matrix(Placement::Rigid), lib.seam_matrix(Placement::Trend)];
         lib.follows = [
             lib.follows_matrix(Placement::Rigid),
@@ -282,9 +300,7 @@ impl UnitLibrary {
     /// Unit tangent of the example trend (smoothed over a swing) at frame `f` (straight down where it stands
     /// still).
     pub fn trend_tangent(&self, f: usize) -> DVec2 {
-        let d = &self.path_trend;
-        let (a, b) = (f.saturating_sub(1), (f + 1).min(d.len() - 1));
-        (d[b] - d[a]).try_normalize().unwrap_or(DVec2::NEG_Y)
+        tangent(&self.path_trend, f)
     }
 
     fn local_details(&self) -> Vec<DVec2> {
@@ -449,7 +465,11 @@ impl UnitLibrary {
         let traj = &self.trajectory;
         // The sign of the detail's change over the unit, along x as the units were cut (a tumble: across D').
         let tumble = self.clip.kind == crate::example::DetailKind::Tumble;
+        let chaotic = self.clip.kind == crate::example::DetailKind::Chaotic;
         let across = |f: usize| {
+            if chaotic {
+                return self.local[f].y;
+            }
             if !tumble {
                 return traj.detail(f).x;
             }
@@ -469,6 +489,12 @@ impl UnitLibrary {
             })
             .collect()
     }
+}
+
+/// Unit tangent of a per-frame trend at frame `f` (straight down where it stands still).
+fn tangent(trend: &[DVec2], f: usize) -> DVec2 {
+    let (a, b) = (f.saturating_sub(1), (f + 1).min(trend.len() - 1));
+    (trend[b] - trend[a]).try_normalize().unwrap_or(DVec2::NEG_Y)
 }
 
 /// Angle between two steps, radians in [0, pi]; 0 when either is still.

@@ -162,9 +162,14 @@ impl Head {
 
 /// Weight of the trend match along the trend, against rigid placement's. Laid along D, a unit follows D whatever
 /// its own drift; the match only prefers units whose drift needs the least turning of their detail, so it weighs
-/// half, and the reuse cost and jitter spread the choice over more of the example's units (measured on every
-/// example x six trend families x six seeds: 539 of 540 meet the goals at 0.5, 536 at 1, 537 at 0.25).
+/// half, and the reuse cost, the rhythm term and jitter spread the choice over more of the example's units.
+/// Measured on every example x six trend families x eight seeds (720 plans): 719 meet the goals (the one miss is
+/// chaotic_gusty on a hook, its swing 26% small). Weaker for every kind (0.1) also meets 719, but lets a swaying
+/// none clip flip between mirrored units (the classifier then calls it chaotic).
 const ALONG_MATCH: f64 = 0.5;
+/// The same for a chaotic clip, whose units' drift wanders from unit to unit: a direction preference would keep
+/// it to the few units that happen to drift D's way.
+const ALONG_MATCH_CHAOTIC: f64 = 0.1;
 
 /// Picks remembered for the reuse cost.
 const RECENT: usize = 4;
@@ -257,7 +262,7 @@ impl UnitLibrary {
         };
         let leaf = self.leaf_length();
         let norm = TREND_SAMPLES as f64 * leaf * leaf;
-        let limit = bound * norm / if placement.along_trend() { ALONG_MATCH } else { 1.0 };
+        let limit = bound * norm / self.match_weight(placement);
         // Along the trend the unit covers its swing-smoothed trend's arc; its trend's shape is compared over it.
         let len = cand.arc_len(placement);
         let stretch = len / cand.trend_len;
@@ -271,14 +276,27 @@ impl UnitLibrary {
             }
         }
         let end = trend_start + cand.start_detail + cand.end_offset;
-        let w = if placement.along_trend() { ALONG_MATCH } else { 1.0 };
+        let w = self.match_weight(placement);
         Some((w * err / norm, end, head.arc + len))
     }
 
-    /// The reuse cost of picking `c` after `head` (along the trend only; rigid placement is the paper's matcher).
+    /// Weight of the trend match for `placement` (see [`ALONG_MATCH`]).
+    #[inline]
+    fn match_weight(&self, placement: Placement) -> f64 {
+        match (placement.along_trend(), self.clip.kind) {
+            (false, _) => 1.0,
+            (true, crate::example::DetailKind::Chaotic) => ALONG_MATCH_CHAOTIC,
+            (true, _) => ALONG_MATCH,
+        }
+    }
+
+    /// The reuse cost of picking `c` after `head` (along the trend, for clips cut at swings; rigid placement is the
+    /// paper's matcher).
     #[inline]
     fn reuse_cost(&self, placement: Placement, head: &Head, c: usize) -> f64 {
-        if placement.along_trend() {
+        // A swingless clip (cut at fixed lengths) has no swing statistics to keep; cycling its units would only add
+        // posture jumps at the seams.
+        if placement.along_trend() && self.trajectory.swings {
             REUSE * head.reuses(self.candidates[c].source) as f64
         } else {
             0.0
