@@ -121,3 +121,48 @@ fn a_unit_hint_never_changes_the_pose() {
         assert_eq!(pose.points, fresh.points);
     }
 }
+
+/// Between two example frames the pose is the blend of the two frames' poses (eq. 3 fixes only the products
+/// w_m A_m, so those interpolate): never larger than either. Interpolating weights and affines separately let a
+/// key's unconstrained affine (its weight near zero) through, and a ginkgo on spiral_slow grew to 5.4 times its
+/// drawing whenever music slowed or sped the playback.
+#[test]
+fn poses_between_example_frames_blend_the_two_frames() {
+    let extent = |p: &[DVec2]| {
+        p.iter()
+            .flat_map(|a| p.iter().map(move |b| a.distance(*b)))
+            .fold(0.0, f64::max)
+    };
+    for example in ["spiral_slow", "tumble_cartoon", "flutter_swoop"] {
+        let anim = animation(example, "ginkgo", 1.0);
+        let frames = &anim.posture.frames;
+        let posed = |f: f64| {
+            let k = (f.floor() as usize).min(frames.len() - 2);
+            let u = f - k as f64;
+            let (a, b) = (anim.leaf.pose(&frames[k]), anim.leaf.pose(&frames[k + 1]));
+            (a, b, u)
+        };
+        // Through the animation: every output frame of a plan played at a rate other than 1 falls between example
+        // frames; the pose there is the blend, point for point.
+        let fps = anim.library.trajectory.fps;
+        let mut checked = 0;
+        for k in 0..anim.plan.frame_count(2.3 * fps) {
+            let t = anim.start + k as f64 / (2.3 * fps);
+            let pose = anim.pose_at(t);
+            let (i, f) = anim.plan.locate(t - anim.start);
+            let (a, b, u) = posed(f);
+            if u == 0.0 {
+                continue;
+            }
+            checked += 1;
+            let mirrored = anim.plan.units[i].mirrored;
+            for ((p, qa), qb) in pose.points.iter().zip(&a).zip(&b) {
+                let q = qa.lerp(*qb, u);
+                let q = if mirrored { DVec2::new(-q.x, q.y) } else { q };
+                assert!((*p - pose.origin).distance(q) < 1e-9, "{example} at frame {f}");
+            }
+            assert!(extent(&pose.points) <= extent(&a).max(extent(&b)) * (1.0 + 1e-9));
+        }
+        assert!(checked > 100, "{example}: {checked}");
+    }
+}

@@ -92,17 +92,27 @@ impl Animation {
             .min(b.weights.len())
             .min(a.affines.len())
             .min(b.affines.len());
-        // Weights interpolate on the simplex (a convex combination of two points on it stays on it); affines
-        // interpolate entrywise.
+        // Weights interpolate on the simplex (a convex combination of two points on it stays on it). Eq. (3) fixes
+        // only the products w_m A_m: a key's affine is unconstrained in a frame where its weight is near zero, and
+        // can be huge there. Interpolating weights and affines separately would multiply such an affine by the
+        // other frame's weight between the two frames (a leaf posed between example frames, as any playback rate
+        // but 1 poses it, grew to 5.4 times its drawing). So the products interpolate, and each affine is the
+        // interpolated product over the interpolated weight: the pose is exactly the blend of the two frames'.
         let weight = |j: usize| a.weights[j] + (b.weights[j] - a.weights[j]) * u;
         let affine = |j: usize| {
             let (p, q) = (&a.affines[j], &b.affines[j]);
+            let (wp, wq) = (a.weights[j], b.weights[j]);
+            let w = weight(j);
+            if u == 0.0 || w <= 1e-12 {
+                return *p;
+            }
+            let (sp, sq) = (wp * (1.0 - u) / w, wq * u / w);
             DAffine2 {
                 matrix2: DMat2::from_cols(
-                    p.matrix2.x_axis.lerp(q.matrix2.x_axis, u),
-                    p.matrix2.y_axis.lerp(q.matrix2.y_axis, u),
+                    p.matrix2.x_axis * sp + q.matrix2.x_axis * sq,
+                    p.matrix2.y_axis * sp + q.matrix2.y_axis * sq,
                 ),
-                translation: p.translation.lerp(q.translation, u),
+                translation: p.translation * sp + q.translation * sq,
             }
         };
         if m <= STACK_KEYS {
