@@ -168,7 +168,11 @@ pub fn track(envelope: &[f32], fps: f64, tempo: &TempoCurve, p: &BeatParams, tp:
         return vec![];
     };
     let last = n - 1;
-    let mut start = last - (last + taus[i] - slot % taus[i]) % taus[i];
+    // The last beat's start: `slot` frames into its period at the last frame. A signal shorter than that period
+    // has no beat in it.
+    let Some(mut start) = last.checked_sub((last + taus[i] - slot % taus[i]) % taus[i]) else {
+        return vec![];
+    };
     let mut starts = Vec::new();
     loop {
         starts.push((start, i));
