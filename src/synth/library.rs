@@ -5,6 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use super::SynthError;
 use crate::example::ExampleClip;
+use crate::trajectory::path::frame_tangent;
 use crate::trajectory::units::mirror;
 use crate::trajectory::{ArcPath, CutRule, ExampleTrajectory, TrendOperator};
 
@@ -158,7 +159,7 @@ impl UnitLibrary {
         if clip.kind == crate::example::DetailKind::Chaotic {
             let across: Vec<DVec2> = (0..n)
                 .map(|f| {
-                    let t = tangent(&path_trend, f);
+                    let t = frame_tangent(&path_trend, f);
                     DVec2::new((trajectory.origins[f] - path_trend[f]).dot(t.perp()), 0.0)
                 })
                 .collect();
@@ -300,7 +301,7 @@ impl UnitLibrary {
     /// Unit tangent of the example trend (smoothed over a swing) at frame `f` (straight down where it stands
     /// still).
     pub fn trend_tangent(&self, f: usize) -> DVec2 {
-        tangent(&self.path_trend, f)
+        frame_tangent(&self.path_trend, f)
     }
 
     fn local_details(&self) -> Vec<DVec2> {
@@ -473,10 +474,7 @@ impl UnitLibrary {
             if !tumble {
                 return traj.detail(f).x;
             }
-            let d = &traj.trend;
-            let (a, b) = (f.saturating_sub(1), (f + 1).min(d.len() - 1));
-            let t = (d[b] - d[a]).try_normalize().unwrap_or(DVec2::NEG_Y);
-            traj.detail(f).dot(t.perp())
+            traj.detail(f).dot(frame_tangent(&traj.trend, f).perp())
         };
         self.candidates
             .iter()
@@ -489,12 +487,6 @@ impl UnitLibrary {
             })
             .collect()
     }
-}
-
-/// Unit tangent of a per-frame trend at frame `f` (straight down where it stands still).
-fn tangent(trend: &[DVec2], f: usize) -> DVec2 {
-    let (a, b) = (f.saturating_sub(1), (f + 1).min(trend.len() - 1));
-    (trend[b] - trend[a]).try_normalize().unwrap_or(DVec2::NEG_Y)
 }
 
 /// Angle between two steps, radians in [0, pi]; 0 when either is still.

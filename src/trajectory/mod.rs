@@ -56,8 +56,7 @@ impl ExampleTrajectory {
         let (cut_rule, turns) = if clip.kind == DetailKind::Tumble {
             let across: Vec<DVec2> = (0..origins.len())
                 .map(|f| {
-                    let (a, b) = (f.saturating_sub(1), (f + 1).min(origins.len() - 1));
-                    let t = (trend[b] - trend[a]).try_normalize().unwrap_or(DVec2::NEG_Y);
+                    let t = path::frame_tangent(&trend, f);
                     DVec2::new(detail[f].dot(t.perp()), 0.0)
                 })
                 .collect();

@@ -156,6 +156,12 @@ impl UniformPath {
     }
 }
 
+/// Unit tangent of a per-frame path at frame `f`, by central difference (straight down where it stands still).
+pub fn frame_tangent(path: &[DVec2], f: usize) -> DVec2 {
+    let (a, b) = (f.saturating_sub(1), (f + 1).min(path.len() - 1));
+    (path[b] - path[a]).try_normalize().unwrap_or(DVec2::NEG_Y)
+}
+
 /// Where `p` projects onto a polyline: the arc length of its nearest point and its signed distance, positive on
 /// the side of the segment direction's left-hand normal (for a path going down, +x). `(0, inf)` for no points.
 pub fn project_onto_polyline(points: &[DVec2], p: DVec2) -> (f64, f64) {
