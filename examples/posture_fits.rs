@@ -12,7 +12,7 @@ fn main() {
         for m in [3, 6] {
             let paper = PostureFit::fit(&clip, &KeyChoice::Count(m), FitModel::Paper).unwrap();
             let shared = PostureFit::fit(&clip, &KeyChoice::Count(m), FitModel::Shared).unwrap();
-            let auto = PostureFit::fit(&clip, &KeyChoice::Auto { max: 8 }, FitModel::Shared).unwrap();
+            let auto = PostureFit::fit(&clip, &KeyChoice::default(), FitModel::Shared).unwrap();
             println!(
                 "| {name} | {} | {:.2e} | {:.2e} | {:.2e} | {:.2e} | {} | {:.2e} |",
                 paper.keys.len(),

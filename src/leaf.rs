@@ -147,6 +147,12 @@ impl LeafDrawing {
             veins.push((points.len(), points.len() + p.points.len()));
             points.extend(&p.points);
         }
+        // An SVG's units (pixels, millimetres) say nothing of the leaf's size: it is scaled so its midrib is one unit
+        // long, a library leaf's length. (A RON drawing's coordinates are kept: they are in the example's units.)
+        let len = ArcPath::new(&points[parts.midrib.0..parts.midrib.1]).length();
+        if len > 1e-12 {
+            points.iter_mut().for_each(|p| *p /= len);
+        }
         Ok(Self {
             name: path
                 .file_stem()

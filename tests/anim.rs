@@ -11,7 +11,7 @@ use leafsong::trajectory::curve;
 
 fn animation(example: &str, leaf: &str, scale: f64) -> Animation {
     let clip = builtin(example).unwrap();
-    let posture = PostureFit::fit(&clip, &KeyChoice::Auto { max: 6 }, FitModel::Shared).unwrap();
+    let posture = PostureFit::fit(&clip, &KeyChoice::default(), FitModel::Shared).unwrap();
     let drawing = leafsong::leaf::builtin(leaf).unwrap();
     let retarget = Retarget::from_drawing(&drawing.points, &drawing.parts, &clip.rest, &clip.parts, &posture);
     let library = UnitLibrary::new(clip, TrendOperator::default()).unwrap();
@@ -34,6 +34,7 @@ fn animation(example: &str, leaf: &str, scale: f64) -> Animation {
         plan,
         scale,
         start: 0.5,
+        stretch: None,
     }
 }
 
@@ -165,4 +166,119 @@ fn poses_between_example_frames_blend_the_two_frames() {
         }
         assert!(checked > 100, "{example}: {checked}");
     }
+}
+
+/// The growth bound of issue 13 on one built scene: every leaf, at every frame of its plan at the scene's frame
+/// rate and at times between frames, posed no larger than its drawing's extent times its scale times
+/// max(1.2, 1.05 x its example's own growth). Returns the number of poses checked.
+fn assert_scene_within_growth_bound(what: &str, leaves: &leafsong::scene::SceneLeaves, fps: f64) -> usize {
+    use leafsong::posture::plausible::{extent, growth_bound};
+    let mut checked = 0;
+    for leaf in &leaves.leaves {
+        let anim = &leaf.animation;
+        let bound = growth_bound(anim.posture.own_growth, anim.stretch.map(|s| s.amount));
+        let drawn = extent(&leaf.drawing.points) * anim.scale;
+        let n = (anim.plan.duration * fps).ceil() as usize;
+        // Whole output frames, and times a third of a frame later (between example frames at any rate).
+        for k in 0..=n {
+            for offset in [0.0, 1.0 / 3.0] {
+                let t = anim.start + (k as f64 + offset) / fps;
+                let got = extent(&anim.pose_at(t).points);
+                assert!(
+                    got <= bound * drawn * (1.0 + 1e-9),
+                    "{what}: group {} leaf {} at {t:.3} s: {:.3} x its drawing (bound {bound:.3})",
+                    leaf.group,
+                    leaf.index,
+                    got / drawn
+                );
+                checked += 1;
+            }
+        }
+    }
+    checked
+}
+
+/// Every example with every built-in leaf, plain and synced to the bundled song with the swing gain at its upper
+/// bound (0.9), in one scene each: no posed leaf exceeds the growth bound.
+#[test]
+fn every_example_and_leaf_poses_within_the_growth_bound_with_and_without_music() {
+    use leafsong::scene::{Scene, SceneLeaves};
+    let leaves = ["maple", "oak", "ginkgo", "birch", "willow", "elm"];
+    for music in [false, true] {
+        let mut groups = String::new();
+        for (e, example) in leafsong::example::builtin_names().enumerate() {
+            for (l, leaf) in leaves.iter().enumerate() {
+                let x = (e * leaves.len() + l) as f64 * 0.5 - 20.0;
+                let spawn = if music { "Beats(every: 8, first: 1)" } else { "AtStart" };
+                groups += &format!(
+                    "(example: \"{example}\", leaf: \"{leaf}\", spawn: {spawn}, count: 1, scale: (1.0, 1.3),
+                      trend: (kind: Polyline, points: [({x}, 6.0), ({x2}, -10.0)])),\n",
+                    x2 = x + 3.0
+                );
+            }
+        }
+        let music_field = if music {
+            r#"music: Some((path: "assets/music/falling_light.ogg", tempo: Some((112.0, 0.0)),
+                settings: (intensity: (swing: 0.9, gust: 0.6)))),"#
+        } else {
+            ""
+        };
+        let text = format!("(duration: 8.0, seed: 5, {music_field} groups: [{groups}])");
+        let scene = Scene::parse(&text, std::path::Path::new("growth.ron")).unwrap();
+        let built = SceneLeaves::build(&scene, std::path::Path::new(env!("CARGO_MANIFEST_DIR"))).unwrap();
+        assert!(built.leaves.len() >= 90, "{} leaves", built.leaves.len());
+        let checked = assert_scene_within_growth_bound(if music { "music" } else { "plain" }, &built, 30.0);
+        assert!(checked > 10_000, "{checked} poses");
+    }
+}
+
+/// Every frame of the default video (`scenes/music_dance.ron`, what `cargo run --release` renders) is within the
+/// growth bound: its ginkgo leaves once stretched to 5.4 times their drawing.
+#[test]
+fn every_frame_of_the_default_video_is_within_the_growth_bound() {
+    use leafsong::scene::{Scene, SceneLeaves};
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    let scene = Scene::load(&dir.join("music_dance.ron")).unwrap();
+    let built = SceneLeaves::build(&scene, &dir).unwrap();
+    let checked = assert_scene_within_growth_bound("music_dance", &built, scene.fps);
+    assert!(checked > 10_000, "{checked} poses");
+}
+
+/// `stretch` (issue 13): squash-and-stretch along the motion, explicit and bounded. A leaf keeps its origin and its
+/// area, grows by at most the factor asked for, and visibly stretches where it moves fast; 1 to 2 is accepted, and
+/// a scene asking for more is refused at the field.
+#[test]
+fn stretch_is_bounded_squash_and_stretch_along_the_motion() {
+    use leafsong::anim::Stretch;
+    use leafsong::posture::fit::signed_area;
+    use leafsong::posture::plausible::extent;
+    let plain = animation("flutter_swoop", "maple", 1.0);
+    let parts = leafsong::leaf::builtin("maple").unwrap().parts;
+    let mut stretched = plain.clone();
+    stretched.stretch = Stretch::for_library(Some(1.3), &plain.library);
+    assert!(stretched.stretch.is_some());
+    let fps = 30.0;
+    let mut largest = 0.0f64;
+    for k in 0..(plain.plan.duration * fps) as usize {
+        let t = plain.start + k as f64 / fps;
+        let (a, b) = (plain.pose_at(t), stretched.pose_at(t));
+        assert_eq!(a.origin, b.origin);
+        let (area_a, area_b) = (signed_area(&a.points, &parts), signed_area(&b.points, &parts));
+        assert!(
+            (area_a - area_b).abs() <= 1e-9 * area_a.abs().max(1.0),
+            "t {t}: area {area_a} vs {area_b}"
+        );
+        let ratio = extent(&b.points) / extent(&a.points);
+        assert!((1.0 / 1.3 - 1e-9..=1.3 + 1e-9).contains(&ratio), "t {t}: {ratio}");
+        largest = largest.max(ratio);
+    }
+    assert!(largest > 1.1, "largest stretch {largest}");
+    assert!(Stretch::for_library(None, &plain.library).is_none());
+    let text = r#"(groups: [(example: "flutter_swoop", stretch: Some(2.5))])"#;
+    let scene = leafsong::scene::Scene::parse(text, std::path::Path::new("s.ron")).unwrap();
+    let problems = scene.problems(std::path::Path::new("."));
+    assert!(
+        problems.iter().any(|p| p.to_string().contains("groups[0].stretch")),
+        "{problems:?}"
+    );
 }

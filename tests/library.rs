@@ -7,7 +7,7 @@ use glam::DVec2;
 use leafsong::example::classify::{clip_features, plan_features};
 use leafsong::example::import::{ImportOptions, from_csv, from_svg};
 use leafsong::example::physics::{Plate, PlateState, omega_reversals};
-use leafsong::example::{DetailKind, LIBRARY_NAMES, builtin, generator};
+use leafsong::example::{DetailKind, builtin, generator};
 use leafsong::posture::{FitModel, KeyChoice, PostureFit};
 use leafsong::prelude::*;
 
@@ -106,17 +106,27 @@ fn the_classifier_labels_every_clip_and_its_synthesis() {
     }
 }
 
+/// Issue 13's accuracy goal on every built-in clip (library and sketches): the default key choice fits each with a
+/// mean residual of at most 0.05, weights on the simplex in every frame.
 #[test]
-fn posture_model_fits_every_library_clip() {
-    for name in LIBRARY_NAMES {
+fn posture_model_fits_every_clip_within_the_accuracy_goal() {
+    use leafsong::posture::fit::RESIDUAL_GOAL;
+    for name in leafsong::example::builtin_names() {
         let clip = builtin(name).unwrap();
-        let fit = PostureFit::fit(&clip, &KeyChoice::Auto { max: 8 }, FitModel::Shared).unwrap();
+        let fit = PostureFit::fit(&clip, &KeyChoice::default(), FitModel::Shared).unwrap();
         assert!(
-            fit.mean_residual() < 0.08,
+            fit.mean_residual() <= RESIDUAL_GOAL,
             "{name}: mean residual {} with {} keys",
             fit.mean_residual(),
             fit.keys.len()
         );
+        for (f, p) in fit.frames.iter().enumerate() {
+            let sum: f64 = p.weights.iter().sum();
+            assert!(
+                p.weights.iter().all(|w| *w >= 0.0) && (sum - 1.0).abs() < 1e-9,
+                "{name} frame {f}"
+            );
+        }
     }
 }
 

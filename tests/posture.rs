@@ -4,7 +4,7 @@
 use glam::{DAffine2, DMat2, DVec2};
 use leafsong::example::{DetailKind, ExampleClip, Sketch, builtin};
 use leafsong::posture::fit::{blend, centred_frame};
-use leafsong::posture::qp::simplex_qp;
+use leafsong::posture::qp::{simplex_qp, simplex_qp_from};
 use leafsong::posture::{FitModel, KeyChoice, PostureFit, Retarget};
 use nalgebra::{DMatrix, DVector};
 use rand::{RngExt, SeedableRng};
@@ -72,6 +72,60 @@ fn active_set_qp_matches_clarabel() {
     }
 }
 
+/// The paths the fit takes, against Clarabel: warm starts (from a random feasible point, from a vertex, from the
+/// optimum itself, and from a neighbouring problem's answer, as the fit's alternation and its frame-to-frame start
+/// do) and duplicate keys (two equal columns of G, so H is singular and the optimum's split between them is free).
+#[test]
+fn warm_started_qp_with_duplicate_keys_matches_clarabel() {
+    let mut rng = ChaCha8Rng::seed_from_u64(29);
+    for trial in 0..200 {
+        let m = 2 + trial % 6;
+        let rows = 3 + trial % 9;
+        let mut g = DMatrix::from_fn(rows, m, |_, _| rng.random_range(-1.0..1.0));
+        let duplicate = trial % 2 == 1;
+        if duplicate {
+            // Key m-1 is key 0 again.
+            let c = g.column(0).clone_owned();
+            g.set_column(m - 1, &c);
+        }
+        let b = DVector::from_fn(rows, |_, _| rng.random_range(-1.0..1.0));
+        let (h, f) = (g.transpose() * &g, g.transpose() * &b);
+        let theirs = clarabel_simplex(&h, &f);
+        let best = objective(&h, &f, &theirs);
+        let cold: Vec<f64> = simplex_qp(&h, &f).iter().copied().collect();
+        let mut random: Vec<f64> = (0..m).map(|_| rng.random_range(0.0..1.0)).collect();
+        let sum: f64 = random.iter().sum();
+        random.iter_mut().for_each(|x| *x /= sum);
+        let vertex: Vec<f64> = (0..m).map(|i| if i == trial % m { 1.0 } else { 0.0 }).collect();
+        // A neighbouring problem: b moved a little.
+        let b2 = &b + DVector::from_fn(rows, |_, _| rng.random_range(-0.05..0.05));
+        let near: Vec<f64> = simplex_qp(&h, &(g.transpose() * &b2)).iter().copied().collect();
+        for (name, start) in [
+            ("random", &random),
+            ("vertex", &vertex),
+            ("optimum", &cold),
+            ("neighbour", &near),
+        ] {
+            let ours: Vec<f64> = simplex_qp_from(&h, &f, Some(start)).iter().copied().collect();
+            assert!(ours.iter().all(|w| *w >= 0.0), "trial {trial} {name}: {ours:?}");
+            assert!((ours.iter().sum::<f64>() - 1.0).abs() < 1e-12, "trial {trial} {name}");
+            let o = objective(&h, &f, &ours);
+            assert!(
+                o <= best + 1e-8,
+                "trial {trial} {name} (duplicate {duplicate}): {o} vs clarabel {best}"
+            );
+            if duplicate {
+                // The duplicated pair may split its weight freely; together they match.
+                let (a, z) = (ours[0] + ours[m - 1], theirs[0] + theirs[m - 1]);
+                assert!(
+                    (a - z).abs() < 1e-4 || rows < m,
+                    "trial {trial} {name}: pair {a} vs {z}"
+                );
+            }
+        }
+    }
+}
+
 /// A clip whose frames are exactly A sum w KL: the first M frames are the keys themselves (canonical), the rest
 /// random simplex blends under random affines. The keys are the rest leaf with every point moved at random, so
 /// they are affinely independent (the sketch clips' own extremes differ mostly by an affine and a bend, which
@@ -99,9 +153,11 @@ fn clip_from_model(m: usize, noise: f64, seed: u64) -> (ExampleClip, Vec<Vec<f64
         w.iter_mut().for_each(|x| *x /= s);
         let a = DAffine2 {
             matrix2: DMat2::from_angle(rng.random_range(-3.0..3.0))
+                // A leaf seen from any side: turned and foreshortened, never stretched past its length (the shared
+                // fit bounds the affine's stretch by the example's own growth, here 1).
                 * DMat2::from_diagonal(DVec2::new(
-                    rng.random_range(0.5..2.0),
-                    rng.random_range(0.5..1.5) * if rng.random::<bool>() { 1.0 } else { -1.0 },
+                    rng.random_range(0.4..1.0),
+                    rng.random_range(0.3..1.0) * if rng.random::<bool>() { 1.0 } else { -1.0 },
                 )),
             translation: DVec2::new(rng.random_range(-50.0..50.0), rng.random_range(-50.0..50.0)),
         };
@@ -172,7 +228,7 @@ fn constraints_hold_on_every_frame_of_every_clip() {
     for kind in DetailKind::ALL {
         let clip = Sketch::of_kind(kind).build().clip;
         for model in [FitModel::Paper, FitModel::Shared] {
-            let fit = PostureFit::fit(&clip, &KeyChoice::Auto { max: 6 }, model).unwrap();
+            let fit = PostureFit::fit(&clip, &KeyChoice::default(), model).unwrap();
             for (f, frame) in fit.frames.iter().enumerate() {
                 let min = frame.weights.iter().copied().fold(f64::INFINITY, f64::min);
                 let sum: f64 = frame.weights.iter().sum();
@@ -226,22 +282,35 @@ fn retargeting_onto_the_examples_own_keys_reproduces_it() {
     }
 }
 
+/// Where a drawing is and how it is turned do not matter; its size does: the leaf is posed as large as it is drawn
+/// (its coordinates are in the example's units), so a drawing 3.5 times larger poses 3.5 times larger about O.
 #[test]
-fn a_leaf_drawn_elsewhere_or_larger_moves_the_same() {
+fn a_leaf_drawn_elsewhere_moves_the_same_and_keeps_its_drawn_size() {
     let clip = builtin("spiral_sketch").unwrap();
     let fit = PostureFit::fit(&clip, &KeyChoice::Count(4), FitModel::Paper).unwrap();
-    let moved: Vec<DVec2> = clip
-        .rest
-        .iter()
-        .map(|p| {
-            DAffine2::from_scale_angle_translation(DVec2::splat(3.5), 0.8, DVec2::new(40.0, -7.0)).transform_point2(*p)
-        })
-        .collect();
+    let place = |scale: f64| -> Vec<DVec2> {
+        clip.rest
+            .iter()
+            .map(|p| {
+                DAffine2::from_scale_angle_translation(DVec2::splat(scale), 0.8, DVec2::new(40.0, -7.0))
+                    .transform_point2(*p)
+            })
+            .collect()
+    };
     let a = Retarget::from_drawing(&clip.rest, &clip.parts, &clip.rest, &clip.parts, &fit);
-    let b = Retarget::from_drawing(&moved, &clip.parts, &clip.rest, &clip.parts, &fit);
+    let b = Retarget::from_drawing(&place(1.0), &clip.parts, &clip.rest, &clip.parts, &fit);
+    let c = Retarget::from_drawing(&place(3.5), &clip.parts, &clip.rest, &clip.parts, &fit);
     for frame in &fit.frames {
-        for (p, q) in a.pose(frame).iter().zip(b.pose(frame)) {
+        // The leaf's origin O, where the keys' canonical origin is posed: sum_m w_m t_m.
+        let o: DVec2 = frame
+            .weights
+            .iter()
+            .zip(&frame.affines)
+            .map(|(w, a)| a.translation * *w)
+            .sum();
+        for ((p, q), r) in a.pose(frame).iter().zip(b.pose(frame)).zip(c.pose(frame)) {
             assert!(p.distance(q) < 1e-9, "{p} vs {q}");
+            assert!(((*p - o) * 3.5).distance(r - o) < 1e-9, "{p} x 3.5 vs {r} about {o}");
         }
     }
     // Hand-drawn keys too: every key moved and scaled differently.

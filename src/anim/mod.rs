@@ -21,7 +21,7 @@ pub struct LeafPose {
     pub origin: DVec2,
     /// The leaf drawing's points, placed.
     pub points: Vec<DVec2>,
-    /// The leaf shows its back: the blended affine (mirrored with its unit) has a negative determinant.
+    /// The leaf shows its back: [`PostureFit::side`] of the pose (mirrored with its unit) is negative.
     pub flipped: bool,
     /// The plan unit playing (also where the next evaluation starts looking: leaves move forward in time).
     #[serde(default)]
@@ -44,6 +44,40 @@ pub struct Animation {
     pub scale: f64,
     /// Output time at which the leaf starts (its spawn time), seconds.
     pub start: f64,
+    /// Squash-and-stretch along the motion, when asked for (off by default).
+    pub stretch: Option<Stretch>,
+}
+
+/// The range a squash-and-stretch factor may take.
+pub const STRETCH_RANGE: std::ops::RangeInclusive<f64> = 1.0..=2.0;
+
+/// Squash-and-stretch (the animation principle, Thomas & Johnston, "The Illusion of Life", 1981), an explicit,
+/// bounded style on a clip or scene group: the posed leaf is stretched along its direction of motion by
+/// 1 + (amount - 1) min(1, speed / reference) and squashed across it by the inverse, so its area is kept and its
+/// extent grows by at most `amount`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Stretch {
+    /// The largest stretch, within [`STRETCH_RANGE`].
+    pub amount: f64,
+    /// The speed at which the full stretch is reached, example units per second: the example's own 95th
+    /// percentile origin speed.
+    pub reference_speed: f64,
+}
+
+impl Stretch {
+    /// `amount` for leaves of `library`'s example (`None` for no stretch, or an amount of 1).
+    pub fn for_library(amount: Option<f64>, library: &UnitLibrary) -> Option<Self> {
+        let amount = amount.filter(|a| *a > 1.0)?.min(*STRETCH_RANGE.end());
+        let clip = &library.clip;
+        let origins = clip.origins();
+        let mut speeds: Vec<f64> = origins.windows(2).map(|w| w[0].distance(w[1]) * clip.fps).collect();
+        speeds.sort_by(f64::total_cmp);
+        let reference = speeds.get(speeds.len() * 95 / 100).copied().unwrap_or(0.0);
+        Some(Self {
+            amount,
+            reference_speed: reference.max(1e-9),
+        })
+    }
 }
 
 impl Animation {
@@ -74,7 +108,7 @@ impl Animation {
     }
 
     fn pose_with(&self, t: f64, out: &mut LeafPose, points: bool) {
-        const STACK_KEYS: usize = 8;
+        const STACK_KEYS: usize = crate::posture::fit::MAX_KEYS;
         let local = t - self.start;
         let (i, f, origin) = self.plan.place_near(&self.library, local, out.unit);
         out.unit = i;
@@ -129,7 +163,7 @@ impl Animation {
         }
     }
 
-    /// Sets the side from the blended affine's determinant and, with `points`, blends the retargeted keys (eq. 7)
+    /// Sets the side ([`PostureFit::side`]) and, with `points`, blends the retargeted keys (eq. 7)
     /// into `out`, placed at `origin` and mirrored with the unit.
     #[allow(clippy::too_many_arguments)]
     fn place_points(
@@ -142,11 +176,7 @@ impl Animation {
         out: &mut LeafPose,
         points: bool,
     ) {
-        let det: f64 = weights
-            .iter()
-            .zip(affines)
-            .map(|(w, a)| w * a.matrix2.determinant())
-            .sum();
+        let det = self.posture.side(weights, affines);
         out.t = t;
         out.origin = origin;
         out.flipped = (det < 0.0) != mirrored;
@@ -155,9 +185,32 @@ impl Animation {
             return;
         }
         blend_into(weights, affines, &self.leaf.keys, &mut out.points);
+        let squash = self.stretch.and_then(|s| self.squash(t, out.unit, &s));
         for o in out.points.iter_mut() {
-            *o = origin + mirror(*o, mirrored) * self.scale;
+            let p = mirror(*o, mirrored) * self.scale;
+            *o = origin + squash.map_or(p, |m| m * p);
         }
+    }
+
+    /// The squash-and-stretch matrix at `t` (see [`Stretch`]), from the origin's velocity over half an example frame
+    /// either side; `None` where the leaf does not move.
+    fn squash(&self, t: f64, unit: usize, s: &Stretch) -> Option<DMat2> {
+        let h = 0.5 / self.library.trajectory.fps.max(1e-9);
+        let local = t - self.start;
+        let at = |x: f64| self.plan.place_near(&self.library, x, unit).2;
+        let v = (at(local + h) - at(local - h)) / (2.0 * h);
+        let speed = v.length();
+        if speed <= 1e-12 {
+            return None;
+        }
+        let k = 1.0 + (s.amount - 1.0) * (speed / s.reference_speed).min(1.0);
+        let d = v / speed;
+        let n = d.perp();
+        // k along d, 1/k along n: R diag(k, 1/k) R^T.
+        Some(DMat2::from_cols(
+            d * (k * d.x) + n * (n.x / k),
+            d * (k * d.y) + n * (n.y / k),
+        ))
     }
 
     /// When the leaf's plan ends, scene seconds.

@@ -131,6 +131,9 @@ pub enum ClipError {
         /// Frames in the clip.
         frames: usize,
     },
+    /// A squash-and-stretch factor outside 1..=2.
+    #[error("field `stretch`: {0} is not between 1 and 2")]
+    BadStretch(f64),
 }
 
 /// An example falling-leaf clip: N points per frame in topology order (leafstalk, midrib, margin).
@@ -153,6 +156,10 @@ pub struct ExampleClip {
     /// it instead of the turning point found in the motion.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub accents: Option<Vec<usize>>,
+    /// Squash-and-stretch of leaves posed from this clip: up to this factor along their motion (and its inverse
+    /// across it), 1 to 2; off when absent. A scene group's `stretch` overrides it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stretch: Option<f64>,
 }
 
 /// The fraction of midrib arc length, from the stalk, where the local origin O(t) sits (paper section III).
@@ -212,6 +219,9 @@ impl ExampleClip {
                 });
             }
             prev = Some(frame);
+        }
+        if let Some(s) = self.stretch.filter(|s| !crate::anim::STRETCH_RANGE.contains(s)) {
+            return Err(ClipError::BadStretch(s));
         }
         if p.stalk.1 > p.stalk.0 {
             let joint = self.rest[p.stalk.1 - 1];

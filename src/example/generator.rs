@@ -145,6 +145,7 @@ impl Recipe {
             rest: leaf.rest,
             frames,
             accents: None,
+            stretch: None,
         }
     }
 
@@ -294,6 +295,7 @@ impl Recipe {
             rest: leaf.rest.clone(),
             frames: frames.to_vec(),
             accents: None,
+            stretch: None,
         };
         let origins = clip(frames).origins();
         let period = dominant_period(&origins).unwrap_or(self.fps);

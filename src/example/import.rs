@@ -157,6 +157,7 @@ fn build(path: &Path, mut frames: Vec<Vec<DVec2>>, o: &ImportOptions) -> Result<
         rest: frames[o.rest_frame].clone(),
         frames,
         accents: None,
+        stretch: None,
     };
     clip.validate().map_err(|e| FileError::new(path, e.to_string()))?;
     if o.kind.is_none() {

@@ -93,6 +93,7 @@ impl Sketch {
             rest: leaf.rest.clone(),
             frames,
             accents: None,
+            stretch: None,
         };
         SketchClip { clip, true_trend }
     }

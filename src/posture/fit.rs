@@ -2,7 +2,7 @@
 //! affines A_m and weights w_m of L(t) = sum_m w_m A_m KL_m (eq. 3).
 
 use glam::{DAffine2, DMat2, DVec2};
-use nalgebra::{DMatrix, DVector, Matrix2x3, Matrix3, Matrix3x2, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix2, Matrix2x3, Matrix3, Matrix3x2, Vector2, Vector3};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -28,6 +28,16 @@ const PINV_TOL: f64 = 1e-10;
 const SHARED_ITERATIONS: usize = 30;
 /// The alternation stops once an iteration improves the squared error by less than this share.
 const SHARED_TOL: f64 = 1e-3;
+/// Near-equivalent solutions of the shared fit: squared errors within this share of the best (a residual within
+/// 2.5% of it). Of those the fit takes the one nearest the previous frame's weights (see
+/// [`KeySet::fit_frame_after`]).
+pub const CONTINUITY: f64 = 0.05;
+/// A frame whose weights differ from the previous frame's by more than this (L1) is fitted again from them.
+const REFIT_JUMP: f64 = 0.1;
+/// Headroom of the shared affine's stretch bound over the example's own growth (see [`stretch_cap`]).
+const CAP_HEADROOM: f64 = 1.05;
+/// Iterations of the projected-gradient solve of the bounded affine (FISTA on a 2 x 2 problem: microseconds).
+const CAP_ITERATIONS: usize = 200;
 
 /// Posture parameters of one frame.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -53,6 +63,21 @@ pub struct PostureFit {
     pub frames: Vec<FramePosture>,
     /// Keys whose points are (nearly) collinear, so eq. (6) needed a pseudo-inverse.
     pub rank_deficient_keys: Vec<usize>,
+    /// The example's leaf length (its rest shape's midrib), the scale the affines carry.
+    #[serde(default = "one")]
+    pub leaf_length: f64,
+    /// The example's own growth: its largest frame extent over its rest shape's ([`super::plausible::own_growth`]).
+    #[serde(default = "one")]
+    pub own_growth: f64,
+    /// Each key's side: its margin's signed area over the rest shape's, signed so that the side the example shows
+    /// most is the front (negative: the key shows the leaf's back; near zero: edge-on). A pose shows its back where
+    /// sum_m w_m det(A_m) side_m is negative.
+    #[serde(default)]
+    pub key_sides: Vec<f64>,
+}
+
+fn one() -> f64 {
+    1.0
 }
 
 /// How the key postures are chosen.
@@ -60,13 +85,31 @@ pub struct PostureFit {
 pub enum KeyChoice {
     /// These frames.
     Frames(Vec<usize>),
-    /// This many, chosen as the extreme shapes of the motion.
+    /// This many, each the frame the keys before it fit worst (see [`PostureFit::fit`]).
     Count(usize),
     /// As many as the residual knee says, at most `max`.
     Auto {
         /// Upper bound on M.
         max: usize,
     },
+}
+
+/// Most keys the automatic choice uses. Ten reach the accuracy goal on every library clip with room to spare; the
+/// per-pose cost grows with M, and the runtime poses up to 8 keys without allocating.
+pub const MAX_KEYS: usize = 10;
+/// The accuracy goal on a clip's mean residual (issue 13).
+pub const RESIDUAL_GOAL: f64 = 0.05;
+/// The knee accepts M keys once their mean residual is this good (half the goal), or within [`KNEE_SHARE`] of the
+/// best residual any key count up to the maximum reaches.
+const RESIDUAL_FINE: f64 = 0.5 * RESIDUAL_GOAL;
+/// See [`RESIDUAL_FINE`]: a knee that accepted twice the best residual left three library clips above the goal.
+const KNEE_SHARE: f64 = 1.25;
+
+impl Default for KeyChoice {
+    /// The automatic knee, up to [`MAX_KEYS`].
+    fn default() -> Self {
+        Self::Auto { max: MAX_KEYS }
+    }
 }
 
 /// One frame L(t) with O(t) subtracted (the affines carry rotation and scale, so a tumbling leaf keeps tumbling).
@@ -200,6 +243,8 @@ pub struct KeySet {
     shared: Vec<Vec<f64>>,
     /// Key moments M_ab = sum_i kl_a,i kl_b,i^T (homogeneous), row-major M x M.
     moments: Vec<Matrix3<f64>>,
+    /// Upper bound on the shared affine's largest singular value (infinite: unbounded).
+    cap: f64,
 }
 
 impl KeySet {
@@ -240,7 +285,14 @@ impl KeySet {
             deficient,
             shared,
             moments,
+            cap: f64::INFINITY,
         }
+    }
+
+    /// The same keys with the shared affine's largest singular value bounded by `cap` (see [`stretch_cap`]).
+    pub fn with_cap(mut self, cap: f64) -> Self {
+        self.cap = cap;
+        self
     }
 
     /// Number of keys.
@@ -289,17 +341,27 @@ impl KeySet {
         (ss, sl)
     }
 
-    /// The one affine that best maps the blended key sum w_m KL_m onto the frame: eq. (6), A = L S^T (S S^T)^+.
+    /// The one affine that best maps the blended key sum w_m KL_m onto the frame: eq. (6), A = L S^T (S S^T)^+,
+    /// with its linear part's largest singular value held to the cap (see [`bounded_affine`]).
     fn shared_affine_for(&self, w: &[f64], frame: &FrameMoments) -> Option<Matrix2x3<f64>> {
         let (ss, sl) = self.blended(w, frame);
         let svd = ss.svd(true, true);
         let smax = svd.singular_values.max();
         let pinv = svd.pseudo_inverse(PINV_TOL * smax.max(1e-300)).ok()?;
-        Some(sl.transpose() * pinv)
+        let free = sl.transpose() * pinv;
+        Some(bounded_affine(&ss, &sl, free, self.cap))
     }
 
     /// Fits one frame `l` (origin subtracted).
     pub fn fit_frame(&self, model: FitModel, l: &[DVec2]) -> FramePosture {
+        self.fit_frame_after(model, l, None)
+    }
+
+    /// Fits one frame `l` (origin subtracted) that follows a frame fitted with weights `prev`. Eq. (3) has
+    /// near-equivalent solutions wherever keys resemble each other under some affine; of those (squared errors
+    /// within [`CONTINUITY`] of the best) the shared fit takes the one nearest the previous frame's weights, so the
+    /// weights do not flicker between them from frame to frame.
+    pub fn fit_frame_after(&self, model: FitModel, l: &[DVec2], prev: Option<&[f64]>) -> FramePosture {
         let keys = &self.shapes;
         let m = keys.len();
         let frame = FrameMoments::new(l, keys);
@@ -310,39 +372,34 @@ impl KeySet {
                 (self.weights(&mats, &frame, None), affines)
             }
             FitModel::Shared => {
-                // Two starts: the closed form (exact for data of the model's form), and the paper's weights with the
-                // one affine that best fits their blend (robust when the keys are far from affinely independent).
-                // The alternation only lowers the error, so it never ends worse than the better start.
+                // Starts, each giving weights, each weight vector then given its best bounded affine and refined by
+                // alternation: the closed form (exact for data of the model's form), the paper's weights (robust
+                // when the keys are far from affinely independent) and the previous frame's. The alternation only
+                // lowers the error, so each ends no worse than where it began.
                 let closed = mat23(&self.shared_start(l));
                 let w_closed = self.weights(&vec![closed; m], &frame, None);
-                let e_closed = shared_error(l, keys, &w_closed, &closed);
                 let per_key: Vec<Matrix2x3<f64>> =
                     self.projectors.iter().map(|q| mat23(&apply_projector(l, q))).collect();
                 let w_paper = self.weights(&per_key, &frame, None);
-                let a_paper = self.shared_affine_for(&w_paper, &frame).unwrap_or(closed);
-                let e_paper = shared_error(l, keys, &w_paper, &a_paper);
-                let (mut a, mut w, mut err) = if e_paper < e_closed {
-                    (a_paper, w_paper, e_paper)
-                } else {
-                    (closed, w_closed, e_closed)
+                let prev = prev.filter(|p| p.len() == m);
+                let ends: Vec<(Matrix2x3<f64>, Vec<f64>, f64)> =
+                    [Some(w_paper), Some(w_closed), prev.map(<[f64]>::to_vec)]
+                        .into_iter()
+                        .flatten()
+                        .map(|w| self.alternate(l, &frame, closed, w))
+                        .collect();
+                // Of the ends within CONTINUITY of the best error (near-equivalent solutions of eq. 3), the one
+                // nearest the previous frame's weights: the weights then do not flicker between them from frame to
+                // frame, and an exact fit stays exact.
+                let best = ends.iter().map(|e| e.2).fold(f64::INFINITY, f64::min);
+                let near = |w: &[f64]| prev.map_or(0.0, |p| p.iter().zip(w).map(|(x, y)| (x - y).abs()).sum::<f64>());
+                let Some((a, w, _)) = ends
+                    .into_iter()
+                    .filter(|e| e.2 <= best * (1.0 + CONTINUITY) + 1e-300)
+                    .min_by(|x, y| near(&x.1).total_cmp(&near(&y.1)))
+                else {
+                    return self.fit_frame_after(FitModel::Paper, l, None);
                 };
-                for _ in 1..SHARED_ITERATIONS {
-                    // Alternate: the one affine for the blended key, then the weights.
-                    let Some(a_next) = self.shared_affine_for(&w, &frame) else {
-                        break;
-                    };
-                    let w_next = self.weights(&vec![a_next; m], &frame, Some(&w));
-                    // The error from the points: from the moments it would cancel to rounding near an exact fit.
-                    let e = shared_error(l, keys, &w_next, &a_next);
-                    if e.partial_cmp(&err) != Some(std::cmp::Ordering::Less) {
-                        break;
-                    }
-                    let gain = err - e;
-                    (a, w, err) = (a_next, w_next, e);
-                    if gain <= SHARED_TOL * err {
-                        break;
-                    }
-                }
                 (w, vec![affine23(&a); m])
             }
         };
@@ -358,6 +415,38 @@ impl KeySet {
             affines,
             residual: err / norm(l).max(1e-300),
         }
+    }
+
+    /// The shared fit's alternation from weights `w`: the one bounded affine for the blended key, then the weights,
+    /// while the squared error falls. Returns the affine, the weights and the squared error.
+    fn alternate(
+        &self,
+        l: &[DVec2],
+        frame: &FrameMoments,
+        fallback: Matrix2x3<f64>,
+        w: Vec<f64>,
+    ) -> (Matrix2x3<f64>, Vec<f64>, f64) {
+        let m = self.len();
+        let a = self.shared_affine_for(&w, frame).unwrap_or(fallback);
+        let err = shared_error(l, &self.shapes, &w, &a);
+        let (mut a, mut w, mut err) = (a, w, err);
+        for _ in 1..SHARED_ITERATIONS {
+            let Some(a_next) = self.shared_affine_for(&w, frame) else {
+                break;
+            };
+            let w_next = self.weights(&vec![a_next; m], frame, Some(&w));
+            // The error from the points: from the moments it would cancel to rounding near an exact fit.
+            let e = shared_error(l, &self.shapes, &w_next, &a_next);
+            if e.partial_cmp(&err) != Some(std::cmp::Ordering::Less) {
+                break;
+            }
+            let gain = err - e;
+            (a, w, err) = (a_next, w_next, e);
+            if gain <= SHARED_TOL * err {
+                break;
+            }
+        }
+        (a, w, err)
     }
 
     /// The shared-affine model's closed-form start. Since sum w = 1, L = A_lin sum_m w_m K_m + t 1^T, linear in
@@ -394,6 +483,65 @@ impl KeySet {
     }
 }
 
+/// The shared affine's stretch bound for a clip: its leaf length times its own growth (at least 1) and a little
+/// headroom. A rigid or bending leaf seen from any side never looks longer than it is, so the affine of L = A sum w KL
+/// (keys of unit midrib) need not stretch beyond the example's own frames: without the bound the keys and the affine
+/// trade scale (a nearly edge-on blend of keys with a stretch of 6 to 15 times the leaf length), and a new leaf, whose
+/// keys do not cancel the same way, is stretched with it.
+pub fn stretch_cap(leaf_length: f64, own_growth: f64) -> f64 {
+    leaf_length * own_growth.max(1.0) * CAP_HEADROOM
+}
+
+/// The best affine for the blended key's moments `ss` = S S^T and `sl` = S L^T (homogeneous) whose linear part's
+/// largest singular value is at most `cap`; `free` is the unbounded optimum, returned when it is within the bound.
+///
+/// With the translation eliminated (t = (sum l - A sum s)/N), the linear part minimizes tr(A C A^T) - 2 tr(A D) with
+/// C and D the centred moments, over the spectral-norm ball: a convex problem, solved by accelerated projected
+/// gradient (Beck & Teboulle 2009, FISTA), the projection clamping the singular values.
+fn bounded_affine(ss: &Matrix3<f64>, sl: &Matrix3x2<f64>, free: Matrix2x3<f64>, cap: f64) -> Matrix2x3<f64> {
+    let lin = |m: &Matrix2x3<f64>| Matrix2::new(m[(0, 0)], m[(0, 1)], m[(1, 0)], m[(1, 1)]);
+    if !cap.is_finite() || super::plausible::sigma_max(to_dmat2(&lin(&free))) <= cap {
+        return free;
+    }
+    let n = ss[(2, 2)].max(1e-300);
+    let sx = Vector2::new(ss[(0, 2)], ss[(1, 2)]);
+    let lsum = Vector2::new(sl[(2, 0)], sl[(2, 1)]);
+    let c = Matrix2::new(ss[(0, 0)], ss[(0, 1)], ss[(1, 0)], ss[(1, 1)]) - sx * sx.transpose() / n;
+    // D^T: rows are output coordinates, as A's.
+    let dt = Matrix2::new(sl[(0, 0)], sl[(1, 0)], sl[(0, 1)], sl[(1, 1)]) - lsum * sx.transpose() / n;
+    let lipschitz = 2.0 * c.symmetric_eigenvalues().max().max(1e-300);
+    let project = |a: Matrix2<f64>| -> Matrix2<f64> {
+        let svd = a.svd(true, true);
+        match (svd.u, svd.v_t) {
+            (Some(u), Some(vt)) => {
+                let s = svd.singular_values.map(|x| x.min(cap));
+                u * Matrix2::from_diagonal(&s) * vt
+            }
+            _ => a,
+        }
+    };
+    let mut a = project(lin(&free));
+    let (mut y, mut t) = (a, 1.0f64);
+    for _ in 0..CAP_ITERATIONS {
+        let grad = 2.0 * (y * c - dt);
+        let next = project(y - grad / lipschitz);
+        let t_next = (1.0 + (1.0 + 4.0 * t * t).sqrt()) / 2.0;
+        y = next + (next - a) * ((t - 1.0) / t_next);
+        let moved = (next - a).norm();
+        a = next;
+        t = t_next;
+        if moved <= 1e-12 * cap {
+            break;
+        }
+    }
+    let tr = (lsum - a * sx) / n;
+    Matrix2x3::new(a[(0, 0)], a[(0, 1)], tr[0], a[(1, 0)], a[(1, 1)], tr[1])
+}
+
+fn to_dmat2(m: &Matrix2<f64>) -> DMat2 {
+    DMat2::from_cols(DVec2::new(m[(0, 0)], m[(1, 0)]), DVec2::new(m[(0, 1)], m[(1, 1)]))
+}
+
 /// ||L - A sum_m w_m KL_m||^2.
 fn shared_error(l: &[DVec2], keys: &[Vec<DVec2>], w: &[f64], a: &Matrix2x3<f64>) -> f64 {
     let a = affine23(a);
@@ -421,52 +569,97 @@ impl PostureFit {
                 }
                 f.clone()
             }
-            KeyChoice::Count(m) => extreme_frames(clip, (*m).clamp(1, clip.frame_count())),
+            KeyChoice::Count(m) => {
+                let mut fits = Self::greedy(clip, (*m).clamp(1, clip.frame_count()), model, 0.0);
+                return Ok(fits.pop().unwrap_or_else(|| Self::fit_keys(clip, vec![0], model)));
+            }
             KeyChoice::Auto { max } => return Ok(Self::fit_auto(clip, (*max).clamp(1, clip.frame_count()), model)),
         };
         Ok(Self::fit_keys(clip, keys, model))
     }
 
     fn fit_keys(clip: &ExampleClip, keys: Vec<usize>, model: FitModel) -> Self {
-        let set = KeySet::new(keys.iter().map(|&k| canonical(&clip.frames[k], &clip.parts)).collect());
+        let (leaf_length, own_growth) = (clip.leaf_length(), super::plausible::own_growth(clip));
+        // The front is the side the example shows most (area-weighted): the library's generator projects its
+        // leaves seen from below, so their frames are mirror images of their rest shapes throughout.
+        let canonical_area = |f: &[DVec2]| signed_area(&canonical(f, &clip.parts), &clip.parts);
+        let front = clip.frames.iter().map(|f| canonical_area(f)).sum::<f64>().signum();
+        let rest_area = canonical_area(&clip.rest).abs().max(1e-300);
+        let key_sides = keys
+            .iter()
+            .map(|&k| front * canonical_area(&clip.frames[k]) / rest_area)
+            .collect();
+        let set = KeySet::new(keys.iter().map(|&k| canonical(&clip.frames[k], &clip.parts)).collect())
+            .with_cap(stretch_cap(leaf_length, own_growth));
         let rank_deficient_keys = keys
             .iter()
             .zip(&set.deficient)
             .filter(|(_, d)| **d)
             .map(|(k, _)| *k)
             .collect();
-        // Frames are fitted independently, so the result is the same on any number of threads.
-        let frames = (0..clip.frame_count())
+        // Frames are fitted independently (in parallel), then, in order, a frame whose weights jump from the frame
+        // before is fitted again after it (see `KeySet::fit_frame_after`): the same on any number of threads.
+        let mut frames: Vec<FramePosture> = (0..clip.frame_count())
             .into_par_iter()
             .map(|f| set.fit_frame(model, &centred_frame(clip, f)))
             .collect();
+        if model == FitModel::Shared {
+            for f in 1..frames.len() {
+                let prev = &frames[f - 1].weights;
+                let jump: f64 = prev.iter().zip(&frames[f].weights).map(|(a, b)| (a - b).abs()).sum();
+                if jump > REFIT_JUMP {
+                    let again = set.fit_frame_after(model, &centred_frame(clip, f), Some(prev));
+                    frames[f] = again;
+                }
+            }
+        }
         Self {
             model,
             keys,
             key_shapes: set.shapes,
             frames,
             rank_deficient_keys,
+            leaf_length,
+            own_growth,
+            key_sides,
         }
     }
 
-    /// Chooses M at the knee of the mean residual: fits M = 1..max keys (extreme shapes first) and takes the
-    /// smallest M whose residual is within twice that of the largest set, where adding keys stops paying. A residual
-    /// already below 1e-4 ends the search early.
-    fn fit_auto(clip: &ExampleClip, max: usize, model: FitModel) -> Self {
-        let order = extreme_frames(clip, max);
+    /// Fits with 1, 2, ... up to `max` keys: the first key is the frame nearest the rest shape (see
+    /// [`nearest_rest_frame`]), and each next key is the frame the keys so far fit worst, so keys go where the clip
+    /// needs them. Stops early once the mean residual is below `enough`.
+    fn greedy(clip: &ExampleClip, max: usize, model: FitModel, enough: f64) -> Vec<Self> {
+        let mut keys = vec![nearest_rest_frame(clip)];
         let mut fits: Vec<Self> = Vec::new();
-        for m in 1..=order.len() {
-            let fit = Self::fit_keys(clip, order[..m].to_vec(), model);
-            let done = fit.mean_residual() < 1e-4;
+        while keys.len() <= max {
+            let fit = Self::fit_keys(clip, keys.clone(), model);
+            let worst = fit
+                .frames
+                .iter()
+                .enumerate()
+                .filter(|(f, _)| !keys.contains(f))
+                .max_by(|a, b| a.1.residual.total_cmp(&b.1.residual).then(b.0.cmp(&a.0)))
+                .map(|(f, p)| (f, p.residual));
+            let done = fit.mean_residual() <= enough;
             fits.push(fit);
-            if done {
-                break;
+            match worst {
+                // A frame fitted to rounding needs no key of its own.
+                Some((f, r)) if !done && r > 1e-9 => keys.push(f),
+                _ => break,
             }
         }
-        let floor = fits.last().map_or(0.0, |f| f.mean_residual());
+        fits
+    }
+
+    /// Chooses M at the knee of the mean residual over [`greedy`](Self::greedy) key sets: the smallest M whose
+    /// residual is below half the accuracy goal, or within 25% of the best residual of up to `max` keys.
+    fn fit_auto(clip: &ExampleClip, max: usize, model: FitModel) -> Self {
+        let mut fits = Self::greedy(clip, max, model, 1e-4);
+        let floor = fits.iter().map(|f| f.mean_residual()).fold(f64::INFINITY, f64::min);
+        let accept = RESIDUAL_FINE.max(KNEE_SHARE * floor);
         let pick = fits
             .iter()
-            .position(|f| f.mean_residual() <= 2.0 * floor)
+            .position(|f| f.mean_residual() <= accept)
             .unwrap_or(fits.len() - 1);
         fits.swap_remove(pick)
     }
@@ -480,6 +673,44 @@ impl PostureFit {
     pub fn max_residual(&self) -> f64 {
         self.frames.iter().map(|f| f.residual).fold(0.0, f64::max)
     }
+}
+
+/// The signed area of a drawing's margin polygon (shoelace formula): its sign says which side faces the viewer.
+pub fn signed_area(points: &[DVec2], parts: &crate::example::Parts) -> f64 {
+    let margin = &points[parts.margin.0..parts.margin.1];
+    let n = margin.len();
+    (0..n).map(|i| margin[i].perp_dot(margin[(i + 1) % n])).sum::<f64>() / 2.0
+}
+
+impl PostureFit {
+    /// Which side a pose with these weights and affines shows: negative for the leaf's back.
+    pub fn side(&self, weights: &[f64], affines: &[DAffine2]) -> f64 {
+        weights
+            .iter()
+            .zip(affines)
+            .enumerate()
+            .map(|(m, (w, a))| w * a.matrix2.determinant() * self.key_sides.get(m).copied().unwrap_or(1.0))
+            .sum()
+    }
+}
+
+/// The frame whose canonical shape (position, midrib direction and length normalized) is nearest the rest
+/// shape's. As the first key it makes the retarget of a flat drawing onto it nearly a similarity, so the new leaf
+/// keeps its drawn proportions there (issue 13: width over length within 10% at the key nearest the rest shape).
+pub fn nearest_rest_frame(clip: &ExampleClip) -> usize {
+    let rest = canonical(&clip.rest, &clip.parts);
+    let d: Vec<f64> = clip
+        .frames
+        .iter()
+        .map(|f| {
+            -canonical(f, &clip.parts)
+                .iter()
+                .zip(&rest)
+                .map(|(a, b)| a.distance_squared(*b))
+                .sum::<f64>()
+        })
+        .collect();
+    argmax(&d)
 }
 
 /// The extreme shapes of the motion: farthest-point selection in shape space after affine alignment. The first

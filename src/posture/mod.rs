@@ -4,6 +4,7 @@
 
 pub mod canonical;
 pub mod fit;
+pub mod plausible;
 pub mod qp;
 pub mod retarget;
 

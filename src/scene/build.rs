@@ -12,7 +12,7 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
 use super::{AtEnd, Color, Problem, Scene, Spawn, resolve};
-use crate::anim::Animation;
+use crate::anim::{Animation, Stretch};
 use crate::example::ExampleClip;
 use crate::files::FileError;
 use crate::leaf::LeafDrawing;
@@ -96,7 +96,7 @@ impl SceneLeaves {
         for (gi, g) in scene.groups.iter().enumerate() {
             if let Entry::Vacant(slot) = motion.entry(g.example.clone()) {
                 let clip = load_clip(base, &g.example)?;
-                let posture = PostureFit::fit(&clip, &KeyChoice::Auto { max: 6 }, FitModel::Shared)
+                let posture = PostureFit::fit(&clip, &KeyChoice::default(), FitModel::Shared)
                     .map_err(|e| FileError::new(&g.example, e.to_string()))?;
                 let lib = UnitLibrary::new(clip, TrendOperator::default())
                     .map_err(|source| SceneError::Synth { group: gi, source })?;
@@ -164,6 +164,7 @@ impl SceneLeaves {
                         plan,
                         scale: s.scale,
                         start: s.spawn,
+                        stretch: Stretch::for_library(g.stretch.or(lib.clip.stretch), lib),
                     },
                     color: s.color,
                     at_end: g.at_end.clone(),

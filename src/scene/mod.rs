@@ -212,6 +212,9 @@ pub struct Group {
     /// Example units never used (unless pinned).
     #[serde(default)]
     pub exclude: Vec<usize>,
+    /// Squash-and-stretch along the motion, 1 to 2 (e.g. 1.3), overriding the example clip's own; off by default.
+    #[serde(default)]
+    pub stretch: Option<f64>,
 }
 
 /// One pinned unit: example unit `unit` (mirrored or not) at step `step` of a leaf's unit sequence.
@@ -483,6 +486,9 @@ impl Scene {
                 && !(s.is_finite() && s >= 0.0)
             {
                 bad(field("at_end"), format!("fade seconds must not be negative, got {s}"));
+            }
+            if let Some(st) = g.stretch.filter(|s| !crate::anim::STRETCH_RANGE.contains(s)) {
+                bad(field("stretch"), format!("must be between 1 and 2, got {st}"));
             }
             if !g.pins.is_empty() || !g.exclude.is_empty() {
                 // Pins and exclusions name complete units of the example (what `synth --json` lists as `source`).

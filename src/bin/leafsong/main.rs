@@ -228,7 +228,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
             let choice = match (keys, key_frames) {
                 (_, Some(frames)) => KeyChoice::Frames(frames),
                 (Some(m), None) => KeyChoice::Count(m),
-                (None, None) => KeyChoice::Auto { max: 8 },
+                (None, None) => KeyChoice::default(),
             };
             let result = PostureFit::fit(&clip, &choice, fit).map_err(|e| fail(2, format!("{example}: {e}")))?;
             if json {

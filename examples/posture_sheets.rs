@@ -1,0 +1,82 @@
+//! Posture sheets for `docs/posture.md` (issue 13): all six built-in leaves on one example of each detail kind.
+//! The top row is the example's own frames (key postures red); each row below is one leaf posed from one drawing at
+//! the same frames, placed at its origin and drawn at the size it is drawn. The last column is the frame where some
+//! leaf poses largest. `cargo run --release --example posture_sheets -- DIR` writes `DIR/posture-<example>.png`.
+
+use glam::DVec2;
+use leafsong::example::builtin;
+use leafsong::plot::{Panel, leaf_panel, render, save_png};
+use leafsong::posture::{FitModel, KeyChoice, PostureFit, Retarget};
+
+fn extent(p: &[DVec2]) -> f64 {
+    p.iter()
+        .flat_map(|a| p.iter().map(move |b| a.distance(*b)))
+        .fold(0.0, f64::max)
+}
+
+fn main() {
+    let dir = std::path::PathBuf::from(std::env::args().nth(1).unwrap_or_else(|| "docs/images".into()));
+    let leaves = ["maple", "oak", "ginkgo", "birch", "willow", "elm"];
+    for example in [
+        "flutter_swoop",
+        "tumble_cartoon",
+        "spiral_slow",
+        "chaotic_wild",
+        "none_drift",
+    ] {
+        let clip = builtin(example).expect("built-in clip");
+        let fit = PostureFit::fit(&clip, &KeyChoice::default(), FitModel::Shared).expect("fit");
+        let drawings: Vec<_> = leaves
+            .iter()
+            .map(|l| leafsong::leaf::builtin(l).expect("leaf"))
+            .collect();
+        let targets: Vec<Retarget> = drawings
+            .iter()
+            .map(|d| Retarget::from_drawing(&d.points, &d.parts, &clip.rest, &clip.parts, &fit))
+            .collect();
+        let n = clip.frame_count();
+        let columns = 9;
+        let mut frames: Vec<usize> = (0..columns).map(|k| k * (n - 1) / (columns - 1)).collect();
+        // The frame where some leaf is largest against its drawing.
+        let worst = (0..n)
+            .max_by(|&a, &b| {
+                let g = |f: usize| {
+                    drawings
+                        .iter()
+                        .zip(&targets)
+                        .map(|(d, t)| extent(&t.pose(&fit.frames[f])) / extent(&d.points))
+                        .fold(0.0, f64::max)
+                };
+                g(a).total_cmp(&g(b))
+            })
+            .unwrap_or(0);
+        frames.push(worst);
+        let leaf = clip.leaf_length();
+        let layout = leafsong::leaf::LeafDrawing::of_clip(&clip);
+        let mut panel = Panel::default();
+        for (col, &f) in frames.iter().enumerate() {
+            let at = DVec2::new(col as f64 * 2.2 * leaf, 0.0);
+            let fill = if fit.keys.contains(&f) {
+                [205, 60, 50, 255]
+            } else {
+                [140, 150, 130, 255]
+            };
+            let example_frame = leafsong::posture::fit::centred_frame(&clip, f);
+            let placed: Vec<DVec2> = example_frame.iter().map(|p| *p + at).collect();
+            leaf_panel(&mut panel, &layout, &placed, fill);
+            for (row, (d, t)) in drawings.iter().zip(&targets).enumerate() {
+                let (r, g, b) = d.color;
+                let offset = at - DVec2::new(0.0, 2.2 * leaf * (row + 1) as f64);
+                let pose: Vec<DVec2> = t.pose(&fit.frames[f]).iter().map(|p| *p + offset).collect();
+                leaf_panel(&mut panel, d, &pose, [r, g, b, 255]);
+            }
+        }
+        let path = dir.join(format!("posture-{example}.png"));
+        save_png(&render(&[panel], 110 * frames.len() as u32, 770), &path).expect("write sheet");
+        println!(
+            "wrote {} (keys {:?}, largest pose at frame {worst})",
+            path.display(),
+            fit.keys
+        );
+    }
+}
