@@ -2,8 +2,11 @@
 //! song, on a vertical and a slanted trend. For each: visible turns on the beat grid (beat or half beat) and on
 //! beats, visible turns per planned accent, mean |ln rate| and the rate range.
 //!
+//! With `--audio` the songs are the sweep's tempos rendered as generated music and analysed
+//! (`sweep::audio_sweep`): sync plans on the analyser's beats and is scored on the beats as played.
+//!
 //! ```sh
-//! cargo run --release --example sync_sweep [-- --seed N] [--examples a,b] [--seconds S]
+//! cargo run --release --example sync_sweep [-- --seed N] [--examples a,b] [--seconds S] [--audio]
 //! ```
 
 use leafsong::example::{self, DetailKind};
@@ -22,7 +25,27 @@ fn main() {
     let seed: u64 = value("--seed").and_then(|v| v.parse().ok()).unwrap_or(1);
     let seconds: f64 = value("--seconds").and_then(|v| v.parse().ok()).unwrap_or(40.0);
     let only = value("--examples");
-    let songs = sweep::tempo_sweep(seed, seconds);
+    // (name, the rhythm sync plans on, the beats it is scored on)
+    let songs: Vec<(String, leafsong::sync::Rhythm, Vec<f64>)> = if args.iter().any(|a| a == "--audio") {
+        sweep::audio_sweep(seed, seconds, 22_050)
+            .expect("generated songs analyse")
+            .into_iter()
+            .map(|s| {
+                // The tempo the analyser heard, beside the name: a tracker locked to twice or half the tempo puts
+                // the leaves' accents on half beats (or every other beat) of the music as played.
+                let heard = 60.0 / s.rhythm.beat_period();
+                (format!("{} (heard {heard:.0})", s.name), s.rhythm, s.played)
+            })
+            .collect()
+    } else {
+        sweep::tempo_sweep(seed, seconds)
+            .into_iter()
+            .map(|s| {
+                let beats = s.rhythm.beats.clone();
+                (s.name, s.rhythm, beats)
+            })
+            .collect()
+    };
     println!("| example | trend | song | on grid | on beats | visible / planned | mean abs ln r | rates |");
     println!("|---|---|---|---|---|---|---|---|");
     let (mut total, mut passed) = (0, 0);
@@ -38,8 +61,8 @@ fn main() {
         let trends = trend_set(lib.leaf_length(), 40.0, seed);
         for t in trends.iter().filter(|t| t.name == "vertical" || t.name == "slant") {
             let drawn = t.curve.to_path().expect("valid trend");
-            for s in &songs {
-                let sync = MusicSync::new(s.rhythm.clone(), SyncOptions::default());
+            for (song, rhythm, beats) in &songs {
+                let sync = MusicSync::new(rhythm.clone(), SyncOptions::default());
                 let starts: Vec<f64> = (0..)
                     .map(|k| k as f64 * 2.0)
                     .take_while(|&x| x < 0.5 * seconds)
@@ -48,7 +71,7 @@ fn main() {
                     seed,
                     ..SynthOptions::default()
                 };
-                let e = detect::evaluate(&lib, &drawn, &sync, &options, &starts, 30.0).expect("plans");
+                let e = detect::evaluate_on(&lib, &drawn, &sync, &options, &starts, 30.0, beats).expect("plans");
                 let r = &e.synced;
                 let ok = r.grid_share() >= 0.9
                     && r.share() >= 0.6
@@ -61,7 +84,7 @@ fn main() {
                 println!(
                     "| {name} | {} | {} | {:.0}% | {:.0}% | {:.2} | {:.3} | {:.2}-{:.2} |{}",
                     t.name,
-                    s.name,
+                    song,
                     100.0 * r.grid_share(),
                     100.0 * r.share(),
                     r.visible_per_planned(),

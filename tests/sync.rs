@@ -95,10 +95,13 @@ fn check(song: &str, clip: &str, e: &detect::Evaluation) {
     within(s.swings_per_length, p.swings_per_length, "swings per leaf length");
 }
 
-/// Every example with swings on every song of a tempo sweep (70-180 BPM: steady, ramped, +-15% steps; seed 13,
-/// picked after the code was written), on a vertical trend. Every one shows a visible turn for most planned
-/// accents within the rate bounds, and every flutter, spiral and physics tumble puts 90% of its visible turns on the
-/// beat grid. Where examples miss the other goals (on beats, mean |ln r|) is measured in docs/sync.md.
+/// Every example with swings on every song of a tempo sweep (70-180 BPM: steady, ramped, +-15% steps; seed 13),
+/// on a vertical trend, meets every sync goal: at least 90% of the visible turns on the beat grid and 60% on beats,
+/// at least 0.7 visible turns per planned accent, rates within bounds and mean |ln r| <= 0.15. The exceptions are
+/// where no choice of spans can meet them (docs/sync.md, "Where no span fits"): the sketch tumble turns every
+/// 0.30 s, which only tempos from about 170 BPM fit (one turn a beat at rate 0.86-1.16), and tumble_steady's
+/// 0.57-0.67 s turns fall between a half beat and a beat below about 75 BPM. Those keep the rate bounds and show
+/// a turn for most planned accents.
 #[test]
 fn every_swinging_example_on_every_song_of_the_sweep() {
     use leafsong::example::DetailKind;
@@ -106,6 +109,7 @@ fn every_swinging_example_on_every_song_of_the_sweep() {
     assert_eq!(songs.len(), 9);
     let mut failures = Vec::new();
     let mut checked = 0;
+    let mut held = 0;
     for name in leafsong::example::builtin_names() {
         let lib = library(name);
         let kind = lib.clip.kind;
@@ -117,6 +121,9 @@ fn every_swinging_example_on_every_song_of_the_sweep() {
             .to_path()
             .expect("valid");
         for song in &songs {
+            // The slowest tempo of the song, from its longest beat step.
+            let slowest = 60.0 / song.rhythm.beats.windows(2).map(|w| w[1] - w[0]).fold(0.0, f64::max);
+            let unfit = (name == "tumble_sketch" && slowest < 170.0) || (name == "tumble_steady" && slowest < 75.0);
             let sync = MusicSync::new(song.rhythm.clone(), SyncOptions::default());
             let starts: Vec<f64> = (0..8).map(|k| k as f64 * 2.0).collect();
             let e = detect::evaluate(&lib, &drawn, &sync, &SynthOptions::default(), &starts, 30.0).expect("plans");
@@ -132,14 +139,24 @@ fn every_swinging_example_on_every_song_of_the_sweep() {
             if r.rate_min < 0.7 - 1e-6 || r.rate_max > 1.4 + 1e-6 {
                 miss(format!("rates {:.3}..{:.3}", r.rate_min, r.rate_max));
             }
-            let grid_held = matches!(kind, DetailKind::Flutter | DetailKind::Spiral)
-                || (kind == DetailKind::Tumble && !name.ends_with("_sketch"));
-            if grid_held && r.grid_share() < 0.9 {
+            if unfit {
+                continue;
+            }
+            held += 1;
+            if r.grid_share() < 0.9 {
                 miss(format!("{:.3} of visible turns on the grid", r.grid_share()));
+            }
+            if r.share() < 0.6 {
+                miss(format!("{:.3} of visible turns on beats", r.share()));
+            }
+            if r.mean_abs_ln_rate > 0.15 {
+                miss(format!("mean |ln r| {:.3}", r.mean_abs_ln_rate));
             }
         }
     }
     assert_eq!(checked, 12 * 9);
+    // Everything but the sketch tumble below 170 BPM and tumble_steady below 75 BPM.
+    assert!(held >= 12 * 9 - 9 - 2, "only {held} cases held to every goal");
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
@@ -186,7 +203,8 @@ fn accents_land_on_the_beats_of_every_shared_song() {
             .file_stem()
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_default();
-        // tumble_cartoon misses the rate goal on steady_118 (mean |ln r| 0.17, docs/sync.md).
+        // tumble_cartoon misses 60% on beats on ramp_hard_96_128 (50%: below about 105 BPM its 0.79-0.92 s turns
+        // span 3/2 beats, and the half-beat budget does not hold there; docs/sync.md).
         for clip in ["flutter_sketch", "flutter_swoop", "tumble_steady"] {
             let lib = library(clip);
             let e = detect::evaluate(
@@ -270,9 +288,13 @@ fn a_tempo_override_moves_the_accents_onto_its_grid() {
     let lib = library("flutter_sketch");
     let drawn = curve::builtin("straight").expect("built-in").to_path().expect("valid");
     let e = detect::evaluate(&lib, &drawn, &sync, &SynthOptions::default(), &[0.0, 2.0, 4.0], 30.0).expect("plans");
-    // On the override's grid (its beats and half beats); at 90 BPM the sketch's swings take 3/2 beats about half
-    // the time, so only about half are on beats (docs/sync.md).
-    assert!(e.synced.grid_share() >= 0.9 && e.synced.accents >= 30, "{:?}", e.synced);
+    // On the override's grid, and every sync goal: at 90 BPM the sketch's 0.87-0.93 s swings span 3/2 beats or,
+    // where a third of them may land on half beats no more, 2 beats.
+    let r = &e.synced;
+    assert!(r.accents >= 30, "{r:?}");
+    assert!(r.grid_share() >= 0.9 && r.share() >= 0.6, "{r:?}");
+    assert!(r.visible_per_planned() >= 0.7 && r.mean_abs_ln_rate <= 0.15, "{r:?}");
+    assert!(r.rate_min >= 0.7 - 1e-6 && r.rate_max <= 1.4 + 1e-6, "{r:?}");
     assert!((beats[1] - beats[0] - 60.0 / 90.0).abs() < 1e-12);
 }
 

@@ -180,9 +180,22 @@ pub fn evaluate(
     starts: &[f64],
     fps: f64,
 ) -> Result<Evaluation, crate::synth::SynthError> {
+    evaluate_on(lib, drawn, sync, options, starts, fps, &sync.rhythm.beats)
+}
+
+/// [`evaluate`], with the accents scored against `beats` (music seconds, sorted) rather than the beats sync
+/// planned on: the beats as played, where sync hears the analyser's.
+pub fn evaluate_on(
+    lib: &UnitLibrary,
+    drawn: &crate::trajectory::ArcPath,
+    sync: &super::MusicSync,
+    options: &crate::synth::SynthOptions,
+    starts: &[f64],
+    fps: f64,
+    beats: &[f64],
+) -> Result<Evaluation, crate::synth::SynthError> {
     use crate::synth::{Edits, Metrics, TrendTrack};
     let track = TrendTrack::new(drawn, lib);
-    let beats = &sync.rhythm.beats;
     let mut synced = SyncReport::new();
     let mut plain = SyncReport::new();
     let mut styles = [StyleStats::default(); 2];

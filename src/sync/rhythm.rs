@@ -46,16 +46,26 @@ impl Default for RhythmOptions {
 }
 
 /// Cost weights of a landing choice (see the module docs). A free accent costs `MISS`; every landing costs less.
+/// The rate goal is a mean of |ln r| (issue 12: mean |ln r| <= 0.15), so the rate is priced linearly in |ln r|,
+/// with a quadratic part that keeps single stretches away from the bounds.
+const W_ABS: f64 = 1.0;
 const W_RATE: f64 = 1.0;
-const W_SMOOTH: f64 = 1.0;
-/// Cost of landing on a downbeat, a beat, or a half beat: half beats are allowed (spans of 1/2 and 3/2 beats fit
-/// units that whole beats cannot at a rate near 1) but cost enough that most accents stay on beats.
-const LEVEL_COST: [f64; 3] = [0.0, 0.005, 0.1];
+const W_SMOOTH: f64 = 0.3;
+/// Cost of landing on a downbeat, a beat, or a half beat. A half beat is the way to fit units that no whole number
+/// of beats fits near rate 1 (a 0.9 s swing at 160 BPM: 2 beats need rate 1.2, 2.5 beats 0.96), so it costs about
+/// what a rate 0.1 off 1 costs; how many may be used is budgeted by [`HALF_SHARE`].
+const LEVEL_COST: [f64; 3] = [0.0, 0.005, 0.08];
+/// Most of a leaf's landed accents that may sit on half beats before each further one costs [`HALF_OVER`]: the
+/// goal is at least 60% of the visible turns on beats, and a third leaves room for turns that miss the grid.
+const HALF_SHARE: f64 = 1.0 / 3.0;
+/// Cost of a half-beat landing past the budget: more than a rate 0.6 off 1 on a beat, less than a miss.
+const HALF_OVER: f64 = 0.5;
 const W_SPAN: f64 = 0.02;
 const W_PHASE: f64 = 0.01;
 
-/// Landing options kept per extension (the best few; the beam sorts them out).
-const OPTIONS_KEPT: usize = 1;
+/// Landing options kept per extension (the cheapest few; the beam sorts them out): a rate a little off 1 now may
+/// let the next units land at 1.
+const OPTIONS_KEPT: usize = 3;
 
 /// Where a chain stands on the grid.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -68,6 +78,10 @@ pub struct GridState {
     pub pending: f64,
     /// Mean rate of the stretch that ended there (0 before the first).
     pub rate: f64,
+    /// Accents landed so far.
+    pub landed: u32,
+    /// Of those, on half beats.
+    pub halves: u32,
 }
 
 impl GridState {
@@ -77,14 +91,19 @@ impl GridState {
         last: None,
         pending: 0.0,
         rate: 0.0,
+        landed: 0,
+        halves: 0,
     };
 }
 
 /// One way to land a unit's accent.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Landing {
-    /// Rhythm cost (before the weight).
+    /// Rhythm cost (before the weight): `rate` plus `accent`.
     pub cost: f64,
+    /// The part of it that is paid per accent, whatever the unit's length: the level landed on, the span and
+    /// phase preferences, a miss. The rest prices the rate, which the goal weighs by time.
+    pub accent: f64,
     /// The chain's state after the unit.
     pub state: GridState,
     /// Grid index the accent lands on; `None` for a free accent.
@@ -106,7 +125,7 @@ pub struct RhythmTrack {
 
 impl RhythmTrack {
     /// Cost of an accent that does not land on the grid.
-    pub const MISS: f64 = 1.0;
+    pub const MISS: f64 = 2.0;
 
     /// The rhythm of one leaf of `lib` on `grid` (its own time). `seed` picks the leaf's subdivision among those
     /// that fit the units at a rate near 1, and its phase.
@@ -170,6 +189,11 @@ impl RhythmTrack {
         self.accents[c].0
     }
 
+    /// Whether the last accent `state` landed sits on a half beat.
+    pub fn on_half_beat(&self, state: &GridState) -> bool {
+        state.last.is_some_and(|j| self.grid[j].level == Level::HalfBeat)
+    }
+
     /// The leaf's preferred beats per accent.
     pub fn preferred_span(&self) -> usize {
         self.span
@@ -195,27 +219,37 @@ impl RhythmTrack {
                     continue;
                 }
                 let r = seg / (p.time - state.time);
-                let mut cost = W_RATE * r.ln().powi(2) + LEVEL_COST[p.level as usize];
+                let ln = r.ln();
+                let mut rate = W_ABS * ln.abs() + W_RATE * ln * ln;
                 if state.rate > 0.0 {
-                    cost += W_SMOOTH * (r.ln() - state.rate.ln()).powi(2);
+                    rate += W_SMOOTH * (ln - state.rate.ln()).powi(2);
                 }
-                if p.level != Level::HalfBeat {
+                let mut accent = LEVEL_COST[p.level as usize];
+                let half = p.level == Level::HalfBeat;
+                // The budget counts this landing; the first may be a half beat (a leaf spawns at any phase).
+                if half && f64::from(state.halves + 1) > HALF_SHARE * f64::from(state.landed + 3) {
+                    accent += HALF_OVER;
+                }
+                if !half {
                     if let Some(b) = last_beat
                         && p.beat.saturating_sub(b) != self.span
                     {
-                        cost += W_SPAN;
+                        accent += W_SPAN;
                     }
                     if self.span.is_multiple_of(2) && p.beat % 2 != self.phase {
-                        cost += W_PHASE;
+                        accent += W_PHASE;
                     }
                 }
                 out.push(Landing {
-                    cost,
+                    cost: rate + accent,
+                    accent,
                     state: GridState {
                         time: p.time,
                         last: Some(j),
                         pending: len - a,
                         rate: r,
+                        landed: state.landed + 1,
+                        halves: state.halves + half as u32,
                     },
                     point: Some(j),
                 });
@@ -225,6 +259,7 @@ impl RhythmTrack {
         out.truncate(OPTIONS_KEPT);
         out.push(Landing {
             cost: Self::MISS,
+            accent: Self::MISS,
             state: GridState {
                 pending: seg + (len - a),
                 ..*state

@@ -188,15 +188,16 @@ pub(crate) struct Pick {
     pub(crate) landed: Option<usize>,
 }
 
-/// The landing choices for a candidate after `head`: one free choice without a rhythm track.
+/// The landing choices for a candidate after `head`: one free choice without a rhythm track. Each is (the part of
+/// the weighted rhythm cost that prices the rate, the part paid per accent, the grid state after it, the grid point).
 fn landings(
     lib: &UnitLibrary,
     rhythm: Option<&RhythmTrack>,
     head: &Head,
     c: usize,
-) -> Vec<(f64, GridState, Option<usize>)> {
+) -> Vec<(f64, f64, GridState, Option<usize>)> {
     match rhythm {
-        None => vec![(0.0, head.grid, None)],
+        None => vec![(0.0, 0.0, head.grid, None)],
         Some(r) => {
             // A swing the same way as the one before leaves no turning point at the seam: the accent landed there
             // is lost to the eye, so it costs what a miss costs.
@@ -204,9 +205,10 @@ fn landings(
                 .last
                 .is_some_and(|p| lib.swing_way(p) != 0.0 && lib.swing_way(p) == lib.swing_way(c));
             let extra = if lost { RhythmTrack::MISS } else { 0.0 };
+            let w = r.options().weight;
             r.landings(&head.grid, c)
                 .into_iter()
-                .map(|l| (r.options().weight * (l.cost + extra), l.state, l.point))
+                .map(|l| (w * (l.cost - l.accent), w * (l.accent + extra), l.state, l.point))
                 .collect()
         }
     }
@@ -278,6 +280,13 @@ impl UnitLibrary {
         let end = trend_start + cand.start_detail + cand.end_offset;
         let w = self.match_weight(placement);
         Some((w * err / norm, end, head.arc + len))
+    }
+
+    /// Median arc length of D a candidate covers, placed as `placement` says.
+    fn median_arc(&self, placement: Placement) -> f64 {
+        let mut lens: Vec<f64> = self.candidates.iter().map(|c| c.arc_len(placement)).collect();
+        lens.sort_by(f64::total_cmp);
+        lens.get(lens.len() / 2).copied().unwrap_or(0.0)
     }
 
     /// Weight of the trend match for `placement` (see [`ALONG_MATCH`]).
@@ -436,8 +445,8 @@ impl UnitLibrary {
                 }
                 let bound = best.map_or(f64::INFINITY, |b| b.0 - jit[c]);
                 if let Some((cost, end, arc)) = self.match_cost(c, &head, track, o.placement, bound) {
-                    for (extra, grid, landed) in landings(self, rhythm, &head, c) {
-                        let cost = cost + jit[c] + extra + self.reuse_cost(o.placement, &head, c);
+                    for (rate, accent, grid, landed) in landings(self, rhythm, &head, c) {
+                        let cost = cost + jit[c] + rate + accent + self.reuse_cost(o.placement, &head, c);
                         if best.is_none_or(|b| cost < b.0) {
                             best = Some((cost, c, end, arc, grid, landed));
                         }
@@ -476,17 +485,26 @@ impl UnitLibrary {
         let n = self.candidates.len();
         let leaf = self.leaf_length();
         let mut jitter = Jitter::new(o.seed, o.variety, n);
+        let typical = self.median_arc(o.placement) / leaf;
         let mut arena: Vec<Node> = Vec::new();
         let mut beam: Vec<usize> = vec![ROOT];
         let mut best_done: Option<(f64, usize)> = None;
-        let mut kept = TopK::new(o.beam_width.max(1));
+        // With music the beam keeps partial chains of both grid phases: those whose last accent landed on a beat
+        // (or none yet) and those on a half beat. A chain on the half-beat phase stays there while its units span
+        // whole beats, so its cost shows only later; ranked together, a leaf whose first accent can only reach a
+        // half beat fills the beam with chains on that phase, and the one that lets that accent go and lands the
+        // rest on beats is lost.
+        let classes = if rhythm.is_some() { 2 } else { 1 };
+        let mut kept: Vec<TopK> = (0..classes)
+            .map(|_| TopK::new(o.beam_width.div_ceil(classes).max(1)))
+            .collect();
         for step in 0..MAX_UNITS {
             if beam.is_empty() {
                 break;
             }
             let allowed = self.allowed(step, edits)?;
             let jit = jitter.step(step).to_vec();
-            kept.items.clear();
+            kept.iter_mut().for_each(|k| k.items.clear());
             for &b in &beam {
                 let (head, cost0) = if b == ROOT {
                     (Head::START, 0.0)
@@ -509,7 +527,7 @@ impl UnitLibrary {
                     let budget = if arc_new >= track.stop_at {
                         best_done.map_or(f64::INFINITY, |d| d.0)
                     } else {
-                        kept.threshold() * arc_new.max(1e-9)
+                        kept.iter().map(TopK::threshold).fold(0.0, f64::max) * arc_new.max(1e-9)
                     };
                     let bound = (budget - fixed) / weight - jit[c];
                     let Some((m, end, arc)) = self.match_cost(c, &head, track, o.placement, bound) else {
@@ -517,8 +535,11 @@ impl UnitLibrary {
                     };
                     // Match integrated over the arc length it covers, so sequences of different unit counts compare.
                     let matched = fixed + (m + jit[c] + self.reuse_cost(o.placement, &head, c)) * weight;
-                    for (extra, grid, landed) in landings(self, rhythm, &head, c) {
-                        let cost = matched + extra * weight;
+                    for (rate, accent, grid, landed) in landings(self, rhythm, &head, c) {
+                        // The rate is priced over the arc the unit covers (the goal weighs it by time); what is
+                        // paid per accent is priced as if over a typical unit, so a short unit's miss costs what
+                        // any miss costs (weighted by its own arc, a 0.2 s chaotic swing missed the grid cheaply).
+                        let cost = matched + rate * weight + accent * typical;
                         arena.push(Node {
                             head: head.then(end, arc, c, cand.source, grid),
                             cost,
@@ -532,19 +553,20 @@ impl UnitLibrary {
                                 best_done = Some((cost, id));
                             }
                         } else {
-                            // Rank partial chains by cost per arc length covered.
-                            kept.offer(cost / arc.max(1e-9), id);
+                            // Rank partial chains by cost per arc length covered, per grid phase.
+                            let class = rhythm.is_some_and(|r| r.on_half_beat(&grid)) as usize;
+                            kept[class.min(classes - 1)].offer(cost / arc.max(1e-9), id);
                         }
                     }
                 }
             }
-            if kept.items.is_empty() && best_done.is_none() {
+            if kept.iter().all(|k| k.items.is_empty()) && best_done.is_none() {
                 return Err(SynthError::AllExcluded);
             }
             // Costs only grow: once a finished chain is cheaper than every open one, nothing can beat it.
             beam = kept
-                .items
                 .iter()
+                .flat_map(|k| k.items.iter())
                 .map(|&(_, id)| id)
                 .filter(|&id| best_done.is_none_or(|d| arena[id].cost < d.0))
                 .collect();
