@@ -358,16 +358,18 @@ fn synth_with_music_adds_accents_and_rates_and_plots_the_beat_grid() {
         .iter()
         .filter_map(|b| b.as_f64())
         .collect();
-    // While the music plays (up to its last second of beats), the accents are on its detected beats; every rate is inside the default bounds.
+    // While the music plays (up to its last second of beats), the accents are on its detected beat grid (a beat or
+    // the half beat between two), and most on beats (issue 12's goals: 90% on the grid, 60% on beats); every rate is
+    // inside the default bounds.
     let last = beats.last().copied().expect("beats");
     let during: Vec<f64> = accents.iter().copied().filter(|a| *a <= last - 1.0).collect();
-    let on = during
-        .iter()
-        .filter(|a| beats.iter().any(|b| (*b - **a).abs() < 1e-6))
-        .count();
+    let on_beat = |a: f64| beats.iter().any(|b| (*b - a).abs() < 1e-6);
+    let on_half = |a: f64| beats.windows(2).any(|w| (0.5 * (w[0] + w[1]) - a).abs() < 1e-6);
+    let on = during.iter().filter(|a| on_beat(**a)).count();
+    let grid = during.iter().filter(|a| on_beat(**a) || on_half(**a)).count();
     assert!(
-        during.len() >= 10 && on as f64 >= 0.95 * during.len() as f64,
-        "{on} of {} on beats",
+        during.len() >= 10 && grid as f64 >= 0.9 * during.len() as f64 && on as f64 >= 0.6 * during.len() as f64,
+        "{on} on beats and {grid} on the grid of {}",
         during.len()
     );
     for u in units {
@@ -376,7 +378,8 @@ fn synth_with_music_adds_accents_and_rates_and_plots_the_beat_grid() {
     }
     // One leaf, whose last accents may fall after the music: the many-leaf target is checked in tests/sync.rs.
     let share = v["music"]["on_beat_share"].as_f64().expect("share");
-    assert!(share >= 0.9, "{share}");
+    let grid = v["music"]["on_grid_share"].as_f64().expect("grid share");
+    assert!(grid >= 0.9 && share >= 0.6, "on the grid {grid}, on beats {share}");
 
     let out = leafsong(
         &["plot", "--trend", "straight", "--music", "song.wav", "-o", "sync.png"],
