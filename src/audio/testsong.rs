@@ -56,6 +56,34 @@ fn add_note(out: &mut [f32], rate: f64, start: f64, length: f64, attack: f64, de
     }
 }
 
+/// Adds a note with vibrato: as [`add_note`], every partial's frequency times 1 + `depth` sin(2 pi `vibrato_hz` t)
+/// (the phase is that frequency's integral, so the partials stay continuous).
+#[allow(clippy::too_many_arguments)]
+fn add_vibrato_note(
+    out: &mut [f32],
+    rate: f64,
+    start: f64,
+    length: f64,
+    attack: f64,
+    decay: f64,
+    partials: &[Partial],
+    vibrato_hz: f64,
+    depth: f64,
+) {
+    let length = length.min((out.len() as f64 - 1.0) / rate - start);
+    let first = (start * rate).ceil().max(0.0) as usize;
+    let last = (((start + length) * rate).floor() as usize).min(out.len());
+    for (i, o) in out.iter_mut().enumerate().take(last).skip(first) {
+        let t = i as f64 / rate - start;
+        let release = ((length - t) / RELEASE).min(1.0);
+        let env = (t / attack).min(1.0) * (-t / decay).exp() * release;
+        // The integral of depth sin(2 pi fv t) over [0, t], in cycles per hertz of the partial.
+        let wobble = depth * (1.0 - (TAU * vibrato_hz * t).cos()) / (TAU * vibrato_hz);
+        let v: f64 = partials.iter().map(|p| p.amp * (TAU * p.hz * (t + wobble)).sin()).sum();
+        *o += (env * v) as f32;
+    }
+}
+
 /// A song of `seconds` at `rate` Hz whose tempo goes linearly from `bpm_start` to `bpm_end`, with 0.5 s of
 /// silence before the first beat and the last notes fading out before the end.
 pub fn song(rate: u32, seconds: f64, bpm_start: f64, bpm_end: f64) -> TestSong {
@@ -257,6 +285,11 @@ pub struct SongPlan {
     pub seed: u64,
     /// Amplitude of the seeded background noise (0 for none; 0.01 is about -40 dB against the mix).
     pub noise: f64,
+    /// Soft voices (the onsets of issue 16's "hard songs"): the melody is bowed strings (80-200 ms attacks,
+    /// vibrato, legato, each note still sounding when the next starts) or flute (40-100 ms attacks, vibrato), one
+    /// or two notes a beat with +-15 ms of timing jitter; the pad swells in over 150-300 ms (pads-only sections
+    /// re-bow it over 120-250 ms); without drums the bass is bowed too (30-60 ms). Off: the voices above.
+    pub soft: bool,
 }
 
 /// What [`render`] made: the mono mix and its exact ground truth.
@@ -370,7 +403,11 @@ pub fn render(plan: &SongPlan, rate: u32) -> GeneratedSong {
         })
         .collect();
     let mut root_index = 0;
+    // The soft voices draw from their own generator, so songs without them are what they were.
+    let mut soft = Rng(plan.seed ^ 0x50F7);
     for (j, bar) in bars.iter().enumerate() {
+        // Soft voices: strings or flute for the bar's melody.
+        let strings = plan.soft && soft.unit() < 0.6;
         // A new chord every bar, never the same as the last.
         root_index = (root_index + 1 + rng.below(roots.len() - 1)) % roots.len();
         let root = roots[root_index];
@@ -386,7 +423,8 @@ pub fn render(plan: &SongPlan, rate: u32) -> GeneratedSong {
             .collect();
         if bar.texture != Texture::PadsOnly {
             let end = if follows(j + 1) { chord_start[j + 1] } else { bar.end };
-            add_note(&mut mix, r, chord_start[j], end - chord_start[j], 0.03, 1.5, &chord);
+            let attack = if plan.soft { 0.15 + 0.15 * soft.unit() } else { 0.03 };
+            add_note(&mut mix, r, chord_start[j], end - chord_start[j], attack, 1.5, &chord);
             onsets.push(chord_start[j]);
         }
         let sub = bar.meter.subdivisions();
@@ -395,23 +433,25 @@ pub fn render(plan: &SongPlan, rate: u32) -> GeneratedSong {
             beats.push(b);
             let down = k == 0;
             if bar.texture == Texture::PadsOnly {
-                let soft: Vec<Partial> = chord
+                let swell: Vec<Partial> = chord
                     .iter()
                     .map(|p| Partial {
                         hz: p.hz,
                         amp: p.amp * 1.6,
                     })
                     .collect();
-                add_note(&mut mix, r, b, period, 0.06, 2.0, &soft);
+                let attack = if plan.soft { 0.12 + 0.13 * soft.unit() } else { 0.06 };
+                add_note(&mut mix, r, b, period, attack, 2.0, &swell);
                 onsets.push(b);
                 continue;
             }
+            let bowed = plan.soft && bar.texture == Texture::NoDrums;
             add_note(
                 &mut mix,
                 r,
                 b,
                 period * 0.9,
-                0.005,
+                if bowed { 0.03 + 0.03 * soft.unit() } else { 0.005 },
                 0.4,
                 &[
                     Partial { hz: root, amp: 0.3 },
@@ -463,6 +503,36 @@ pub fn render(plan: &SongPlan, rate: u32) -> GeneratedSong {
                     add_note(&mut mix, r, at, 0.08, 0.001, 0.02, &metal);
                     onsets.push(at);
                 }
+            }
+            if plan.soft {
+                // One note a beat or one a subdivision, a quarter of them rests, +-15 ms of timing jitter.
+                let notes = if soft.unit() < 0.5 { 1 } else { sub };
+                let slot = period / notes as f64;
+                for j in 0..notes {
+                    if soft.unit() < 0.25 {
+                        continue;
+                    }
+                    let at = b + slot * j as f64 + (soft.unit() - 0.5) * 0.03;
+                    let hz = scale[soft.below(scale.len())];
+                    if strings {
+                        // Bowed: a sawtooth's partials, 80-200 ms attack, legato (60 ms into the next note).
+                        let partials: Vec<Partial> = (1..=6)
+                            .map(|k| Partial {
+                                hz: hz * k as f64,
+                                amp: 0.09 / k as f64,
+                            })
+                            .collect();
+                        let attack = 0.08 + 0.12 * soft.unit();
+                        add_vibrato_note(&mut mix, r, at, slot + 0.06, attack, 4.0, &partials, 5.5, 0.004);
+                    } else {
+                        let partials =
+                            [(1.0, 0.16), (2.0, 0.05), (3.0, 0.02)].map(|(k, amp)| Partial { hz: hz * k, amp });
+                        let attack = 0.04 + 0.06 * soft.unit();
+                        add_vibrato_note(&mut mix, r, at, 0.85 * slot, attack, 3.0, &partials, 4.8, 0.003);
+                    }
+                    onsets.push(at);
+                }
+                continue;
             }
             // The melody: subdivisions with rests, soft attacks, +-10 ms of timing jitter.
             for j in 0..sub {
@@ -547,6 +617,7 @@ pub fn hard_plan(seed: u64, bpm: f64) -> SongPlan {
         anticipated: false,
         seed,
         noise: 0.01,
+        soft: false,
     }
 }
 
@@ -567,6 +638,37 @@ pub fn meter_plan(seed: u64, meter: Meter, bpm: f64, accented: bool) -> SongPlan
         anticipated: false,
         seed,
         noise: 0.005,
+        soft: false,
+    }
+}
+
+/// The soft-onset songs (issue 16's "hard songs" for onsets): soft voices ([`SongPlan::soft`]: legato strings
+/// and flute with vibrato, swelling pads, a bowed bass) in 4/4, about 100-130 s: 8 bars at `bpm` with drums; 8
+/// without, with 3% rubato; 6 of pads only; 8 at 1.1 `bpm` with drums; a ramp from 1.1 to 0.95 `bpm` without
+/// drums, with 3% rubato. Noise at 0.015.
+pub fn soft_plan(seed: u64, bpm: f64) -> SongPlan {
+    let sec = |bars, a: f64, b: f64, rubato, texture| Section {
+        bars,
+        bpm_start: a,
+        bpm_end: b,
+        rubato,
+        meter: Meter::FourFour,
+        texture,
+        break_after: 0.0,
+    };
+    SongPlan {
+        sections: vec![
+            sec(8, bpm, bpm, 0.0, Texture::Full),
+            sec(8, bpm, bpm, 0.03, Texture::NoDrums),
+            sec(6, bpm, bpm, 0.03, Texture::PadsOnly),
+            sec(8, bpm * 1.1, bpm * 1.1, 0.0, Texture::Full),
+            sec(8, bpm * 1.1, bpm * 0.95, 0.03, Texture::NoDrums),
+        ],
+        accented: true,
+        anticipated: false,
+        seed,
+        noise: 0.015,
+        soft: true,
     }
 }
 
