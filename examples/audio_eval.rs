@@ -3,12 +3,14 @@
 //!
 //! ```sh
 //! cargo run --release --example audio_eval [-- DIR] [--json]
+//! AUDIO_EVAL_ONSETS=superflux cargo run --release --example audio_eval   # the onsets before the slow flux
 //! cargo run --release --example audio_eval -- --generated SEED [SEED ...]
 //! ```
 //!
 //! `--generated` renders the generated songs of `audio::testsong` with each seed instead (the hard songs with tempo
 //! steps, rubato, a break and texture changes, and steady songs in 3/4, 4/4 and 6/8 with and without accented
-//! downbeats) and prints, per song, onset F, beat F overall and its lowest 15 s window, and downbeat F.
+//! downbeats, and the soft-onset songs of legato strings, flute and pads; `AUDIO_EVAL_SOFT_ONLY=1` for those
+//! alone) and prints, per song, onset F, beat F overall and its lowest 15 s window, and downbeat F.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -33,7 +35,10 @@ fn main() -> ExitCode {
         eprintln!("audio_eval: no annotated songs under {} (skipped)", dir.display());
         return ExitCode::SUCCESS;
     }
-    let params = AnalysisParams::default();
+    let mut params = AnalysisParams::default();
+    if std::env::var("AUDIO_EVAL_ONSETS").as_deref() == Ok("superflux") {
+        params = superflux_onsets(params);
+    }
     let mut scores = Vec::new();
     if !json {
         println!(
@@ -101,12 +106,23 @@ fn main() -> ExitCode {
     ExitCode::SUCCESS
 }
 
+/// `AUDIO_EVAL_ONSETS=superflux`: onsets as before issue 16's soft-onset work, picked on SuperFlux's 2-frame
+/// envelope with the fixed threshold only (for before/after figures from one build).
+fn superflux_onsets(mut params: AnalysisParams) -> AnalysisParams {
+    params.spectrum.slow_diff_s = 2.0 / params.spectrum.fps;
+    params.peaks.noise_floor = 0.0;
+    params
+}
+
 /// Scores the generated songs of every seed (with `AUDIO_EVAL_TRACKER=dp`, the dynamic-programming tracker).
 fn generated(seeds: &[u64]) -> ExitCode {
     use audio::testsong::{self, Meter};
     let mut params = AnalysisParams::default();
     if std::env::var("AUDIO_EVAL_TRACKER").as_deref() == Ok("dp") {
         params.beats.tracker = audio::BeatTracker::Dp;
+    }
+    if std::env::var("AUDIO_EVAL_ONSETS").as_deref() == Ok("superflux") {
+        params = superflux_onsets(params);
     }
     println!(
         "{:<28} {:>6} {:>7} {:>7} {:>8} {:>7} {:>6} {:>8}",
@@ -117,6 +133,10 @@ fn generated(seeds: &[u64]) -> ExitCode {
         for bpm in [92.0, 128.0] {
             plans.push((format!("hard_{bpm}"), testsong::hard_plan(seed, bpm)));
         }
+        for bpm in [84.0, 116.0] {
+            plans.push((format!("soft_{bpm}"), testsong::soft_plan(seed, bpm)));
+        }
+
         for (meter, name, bpm) in [
             (Meter::ThreeFour, "3/4", 132.0),
             (Meter::FourFour, "4/4", 104.0),
@@ -133,6 +153,9 @@ fn generated(seeds: &[u64]) -> ExitCode {
                 ..testsong::meter_plan(seed, meter, bpm, false)
             };
             plans.push((format!("{name}_anticipated"), plan));
+        }
+        if std::env::var_os("AUDIO_EVAL_SOFT_ONLY").is_some() {
+            plans.retain(|(label, _)| label.starts_with("soft"));
         }
         for (label, plan) in plans {
             let song = testsong::render(&plan, 44_100);

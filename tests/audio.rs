@@ -213,6 +213,27 @@ fn hard_generated_songs_keep_the_beat_in_every_window() {
     }
 }
 
+/// Soft attacks (issue 16's onset goal): the soft-voice songs (legato strings and flute with vibrato and 80-200 ms or
+/// 40-100 ms attacks, swelling pads, a bowed bass, drums in some sections only, +-15 ms jitter, noise), written as
+/// 16-bit WAV files and decoded: onset F(50 ms) >= 0.85. Seeds and tempi chosen after the slow flux was written.
+#[test]
+fn soft_attacks_are_found_on_generated_songs() {
+    for (seed, bpm) in [(271, 88.0), (3301, 124.0)] {
+        let song = testsong::render(&testsong::soft_plan(seed, bpm), 44_100);
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("soft.wav");
+        write_wav(&path, song.rate, std::slice::from_ref(&song.mono), Format::I16);
+        let a = no_cache(&path).unwrap();
+        assert_well_formed(&a);
+        let on = eval::f_measure(&song.onsets, &a.onset_times(), eval::ONSET_WINDOW);
+        eprintln!(
+            "soft seed {seed} {bpm} BPM: onsets P {:.3} R {:.3} F {:.3} ({} of {})",
+            on.precision, on.recall, on.f_measure, on.estimated, on.reference
+        );
+        assert!(on.f_measure >= 0.85, "soft seed {seed}: {on:?}");
+    }
+}
+
 /// Downbeats and metre on generated songs in 3/4, 4/4 and 6/8, with accented downbeats and with downbeats that are
 /// no louder than the other beats (only the chord changes): downbeat F(70 ms) >= 0.9 and the right metre. Also the
 /// hard songs (tempo steps, a break, texture changes). Seeds chosen after the code was written.

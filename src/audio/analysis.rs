@@ -20,7 +20,7 @@ pub const WAVEFORM_RATE: f64 = 50.0;
 pub struct Onset {
     /// Time in seconds.
     pub time: f64,
-    /// The onset envelope at the onset (summed log10 spectral flux).
+    /// The slow flux at the onset (summed log10 spectral flux 30 ms back, what the onsets are picked on).
     pub strength: f32,
 }
 
@@ -183,7 +183,13 @@ impl Pipeline {
             fps: s.fps,
             features,
             bucket: Vec::new(),
-            flux: SuperFlux::new(filterbank, s.log_mul, s.max_bins, lag),
+            flux: SuperFlux::new(
+                filterbank,
+                s.log_mul,
+                s.max_bins,
+                lag,
+                (s.slow_diff_s * s.fps).round() as usize,
+            ),
             stft,
             samples: 0,
             bucket_end: 0,
@@ -240,18 +246,19 @@ impl Pipeline {
             flux.push(m);
             features.push(m);
         });
-        let envelope = self.flux.finish();
+        let onset::Envelopes { flux: envelope, slow } = self.flux.finish();
         if !self.waveform.min.is_empty() {
             let w = &mut self.waveform;
             w.rms.push(rms(&self.bucket));
         }
         let bands = self.features.finish();
         let fps = self.fps;
-        let onsets: Vec<Onset> = peaks::pick(&envelope, fps, &params.peaks)
+        // Onsets on the slow flux (soft attacks), beats on SuperFlux's envelope.
+        let onsets: Vec<Onset> = peaks::pick(&slow, fps, &params.peaks)
             .into_iter()
             .map(|f| Onset {
                 time: f as f64 / fps,
-                strength: envelope[f],
+                strength: slow[f],
             })
             .collect();
         let (beats, tempo): (Vec<f64>, Vec<TempoPoint>) = match (onsets.first(), onsets.last()) {

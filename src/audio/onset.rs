@@ -9,6 +9,15 @@
 //! The maximum over neighbouring bands of the earlier frame (paper eq. 4-5) keeps vibrato and glides, which move
 //! energy between adjacent quarter-tone bands, from reading as new notes; mu frames back (paper eq. 3: the frame
 //! where the window has fallen to half its peak) makes soft attacks, which rise over several frames, count fully.
+//!
+//! A second envelope, the *slow flux*, is the same difference taken `slow_lag` frames back (30 ms at 200 fps)
+//! from the same maximum-filtered log spectra. Onsets are picked on it ([`super::peaks`]); the beats keep the
+//! 2-frame envelope. Soft attacks (bowed strings, flute, swelling pads: 50-300 ms to full level) rise by little in
+//! 10 ms and often not above the frame-to-frame fluctuation of noise, but by several times as much in 30 ms: this
+//! is SuperFlux's own reasoning for mu > 1 (a difference over the span of a rising attack, Böck & Widmer 2013,
+//! section 2.2; Dixon, "Onset detection revisited", DAFx 2006, on longer differences for soft onsets), carried a
+//! step further. The price is that the frames 30 ms apart overlap less (35% of a 46 ms window instead of 78%), so
+//! noise alone makes more flux; the picker's noise floor (a local median) answers that.
 
 use super::filterbank::Filterbank;
 
@@ -24,32 +33,48 @@ pub fn diff_frames(window: &[f32], hop_samples: f64, ratio: f64) -> usize {
     ((samples / hop_samples).round() as usize).max(1)
 }
 
-/// Streaming SuperFlux: one magnitude frame in, one envelope value out.
+/// Streaming SuperFlux: one magnitude frame in, one value of each envelope out (the flux `lag` frames back and
+/// the slow flux `slow_lag` frames back).
 pub struct SuperFlux {
     filterbank: Filterbank,
     log_mul: f32,
     max_bins: usize,
     lag: usize,
+    slow_lag: usize,
     log: Vec<f32>,
-    /// The band-maximum-filtered log spectra of the last `lag` frames, a ring indexed by frame number.
+    /// The band-maximum-filtered log spectra of the last max(`lag`, `slow_lag`) frames, a ring indexed by frame
+    /// number.
     history: Vec<Vec<f32>>,
     frames: usize,
     envelope: Vec<f32>,
+    slow: Vec<f32>,
+}
+
+/// The two onset envelopes of [`SuperFlux`], one value per frame each.
+pub struct Envelopes {
+    /// SuperFlux, differenced `lag` frames back (what the beats and tempo follow).
+    pub flux: Vec<f32>,
+    /// The slow flux, differenced `slow_lag` frames back (what the onsets are picked on).
+    pub slow: Vec<f32>,
 }
 
 impl SuperFlux {
-    /// A detector over `filterbank`, differencing `lag` frames back with a `max_bins`-band maximum filter.
-    pub fn new(filterbank: Filterbank, log_mul: f32, max_bins: usize, lag: usize) -> Self {
+    /// A detector over `filterbank`, differencing `lag` (and, for the slow flux, `slow_lag`) frames back with a
+    /// `max_bins`-band maximum filter.
+    pub fn new(filterbank: Filterbank, log_mul: f32, max_bins: usize, lag: usize, slow_lag: usize) -> Self {
         let bands = filterbank.len();
+        let (lag, slow_lag) = (lag.max(1), slow_lag.max(1));
         Self {
             filterbank,
             log_mul,
             max_bins: max_bins.max(1),
-            lag: lag.max(1),
+            lag,
+            slow_lag,
             log: vec![0.0; bands],
-            history: vec![vec![0.0; bands]; lag.max(1)],
+            history: vec![vec![0.0; bands]; lag.max(slow_lag)],
             frames: 0,
             envelope: Vec::new(),
+            slow: Vec::new(),
         }
     }
 
@@ -64,21 +89,33 @@ impl SuperFlux {
         for v in self.log.iter_mut() {
             *v = log10(self.log_mul * *v + 1.0);
         }
-        let slot = self.frames % self.lag;
+        let ring = self.history.len();
+        // The frame `lag` back is in slot (frames - lag) mod ring; this frame then takes the oldest slot.
+        let back = |lag: usize| (self.frames + ring - lag) % ring;
         // The first `lag` frames have no frame to compare with: their flux is 0, as in the reference.
         let flux = if self.frames >= self.lag {
-            positive_difference_sum(&self.log, &self.history[slot])
+            positive_difference_sum(&self.log, &self.history[back(self.lag)])
+        } else {
+            0.0
+        };
+        let slow = if self.frames >= self.slow_lag {
+            positive_difference_sum(&self.log, &self.history[back(self.slow_lag)])
         } else {
             0.0
         };
         self.envelope.push(flux);
+        self.slow.push(slow);
+        let slot = self.frames % ring;
         max_filter(&self.log, self.max_bins, &mut self.history[slot]);
         self.frames += 1;
     }
 
-    /// The onset envelope, one value per frame.
-    pub fn finish(self) -> Vec<f32> {
-        self.envelope
+    /// The onset envelopes, one value per frame each.
+    pub fn finish(self) -> Envelopes {
+        Envelopes {
+            flux: self.envelope,
+            slow: self.slow,
+        }
     }
 }
 
@@ -171,16 +208,34 @@ mod tests {
     #[test]
     fn a_steady_spectrum_has_no_flux_and_a_new_note_has() {
         let fb = Filterbank::new(1024, 2048, 44_100, 24.0, 30.0, 17_000.0);
-        let mut sf = SuperFlux::new(fb, 1.0, 3, 2);
+        let mut sf = SuperFlux::new(fb, 1.0, 3, 2, 6);
         let quiet = vec![1.0f32; 1024];
         let mut loud = quiet.clone();
         loud[100] = 500.0;
-        for _ in 0..5 {
+        for _ in 0..7 {
             sf.push(&quiet);
         }
         sf.push(&loud);
-        let env = sf.finish();
-        assert!(env[..5].iter().all(|v| *v == 0.0), "{env:?}");
-        assert!(env[5] > 1.0, "{env:?}");
+        let Envelopes { flux: env, slow } = sf.finish();
+        assert!(env[..7].iter().all(|v| *v == 0.0), "{env:?}");
+        assert!(env[7] > 1.0, "{env:?}");
+        // A step: the same flux 2 and 6 frames back.
+        assert!(slow[..7].iter().all(|v| *v == 0.0) && slow[7] == env[7], "{slow:?}");
+    }
+
+    #[test]
+    fn the_slow_flux_sees_the_whole_of_a_soft_attack() {
+        // A partial rising linearly over 100 ms (20 frames): the flux 6 frames back is several times that 2 back.
+        let fb = Filterbank::new(1024, 2048, 44_100, 24.0, 30.0, 17_000.0);
+        let mut sf = SuperFlux::new(fb, 1.0, 3, 2, 6);
+        for k in 0..40 {
+            let mut m = vec![0.0f32; 1024];
+            m[100] = 50.0 * (k as f32 / 20.0).min(1.0);
+            sf.push(&m);
+        }
+        let e = sf.finish();
+        assert!(e.slow[10] > 2.5 * e.flux[10], "{} vs {}", e.slow[10], e.flux[10]);
+        assert_eq!(e.flux[39], 0.0);
+        assert_eq!(e.slow[39], 0.0);
     }
 }

@@ -61,6 +61,9 @@ pub struct SpectrumParams {
     /// The difference is taken to the frame where the window has fallen to this ratio of its peak (0.5: 2 frames
     /// back at 200 fps).
     pub diff_ratio: f64,
+    /// The slow flux, on which onsets are picked, differences this many seconds back (0.03: 6 frames at 200 fps,
+    /// the span over which a soft attack has risen clearly above the noise; [`super::onset`] has the reasoning).
+    pub slow_diff_s: f64,
     /// Scale the signal so its peak is at full scale before the spectrum (madmom's `--norm`), so the threshold
     /// means the same for a quietly and a loudly mastered song. Costs a second decoding pass over a file.
     pub peak_normalize: bool,
@@ -79,6 +82,7 @@ impl Default for SpectrumParams {
             log_mul: 1.0,
             max_bins: 3,
             diff_ratio: 0.5,
+            slow_diff_s: 0.03,
             peak_normalize: true,
             max_gain_db: 30.0,
         }
@@ -101,6 +105,13 @@ pub struct PeakParams {
     pub post_avg: f64,
     /// A detection within this many seconds of the previous one is dropped (0.03).
     pub combine: f64,
+    /// The adaptive part of the threshold: a peak must also exceed the moving average by this many times the
+    /// envelope's median over +-`noise_window` s, the local noise floor (Bello et al., "A tutorial on onset detection
+    /// in music signals", IEEE TSAP 2005, section V-A: a median threshold; here a floor under the fixed one, so it
+    /// only rises where noise makes flux). 1: no lower than the floor; 0: off.
+    pub noise_floor: f32,
+    /// Half the width of the median's window, seconds (0.5).
+    pub noise_window: f64,
 }
 
 impl Default for PeakParams {
@@ -112,6 +123,8 @@ impl Default for PeakParams {
             pre_avg: 0.15,
             post_avg: 0.0,
             combine: 0.03,
+            noise_floor: 1.0,
+            noise_window: 0.5,
         }
     }
 }
@@ -224,7 +237,7 @@ impl AnalysisParams {
         let p = &self.peaks;
         let t = &self.tempo;
         let b = &self.beats;
-        let checks: [(bool, &str); 21] = [
+        let checks: [(bool, &str); 23] = [
             (
                 s.fps.is_finite() && (10.0..=1000.0).contains(&s.fps),
                 "spectrum.fps must be 10-1000",
@@ -257,6 +270,17 @@ impl AnalysisParams {
             (
                 p.threshold.is_finite() && p.threshold >= 0.0,
                 "peaks.threshold must be >= 0",
+            ),
+            (
+                p.noise_floor.is_finite()
+                    && p.noise_floor >= 0.0
+                    && p.noise_window.is_finite()
+                    && (0.0..=30.0).contains(&p.noise_window),
+                "peaks.noise_floor must be >= 0 and peaks.noise_window 0-30 s",
+            ),
+            (
+                s.slow_diff_s.is_finite() && (0.0..=0.5).contains(&s.slow_diff_s),
+                "spectrum.slow_diff_s must be 0-0.5 s",
             ),
             (
                 [p.pre_max, p.post_max, p.pre_avg, p.post_avg, p.combine]

@@ -2,8 +2,14 @@
 //! ISMIR 2012; SuperFlux's offline settings). Frame i is an onset when
 //!
 //! ```text
-//! e(i) = max e[i - pre_max, i + post_max]   and   e(i) >= mean e[i - pre_avg, i + post_avg] + threshold,
+//! e(i) = max e[i - pre_max, i + post_max]   and   e(i) >= mean e[i - pre_avg, i + post_avg] + delta(i),
+//! delta(i) = max(threshold, noise_floor * median e[i - w, i + w])
 //! ```
+//!
+//! The median term is the adaptive threshold of Bello et al. ("A tutorial on onset detection in music signals",
+//! IEEE TSAP 2005, section V-A), used as a floor under SuperFlux's fixed threshold: where noise keeps the envelope
+//! high (its median is the noise's flux, the notes being sparse), a peak must clear that; elsewhere the fixed
+//! threshold decides, as before.
 //!
 //! with the signal taken as 0 outside the envelope (scipy's `mode='constant'`, as madmom); a detection within
 //! `combine` seconds of the previous detection is dropped.
@@ -23,6 +29,8 @@ pub fn pick(envelope: &[f32], fps: f64, p: &PeakParams) -> Vec<usize> {
         prefix.push(prefix[prefix.len() - 1] + *v as f64);
     }
     let avg_len = (pre_avg + post_avg + 1) as f64;
+    let reach = frames(p.noise_window);
+    let mut window: Vec<f32> = Vec::with_capacity(2 * reach + 1);
     let mut detections = Vec::new();
     for (i, &v) in envelope.iter().enumerate() {
         if v <= 0.0 {
@@ -36,9 +44,20 @@ pub fn pick(envelope: &[f32], fps: f64, p: &PeakParams) -> Vec<usize> {
         }
         let (alo, ahi) = (i.saturating_sub(pre_avg), (i + post_avg + 1).min(n));
         let mean = (prefix[ahi] - prefix[alo]) / avg_len;
-        if v as f64 >= mean + p.threshold as f64 {
-            detections.push(i);
+        if (v as f64) < mean + p.threshold as f64 {
+            continue;
         }
+        // The median only where a peak has cleared the fixed threshold: a few per second, not every frame.
+        if p.noise_floor > 0.0 && reach > 0 {
+            window.clear();
+            window.extend_from_slice(&envelope[i.saturating_sub(reach)..(i + reach + 1).min(n)]);
+            let m = window.len() / 2;
+            let (_, median, _) = window.select_nth_unstable_by(m, f32::total_cmp);
+            if (v as f64) < mean + (p.noise_floor * *median) as f64 {
+                continue;
+            }
+        }
+        detections.push(i);
     }
     // Keep the first detection, and each later one more than `combine` after the detection before it.
     let combine = p.combine * fps;
@@ -64,6 +83,20 @@ mod tests {
         env[153] = 2.0; // not the maximum of its window
         let on = pick(&env, 200.0, &PeakParams::default());
         assert_eq!(on, vec![50, 150]);
+    }
+
+    #[test]
+    fn a_noisy_passage_raises_the_threshold_to_its_floor() {
+        // Noise whose flux hovers at 2 (median 2): a peak of 3.5 clears mean + 1.1 but not mean + the floor.
+        let mut env: Vec<f32> = (0..400).map(|i| if i % 2 == 0 { 1.8 } else { 2.2 }).collect();
+        env[200] = 3.5;
+        env[300] = 5.0;
+        assert_eq!(pick(&env, 200.0, &PeakParams::default()), vec![300]);
+        let off = PeakParams {
+            noise_floor: 0.0,
+            ..PeakParams::default()
+        };
+        assert!(pick(&env, 200.0, &off).contains(&200));
     }
 
     #[test]
