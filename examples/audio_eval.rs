@@ -10,7 +10,7 @@
 //! `--generated` renders the generated songs of `audio::testsong` with each seed instead (the hard songs with tempo
 //! steps, rubato, a break and texture changes, and steady songs in 3/4, 4/4 and 6/8 with and without accented
 //! downbeats, and the soft-onset songs of legato strings, flute and pads; `AUDIO_EVAL_SOFT_ONLY=1` for those
-//! alone) and prints, per song, onset F, beat F overall and its lowest 15 s window, and downbeat F.
+//! alone, `AUDIO_EVAL_NOISE=0.03` to change their noise) and prints, per song, onset F, beat F overall and its lowest 15 s window, and downbeat F.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -134,7 +134,11 @@ fn generated(seeds: &[u64]) -> ExitCode {
             plans.push((format!("hard_{bpm}"), testsong::hard_plan(seed, bpm)));
         }
         for bpm in [84.0, 116.0] {
-            plans.push((format!("soft_{bpm}"), testsong::soft_plan(seed, bpm)));
+            let mut plan = testsong::soft_plan(seed, bpm);
+            if let Some(noise) = std::env::var("AUDIO_EVAL_NOISE").ok().and_then(|v| v.parse().ok()) {
+                plan.noise = noise;
+            }
+            plans.push((format!("soft_{bpm}"), plan));
         }
 
         for (meter, name, bpm) in [
