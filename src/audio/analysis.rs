@@ -160,6 +160,8 @@ pub(crate) struct Pipeline {
     /// The samples of the current waveform bucket, for its RMS (summed when the bucket closes, so the sum does not
     /// depend on how the signal was cut into blocks).
     bucket: Vec<f32>,
+    /// The current bucket lay whole inside one block and its RMS is already taken.
+    bucket_whole: bool,
     waveform: Waveform,
     /// First sample after the waveform's current bucket.
     bucket_end: u64,
@@ -183,6 +185,7 @@ impl Pipeline {
             fps: s.fps,
             features,
             bucket: Vec::new(),
+            bucket_whole: false,
             flux: SuperFlux::new(
                 filterbank,
                 s.log_mul,
@@ -215,15 +218,25 @@ impl Pipeline {
         while i < block.len() {
             let at = self.samples + i as u64;
             if w.min.is_empty() || at >= self.bucket_end {
-                if !w.min.is_empty() {
+                if !w.min.is_empty() && !self.bucket_whole {
                     w.rms.push(rms(&self.bucket));
                 }
                 self.bucket.clear();
+                self.bucket_whole = false;
                 w.min.push(f32::INFINITY);
                 w.max.push(f32::NEG_INFINITY);
                 self.bucket_end = ((w.min.len() as f64 * per).floor() as u64).max(at + 1);
             }
             let run = ((self.bucket_end - at) as usize).min(block.len() - i);
+            // A bucket that lies whole inside this block is summed from it; one cut by the block's edges is copied
+            // until it closes. Either way its sum runs over the bucket's samples in one order, whatever the blocks.
+            let first = self.bucket.is_empty() && !self.bucket_whole;
+            if first && run as u64 == self.bucket_end - at {
+                w.rms.push(rms(&block[i..i + run]));
+                self.bucket_whole = true;
+            } else if !self.bucket_whole {
+                self.bucket.extend_from_slice(&block[i..i + run]);
+            }
             let (lo, hi) = block[i..i + run]
                 .iter()
                 .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &x| {
@@ -231,7 +244,6 @@ impl Pipeline {
                     // vectorize.
                     (if x < lo { x } else { lo }, if x > hi { x } else { hi })
                 });
-            self.bucket.extend_from_slice(&block[i..i + run]);
             let b = w.min.len() - 1;
             w.min[b] = w.min[b].min(lo);
             w.max[b] = w.max[b].max(hi);
@@ -247,7 +259,7 @@ impl Pipeline {
             features.push(m);
         });
         let onset::Envelopes { flux: envelope, slow } = self.flux.finish();
-        if !self.waveform.min.is_empty() {
+        if !self.waveform.min.is_empty() && !self.bucket_whole {
             let w = &mut self.waveform;
             w.rms.push(rms(&self.bucket));
         }

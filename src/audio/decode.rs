@@ -257,7 +257,7 @@ where
             }
         };
         mix_to_mono(&decoded, &mut mono);
-        if let Some(i) = mono.iter().position(|s| !s.is_finite()) {
+        if let Some(i) = super::first_non_finite(&mono) {
             return Err(AudioError::NonFinite(info.frames + i as u64));
         }
         info.frames += mono.len() as u64;

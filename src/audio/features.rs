@@ -2,12 +2,13 @@
 //! the downbeats ([`super::downbeats`]), and a few band levels for editors and scenes.
 //!
 //! - Chroma: the log-compressed magnitude log10(1 + |X|) of every bin between 200 Hz and 4 kHz, summed by pitch
-//!   class (the nearest equal-tempered semitone to A4 = 440 Hz), averaged over each 20 ms bucket.
+//!   class (the nearest equal-tempered semitone to A4 = 440 Hz), averaged over each 20 ms bucket (from every second
+//!   frame: 10 ms apart, 46 ms long).
 //! - Low-band flux: SuperFlux's positive log difference two frames back, on the bins below 120 Hz only (kick and
 //!   low bass, where a bar's first beat is often marked: Durand et al., "Robust downbeat tracking using an ensemble of
 //!   convolutional networks", IEEE/ACM TASLP 2017, use such a low-frequency feature stream).
 //! - Bands: log10(1 + sum |X|) over four bands (below 200 Hz, 200-800 Hz, 800 Hz-3.2 kHz, above 3.2 kHz), averaged
-//!   over each bucket and scaled so each band's loudest bucket is 1.
+//!   over each bucket (the same frames) and scaled so each band's loudest bucket is 1.
 
 use serde::{Deserialize, Serialize};
 
@@ -38,6 +39,10 @@ pub struct Bands {
 pub(crate) struct Features {
     fps: f64,
     frames_per_bucket: usize,
+    /// Chroma and band levels are taken from every `stride`-th frame.
+    stride: usize,
+    /// Frames summed into the current bucket.
+    summed: usize,
     frame: usize,
     /// The chroma's bins, first..first + classes.len(), and the pitch class of each.
     chroma_first: usize,
@@ -73,9 +78,12 @@ impl Features {
             let b = (0..bins).find(|k| hz(*k) >= hi).unwrap_or(bins);
             band_bins.push((a, b.max(a)));
         }
+        let frames_per_bucket = ((fps / FEATURE_RATE).round() as usize).max(1);
         Self {
             fps,
-            frames_per_bucket: ((fps / FEATURE_RATE).round() as usize).max(1),
+            frames_per_bucket,
+            stride: (frames_per_bucket / 2).max(1),
+            summed: 0,
             frame: 0,
             chroma_first,
             chroma_log: vec![0.0; classes.len()],
@@ -93,17 +101,23 @@ impl Features {
     }
 
     pub(crate) fn push(&mut self, m: &[f32]) {
-        // The logarithms in one contiguous pass (it vectorizes), then summed by pitch class.
-        let first = self.chroma_first.min(m.len());
-        for (l, v) in self.chroma_log.iter_mut().zip(&m[first..]) {
-            *l = log10(1.0 + v);
-        }
-        for (l, c) in self.chroma_log.iter().zip(&self.classes) {
-            self.acc_chroma[*c as usize] += l;
-        }
-        for (acc, &(a, b)) in self.acc_bands.iter_mut().zip(&self.band_bins) {
-            let sum = lane_sum(&m[a.min(m.len())..b.min(m.len())]);
-            *acc += log10(1.0 + sum);
+        // Chroma and band levels from every `stride`-th frame: frames 10 ms apart still overlap by 78% of their
+        // 46 ms, so every sample is seen, at half the cost of all of them (these were a fifth of the increase in
+        // analysis time that issue 16 brought).
+        if self.frame.is_multiple_of(self.stride) {
+            // The logarithms in one contiguous pass (it vectorizes), then summed by pitch class.
+            let first = self.chroma_first.min(m.len());
+            for (l, v) in self.chroma_log.iter_mut().zip(&m[first..]) {
+                *l = log10(1.0 + v);
+            }
+            for (l, c) in self.chroma_log.iter().zip(&self.classes) {
+                self.acc_chroma[*c as usize] += l;
+            }
+            for (acc, &(a, b)) in self.acc_bands.iter_mut().zip(&self.band_bins) {
+                let sum = lane_sum(&m[a.min(m.len())..b.min(m.len())]);
+                *acc += log10(1.0 + sum);
+            }
+            self.summed += 1;
         }
         for (l, v) in self.low_log.iter_mut().zip(m) {
             *l = log10(1.0 + v);
@@ -127,7 +141,8 @@ impl Features {
     }
 
     fn close_bucket(&mut self) {
-        let k = self.frames_per_bucket as f32;
+        let k = self.summed.max(1) as f32;
+        self.summed = 0;
         self.chroma.push(self.acc_chroma.map(|v| v / k));
         self.acc_chroma = [0.0; 12];
         for (band, acc) in self.bands.iter_mut().zip(self.acc_bands.iter_mut()) {

@@ -183,11 +183,31 @@ where
     Ok(pipeline.finish(info.channels, params))
 }
 
-/// The largest absolute sample.
+/// The largest absolute sample, in eight lanes (a fold through one accumulator runs a comparison at a time).
 fn peak_of(samples: &[f32]) -> f32 {
-    samples
-        .iter()
-        .fold(0.0f32, |m, x| if x.abs() > m { x.abs() } else { m })
+    let max = |m: f32, x: f32| if x.abs() > m { x.abs() } else { m };
+    let chunks = samples.chunks_exact(8);
+    let tail = chunks.remainder().iter().fold(0.0f32, |m, x| max(m, *x));
+    let mut lanes = [0.0f32; 8];
+    for c in chunks {
+        for i in 0..8 {
+            lanes[i] = max(lanes[i], c[i]);
+        }
+    }
+    lanes.iter().fold(tail, |m, x| max(m, *x))
+}
+
+/// The index of the first sample that is NaN or infinite, if any; checked 64 at a time, each block without a branch.
+pub(crate) fn first_non_finite(samples: &[f32]) -> Option<usize> {
+    let bad = |x: &f32| !x.is_finite();
+    let mut at = 0;
+    for block in samples.chunks(64) {
+        if block.iter().fold(false, |b, x| b | bad(x)) {
+            return block.iter().position(bad).map(|i| at + i);
+        }
+        at += block.len();
+    }
+    None
 }
 
 /// One byte source shared by the decoding passes (symphonia takes its source by value).
@@ -219,7 +239,7 @@ pub fn analyze_samples(
 ) -> Result<MusicAnalysis, AudioError> {
     params.validate()?;
     decode::check_rate(sample_rate)?;
-    if let Some(i) = samples.iter().position(|s| !s.is_finite()) {
+    if let Some(i) = first_non_finite(samples) {
         return Err(AudioError::NonFinite(i as u64));
     }
     let mut pipeline = analysis::Pipeline::new(sample_rate, peak_of(samples), params);
