@@ -42,8 +42,8 @@ fn main() -> ExitCode {
     let mut scores = Vec::new();
     if !json {
         println!(
-            "{:<40} {:>8} {:>6} {:>6} {:>6} {:>8} {:>6} {:>6}",
-            "song", "analysis", "on P", "on R", "on F", "beats", "beat F", "BPM"
+            "{:<40} {:>8} {:>6} {:>6} {:>6} {:>8} {:>6} {:>6} {:>6}",
+            "song", "analysis", "on P", "on R", "on F", "beats", "beat F", "BPM", "meter"
         );
     }
     for song in &songs {
@@ -75,7 +75,7 @@ fn main() -> ExitCode {
                 .beats
                 .map_or("-".to_string(), |b| format!("{}/{}", b.estimated, b.reference));
             println!(
-                "{:<40} {:>7.3}s {:>6} {:>6} {:>6} {:>8} {:>6} {:>6}",
+                "{:<40} {:>7.3}s {:>6} {:>6} {:>6} {:>8} {:>6} {:>6} {:>6}",
                 name,
                 took,
                 f(score.onsets.map(|s| s.precision)),
@@ -84,7 +84,12 @@ fn main() -> ExitCode {
                 beats,
                 f(score.beats.map(|s| s.f_measure)),
                 analysis.tempo_bpm().map_or("-".to_string(), |b| format!("{b:.1}")),
+                analysis.meter.map_or("-".to_string(), |m| m.to_string()),
             );
+            if std::env::var_os("AUDIO_EVAL_DOWNBEATS").is_some() {
+                let d: Vec<String> = analysis.downbeats.iter().map(|t| format!("{t:.2}")).collect();
+                println!("    downbeats: {}", d.join(" "));
+            }
         }
         if std::env::var_os("AUDIO_EVAL_WINDOWS").is_some()
             && let Some(Ok(truth)) = song.beats.as_deref().map(eval::read_annotations)

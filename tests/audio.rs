@@ -127,19 +127,25 @@ fn accuracy_targets_on_the_shared_songs() {
         return;
     };
     let params = AnalysisParams::default();
-    // (song, onset F target, beat F target); the madmom sample's scores are reported, with regression floors.
+    // (song, onset F target, beat F target, metre); the madmom sample's scores are reported, with regression floors.
+    // Both songs are 4/4: the annotations carry no bars, but in ramp_hard's drum sections the kick falls on every
+    // other beat and both sections enter on beats 10 and 46 (counted from 0), two bars of four apart.
     let targets = [
-        ("songs/steady_118.wav", 0.98, 0.95),
-        ("songs/ramp_hard_96_128.wav", 0.85, 0.95),
-        ("madmom-sample/sample.wav", 0.8, 0.0),
+        ("songs/steady_118.wav", 0.98, 0.95, Some("4/4")),
+        ("songs/ramp_hard_96_128.wav", 0.85, 0.95, Some("4/4")),
+        ("madmom-sample/sample.wav", 0.8, 0.0, None),
     ];
     let songs = eval::find_annotated(&data);
-    for (name, onset_target, beat_target) in targets {
+    for (name, onset_target, beat_target, meter) in targets {
         let Some(song) = songs.iter().find(|s| s.audio.ends_with(name)) else {
             missing(name);
             continue;
         };
-        let score = eval::evaluate(song, &params).unwrap();
+        let a = audio::analyze_file(&song.audio, &params).unwrap();
+        let score = eval::score(song, &a).unwrap();
+        if let Some(meter) = meter {
+            assert_eq!(a.meter.map(|m| m.to_string()).as_deref(), Some(meter), "{name}");
+        }
         let (on, beat) = (score.onsets.unwrap(), score.beats.unwrap());
         eprintln!(
             "{name}: onsets P {:.3} R {:.3} F {:.3}; beats F {:.3} ({} of {})",

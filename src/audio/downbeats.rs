@@ -123,10 +123,29 @@ pub(crate) fn track(x: &Inputs, p: &DownbeatParams) -> (Vec<f64>, Option<Meter>)
     let low: Vec<f64> = x.beats.iter().map(|t| near_max(x.low_flux, *t)).collect();
 
     let mut evidence = vec![0.0; n];
-    for (feature, weight) in [(harmonic, 2.0), (low, 1.0)] {
-        let z = zscore(&feature);
-        let w = weight * periodicity(&z);
-        for (e, v) in evidence.iter_mut().zip(&z) {
+    let cues: Vec<(Vec<f64>, f64)> = [(harmonic, 2.0), (low, 1.0)]
+        .into_iter()
+        .map(|(feature, weight)| {
+            let z = zscore(&feature);
+            let p = periodicity(&z);
+            (z, weight * p)
+        })
+        .collect();
+    // A cue counts by how far its bar periodicity stands above what chance gives: the sample autocorrelation of
+    // white noise has a standard error of about 1 / sqrt(n) (Bartlett 1946; the +-1.96 / sqrt(n) bound of Box &
+    // Jenkins, "Time Series Analysis", section 2.1.6), so a cue whose periodicity is within that (legato strings
+    // whose chroma barely changes with the bar) is noise and would otherwise pull the bar length its way. Where no
+    // cue clears the bound (a short clip), each counts by its periodicity as it is.
+    let chance = 1.96 / (n as f64).sqrt();
+    let significant: Vec<f64> = cues
+        .iter()
+        .zip([2.0, 1.0])
+        .map(|((_, w), weight)| weight * (w / weight - chance).max(0.0))
+        .collect();
+    let use_significant = significant.iter().any(|w| *w > 0.0);
+    for ((z, w), s) in cues.iter().zip(&significant) {
+        let w = if use_significant { *s } else { *w };
+        for (e, v) in evidence.iter_mut().zip(z) {
             *e += w * v;
         }
     }
@@ -258,6 +277,44 @@ mod tests {
         assert_eq!(m(4, 2).to_string(), "4/4");
         assert_eq!(m(3, 2).to_string(), "3/4");
         assert_eq!(m(2, 3).to_string(), "6/8");
+    }
+
+    #[test]
+    fn a_cue_that_repeats_by_chance_does_not_set_the_bar() {
+        // A kick on every fourth beat, and a chroma that changes at random (pseudo-random pitch classes per beat):
+        // the chroma's periodicity is chance, the bars are the kick's.
+        let fps = 200.0;
+        let beats: Vec<f64> = (0..64).map(|i| 0.5 + 0.5 * i as f64).collect();
+        let frames = (34.0 * fps) as usize;
+        let (mut low, mut env) = (vec![0.0f32; frames], vec![0.0f32; frames]);
+        let mut chroma = vec![[0.0f32; 12]; (34.0 * 50.0) as usize];
+        let mut state = 7u64;
+        for (i, b) in beats.iter().enumerate() {
+            let k = (b * fps).round() as usize;
+            low[k] = if i % 4 == 2 { 5.0 } else { 1.0 };
+            env[k] = 3.0;
+            env[k + 50] = 1.0;
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let class = (state >> 33) as usize % 12;
+            for bucket in &mut chroma[(b * 50.0) as usize..((b + 0.5) * 50.0) as usize] {
+                bucket[class] = 1.0;
+                bucket[(class + 7) % 12] = 0.5;
+            }
+        }
+        let x = Inputs {
+            beats: &beats,
+            envelope: &env,
+            low_flux: &low,
+            fps,
+            chroma: &chroma,
+            chroma_s: 0.02,
+        };
+        let (down, meter) = track(&x, &DownbeatParams::default());
+        assert_eq!(meter.map(|m| m.to_string()).as_deref(), Some("4/4"));
+        let want: Vec<f64> = beats.iter().skip(2).step_by(4).copied().collect();
+        assert_eq!(down, want);
     }
 
     #[test]
