@@ -258,6 +258,8 @@ impl Pipeline {
             flux.push(m);
             features.push(m);
         });
+        // The slow flux can peak up to this many frames after SuperFlux's envelope on the same rise.
+        let reach = self.flux.slow_lag().saturating_sub(self.flux.lag());
         let onset::Envelopes { flux: envelope, slow } = self.flux.finish();
         if !self.waveform.min.is_empty() && !self.bucket_whole {
             let w = &mut self.waveform;
@@ -265,14 +267,22 @@ impl Pipeline {
         }
         let bands = self.features.finish();
         let fps = self.fps;
-        // Onsets on the slow flux (soft attacks), beats on SuperFlux's envelope.
-        let onsets: Vec<Onset> = peaks::pick(&slow, fps, &params.peaks)
+        // Onsets are detected on the slow flux (soft attacks) and placed on SuperFlux's envelope: at its largest
+        // value over the slow difference's extra span before the detection, where the rise is steepest at the
+        // finer lag (the slow flux, differencing 30 ms back, peaks up to 20 ms later on a slow rise; detection and
+        // placement by two functions, as madmom's DBN places each beat at the strongest frame of its region).
+        let mut onsets: Vec<Onset> = peaks::pick(&slow, fps, &params.peaks)
             .into_iter()
-            .map(|f| Onset {
-                time: f as f64 / fps,
-                strength: slow[f],
+            .map(|f| {
+                let at = (f.saturating_sub(reach)..=f).fold(f, |b, k| if envelope[k] > envelope[b] { k } else { b });
+                Onset {
+                    time: at as f64 / fps,
+                    strength: slow[f],
+                }
             })
             .collect();
+        onsets.dedup_by(|b, a| b.time <= a.time);
+        // The beats keep SuperFlux's envelope (the tempo, beats and downbeats follow it).
         let (beats, tempo): (Vec<f64>, Vec<TempoPoint>) = match (onsets.first(), onsets.last()) {
             (Some(first), Some(last)) => {
                 let curve = tempo::tempo_curve(&envelope, fps, &params.tempo);

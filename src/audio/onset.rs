@@ -83,6 +83,11 @@ impl SuperFlux {
         self.lag
     }
 
+    /// The slow flux's difference distance in frames.
+    pub fn slow_lag(&self) -> usize {
+        self.slow_lag
+    }
+
     /// Adds one magnitude frame.
     pub fn push(&mut self, magnitudes: &[f32]) {
         self.filterbank.apply(magnitudes, &mut self.log);
