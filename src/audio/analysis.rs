@@ -20,7 +20,8 @@ pub const WAVEFORM_RATE: f64 = 50.0;
 pub struct Onset {
     /// Time in seconds.
     pub time: f64,
-    /// The slow flux at the onset (summed log10 spectral flux 30 ms back, what the onsets are picked on).
+    /// The slow flux where the onset was detected (summed log10 spectral flux 30 ms back, what the onsets are
+    /// picked on; the time is placed on SuperFlux's envelope, up to 20 ms earlier).
     pub strength: f32,
 }
 
