@@ -127,19 +127,25 @@ fn accuracy_targets_on_the_shared_songs() {
         return;
     };
     let params = AnalysisParams::default();
-    // (song, onset F target, beat F target); the madmom sample's scores are reported, with regression floors.
+    // (song, onset F target, beat F target, metre); the madmom sample's scores are reported, with regression floors.
+    // Both songs are 4/4: the annotations carry no bars, but in ramp_hard's drum sections the kick falls on every
+    // other beat and both sections enter on beats 10 and 46 (counted from 0), two bars of four apart.
     let targets = [
-        ("songs/steady_118.wav", 0.98, 0.95),
-        ("songs/ramp_hard_96_128.wav", 0.85, 0.95),
-        ("madmom-sample/sample.wav", 0.8, 0.0),
+        ("songs/steady_118.wav", 0.98, 0.95, Some("4/4")),
+        ("songs/ramp_hard_96_128.wav", 0.85, 0.95, Some("4/4")),
+        ("madmom-sample/sample.wav", 0.8, 0.0, None),
     ];
     let songs = eval::find_annotated(&data);
-    for (name, onset_target, beat_target) in targets {
+    for (name, onset_target, beat_target, meter) in targets {
         let Some(song) = songs.iter().find(|s| s.audio.ends_with(name)) else {
             missing(name);
             continue;
         };
-        let score = eval::evaluate(song, &params).unwrap();
+        let a = audio::analyze_file(&song.audio, &params).unwrap();
+        let score = eval::score(song, &a).unwrap();
+        if let Some(meter) = meter {
+            assert_eq!(a.meter.map(|m| m.to_string()).as_deref(), Some(meter), "{name}");
+        }
         let (on, beat) = (score.onsets.unwrap(), score.beats.unwrap());
         eprintln!(
             "{name}: onsets P {:.3} R {:.3} F {:.3}; beats F {:.3} ({} of {})",
@@ -210,6 +216,27 @@ fn hard_generated_songs_keep_the_beat_in_every_window() {
                 "seed {seed}: beats in the break {from}-{to}: {inside:?}"
             );
         }
+    }
+}
+
+/// Soft attacks (issue 16's onset goal): the soft-voice songs (legato strings and flute with vibrato and 80-200 ms or
+/// 40-100 ms attacks, swelling pads, a bowed bass, drums in some sections only, +-15 ms jitter, noise), written as
+/// 16-bit WAV files and decoded: onset F(50 ms) >= 0.85. Seeds and tempi chosen after the slow flux was written.
+#[test]
+fn soft_attacks_are_found_on_generated_songs() {
+    for (seed, bpm) in [(271, 88.0), (3301, 124.0)] {
+        let song = testsong::render(&testsong::soft_plan(seed, bpm), 44_100);
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("soft.wav");
+        write_wav(&path, song.rate, std::slice::from_ref(&song.mono), Format::I16);
+        let a = no_cache(&path).unwrap();
+        assert_well_formed(&a);
+        let on = eval::f_measure(&song.onsets, &a.onset_times(), eval::ONSET_WINDOW);
+        eprintln!(
+            "soft seed {seed} {bpm} BPM: onsets P {:.3} R {:.3} F {:.3} ({} of {})",
+            on.precision, on.recall, on.f_measure, on.estimated, on.reference
+        );
+        assert!(on.f_measure >= 0.85, "soft seed {seed}: {on:?}");
     }
 }
 

@@ -20,7 +20,8 @@ pub const WAVEFORM_RATE: f64 = 50.0;
 pub struct Onset {
     /// Time in seconds.
     pub time: f64,
-    /// The onset envelope at the onset (summed log10 spectral flux).
+    /// The slow flux where the onset was detected (summed log10 spectral flux 30 ms back, what the onsets are
+    /// picked on; the time is placed on SuperFlux's envelope, up to 20 ms earlier).
     pub strength: f32,
 }
 
@@ -160,6 +161,8 @@ pub(crate) struct Pipeline {
     /// The samples of the current waveform bucket, for its RMS (summed when the bucket closes, so the sum does not
     /// depend on how the signal was cut into blocks).
     bucket: Vec<f32>,
+    /// The current bucket lay whole inside one block and its RMS is already taken.
+    bucket_whole: bool,
     waveform: Waveform,
     /// First sample after the waveform's current bucket.
     bucket_end: u64,
@@ -183,7 +186,14 @@ impl Pipeline {
             fps: s.fps,
             features,
             bucket: Vec::new(),
-            flux: SuperFlux::new(filterbank, s.log_mul, s.max_bins, lag),
+            bucket_whole: false,
+            flux: SuperFlux::new(
+                filterbank,
+                s.log_mul,
+                s.max_bins,
+                lag,
+                (s.slow_diff_s * s.fps).round() as usize,
+            ),
             stft,
             samples: 0,
             bucket_end: 0,
@@ -209,15 +219,25 @@ impl Pipeline {
         while i < block.len() {
             let at = self.samples + i as u64;
             if w.min.is_empty() || at >= self.bucket_end {
-                if !w.min.is_empty() {
+                if !w.min.is_empty() && !self.bucket_whole {
                     w.rms.push(rms(&self.bucket));
                 }
                 self.bucket.clear();
+                self.bucket_whole = false;
                 w.min.push(f32::INFINITY);
                 w.max.push(f32::NEG_INFINITY);
                 self.bucket_end = ((w.min.len() as f64 * per).floor() as u64).max(at + 1);
             }
             let run = ((self.bucket_end - at) as usize).min(block.len() - i);
+            // A bucket that lies whole inside this block is summed from it; one cut by the block's edges is copied
+            // until it closes. Either way its sum runs over the bucket's samples in one order, whatever the blocks.
+            let first = self.bucket.is_empty() && !self.bucket_whole;
+            if first && run as u64 == self.bucket_end - at {
+                w.rms.push(rms(&block[i..i + run]));
+                self.bucket_whole = true;
+            } else if !self.bucket_whole {
+                self.bucket.extend_from_slice(&block[i..i + run]);
+            }
             let (lo, hi) = block[i..i + run]
                 .iter()
                 .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &x| {
@@ -225,7 +245,6 @@ impl Pipeline {
                     // vectorize.
                     (if x < lo { x } else { lo }, if x > hi { x } else { hi })
                 });
-            self.bucket.extend_from_slice(&block[i..i + run]);
             let b = w.min.len() - 1;
             w.min[b] = w.min[b].min(lo);
             w.max[b] = w.max[b].max(hi);
@@ -240,20 +259,31 @@ impl Pipeline {
             flux.push(m);
             features.push(m);
         });
-        let envelope = self.flux.finish();
-        if !self.waveform.min.is_empty() {
+        // The slow flux can peak up to this many frames after SuperFlux's envelope on the same rise.
+        let reach = self.flux.slow_lag().saturating_sub(self.flux.lag());
+        let onset::Envelopes { flux: envelope, slow } = self.flux.finish();
+        if !self.waveform.min.is_empty() && !self.bucket_whole {
             let w = &mut self.waveform;
             w.rms.push(rms(&self.bucket));
         }
         let bands = self.features.finish();
         let fps = self.fps;
-        let onsets: Vec<Onset> = peaks::pick(&envelope, fps, &params.peaks)
+        // Onsets are detected on the slow flux (soft attacks) and placed on SuperFlux's envelope: at its largest
+        // value over the slow difference's extra span before the detection, where the rise is steepest at the
+        // finer lag (the slow flux, differencing 30 ms back, peaks up to 20 ms later on a slow rise; detection and
+        // placement by two functions, as madmom's DBN places each beat at the strongest frame of its region).
+        let mut onsets: Vec<Onset> = peaks::pick(&slow, fps, &params.peaks)
             .into_iter()
-            .map(|f| Onset {
-                time: f as f64 / fps,
-                strength: envelope[f],
+            .map(|f| {
+                let at = (f.saturating_sub(reach)..=f).fold(f, |b, k| if envelope[k] > envelope[b] { k } else { b });
+                Onset {
+                    time: at as f64 / fps,
+                    strength: slow[f],
+                }
             })
             .collect();
+        onsets.dedup_by(|b, a| b.time <= a.time);
+        // The beats keep SuperFlux's envelope (the tempo, beats and downbeats follow it).
         let (beats, tempo): (Vec<f64>, Vec<TempoPoint>) = match (onsets.first(), onsets.last()) {
             (Some(first), Some(last)) => {
                 let curve = tempo::tempo_curve(&envelope, fps, &params.tempo);
