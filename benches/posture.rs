@@ -37,11 +37,19 @@ fn bench(c: &mut Criterion) {
     assert_eq!((clip.point_count(), clip.frame_count()), (40, 301), "workload");
     let mut group = c.benchmark_group("posture");
     group.sample_size(20);
+    // The fit with its six keys given (eq. 6 + QP; the shared model's starts, bounded alternation and continuity
+    // refits), then the default key choice: greedy keys and the residual knee, every key count up to the knee fitted.
+    let keys = PostureFit::fit(&clip, &KeyChoice::Count(6), FitModel::Shared)
+        .unwrap()
+        .keys;
     for model in [FitModel::Paper, FitModel::Shared] {
         group.bench_function(format!("fit_10s_30fps_n40_m6_{model:?}"), |b| {
-            b.iter(|| PostureFit::fit(&clip, &KeyChoice::Count(6), model).unwrap())
+            b.iter(|| PostureFit::fit(&clip, &KeyChoice::Frames(keys.clone()), model).unwrap())
         });
     }
+    group.bench_function("fit_10s_30fps_n40_default_keys_Shared", |b| {
+        b.iter(|| PostureFit::fit(&clip, &KeyChoice::default(), FitModel::Shared).unwrap())
+    });
     let fit = PostureFit::fit(&clip, &KeyChoice::Count(6), FitModel::Shared).unwrap();
     let keys: Vec<Vec<DVec2>> = fit.key_shapes.iter().map(|k| k[..32].to_vec()).collect();
     let retarget = Retarget { keys };

@@ -2,7 +2,7 @@
 //! affines A_m and weights w_m of L(t) = sum_m w_m A_m KL_m (eq. 3).
 
 use glam::{DAffine2, DMat2, DVec2};
-use nalgebra::{DMatrix, DVector, Matrix2, Matrix2x3, Matrix3, Matrix3x2, Vector2, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix2x3, Matrix3, Matrix3x2, Vector3};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -32,12 +32,15 @@ const SHARED_TOL: f64 = 1e-3;
 /// 2.5% of it). Of those the fit takes the one nearest the previous frame's weights (see
 /// [`KeySet::fit_frame_after`]).
 pub const CONTINUITY: f64 = 0.05;
-/// A frame whose weights differ from the previous frame's by more than this (L1) is fitted again from them.
-const REFIT_JUMP: f64 = 0.1;
+/// A frame whose weights differ from the previous frame's by more than this (L1, of at most 2: a quarter of a full
+/// swap) is refined again from them.
+const REFIT_JUMP: f64 = 0.5;
 /// Headroom of the shared affine's stretch bound over the example's own growth (see [`stretch_cap`]).
 const CAP_HEADROOM: f64 = 1.05;
 /// Iterations of the projected-gradient solve of the bounded affine (FISTA on a 2 x 2 problem: microseconds).
-const CAP_ITERATIONS: usize = 200;
+const CAP_ITERATIONS: usize = 100;
+/// The projected-gradient solve stops once a step moves the affine by less than this share of the cap.
+const CAP_TOLERANCE: f64 = 1e-6;
 
 /// Posture parameters of one frame.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -343,13 +346,19 @@ impl KeySet {
 
     /// The one affine that best maps the blended key sum w_m KL_m onto the frame: eq. (6), A = L S^T (S S^T)^+,
     /// with its linear part's largest singular value held to the cap (see [`bounded_affine`]).
-    fn shared_affine_for(&self, w: &[f64], frame: &FrameMoments) -> Option<Matrix2x3<f64>> {
+    /// `warm`, a nearby bounded affine (the alternation's previous one), starts the bounded solve.
+    fn shared_affine_for(
+        &self,
+        w: &[f64],
+        frame: &FrameMoments,
+        warm: Option<&Matrix2x3<f64>>,
+    ) -> Option<Matrix2x3<f64>> {
         let (ss, sl) = self.blended(w, frame);
         let svd = ss.svd(true, true);
         let smax = svd.singular_values.max();
         let pinv = svd.pseudo_inverse(PINV_TOL * smax.max(1e-300)).ok()?;
         let free = sl.transpose() * pinv;
-        Some(bounded_affine(&ss, &sl, free, self.cap))
+        Some(bounded_affine(&ss, &sl, free, self.cap, warm))
     }
 
     /// Fits one frame `l` (origin subtracted).
@@ -372,22 +381,32 @@ impl KeySet {
                 (self.weights(&mats, &frame, None), affines)
             }
             FitModel::Shared => {
-                // Starts, each giving weights, each weight vector then given its best bounded affine and refined by
-                // alternation: the closed form (exact for data of the model's form), the paper's weights (robust
-                // when the keys are far from affinely independent) and the previous frame's. The alternation only
-                // lowers the error, so each ends no worse than where it began.
+                // Starts, each giving weights, each weight vector then given its best bounded affine: the closed
+                // form (exact for data of the model's form), the paper's weights (robust when the keys are far from
+                // affinely independent) and the previous frame's. The alternation only lowers the error, so each
+                // ends no worse than where it began.
                 let closed = mat23(&self.shared_start(l));
                 let w_closed = self.weights(&vec![closed; m], &frame, None);
                 let per_key: Vec<Matrix2x3<f64>> =
                     self.projectors.iter().map(|q| mat23(&apply_projector(l, q))).collect();
                 let w_paper = self.weights(&per_key, &frame, None);
                 let prev = prev.filter(|p| p.len() == m);
-                let ends: Vec<(Matrix2x3<f64>, Vec<f64>, f64)> =
-                    [Some(w_paper), Some(w_closed), prev.map(<[f64]>::to_vec)]
-                        .into_iter()
-                        .flatten()
-                        .map(|w| self.alternate(l, &frame, closed, w))
-                        .collect();
+                // The better of the two fresh starts is refined (as the error of each start, one bounded affine
+                // for its weights, already tells), and the previous frame's weights when given.
+                let start_error = |w: &[f64]| {
+                    let a = self.shared_affine_for(w, &frame, None).unwrap_or(closed);
+                    shared_error(l, keys, w, &a)
+                };
+                let fresh = if start_error(&w_paper) < start_error(&w_closed) {
+                    w_paper
+                } else {
+                    w_closed
+                };
+                let ends: Vec<(Matrix2x3<f64>, Vec<f64>, f64)> = [Some(fresh), prev.map(<[f64]>::to_vec)]
+                    .into_iter()
+                    .flatten()
+                    .map(|w| self.alternate(l, &frame, closed, w))
+                    .collect();
                 // Of the ends within CONTINUITY of the best error (near-equivalent solutions of eq. 3), the one
                 // nearest the previous frame's weights: the weights then do not flicker between them from frame to
                 // frame, and an exact fit stays exact.
@@ -417,6 +436,30 @@ impl KeySet {
         }
     }
 
+    /// The shared fit of frame `l` refined from the previous frame's weights `prev`, if it ends within
+    /// [`CONTINUITY`] of `fitted`'s squared error (a near-equivalent solution, nearer `prev`): what
+    /// [`fit_frame_after`](Self::fit_frame_after) would choose, given `fitted` from the fresh starts.
+    fn refit_from(&self, l: &[DVec2], prev: &[f64], fitted: &FramePosture) -> Option<FramePosture> {
+        if prev.len() != self.len() {
+            return None;
+        }
+        let frame = FrameMoments::new(l, &self.shapes);
+        let fallback = fitted.affines.first().map(mat23)?;
+        let (a, w, e) = self.alternate(l, &frame, fallback, prev.to_vec());
+        let fitted_error = (fitted.residual * norm(l)).powi(2);
+        let near = |x: &[f64]| prev.iter().zip(x).map(|(p, q)| (p - q).abs()).sum::<f64>();
+        if e > fitted_error * (1.0 + CONTINUITY) + 1e-300 || near(&w) >= near(&fitted.weights) {
+            return None;
+        }
+        let affines = vec![affine23(&a); self.len()];
+        let residual = (e.max(0.0)).sqrt() / norm(l).max(1e-300);
+        Some(FramePosture {
+            weights: w,
+            affines,
+            residual,
+        })
+    }
+
     /// The shared fit's alternation from weights `w`: the one bounded affine for the blended key, then the weights,
     /// while the squared error falls. Returns the affine, the weights and the squared error.
     fn alternate(
@@ -427,11 +470,11 @@ impl KeySet {
         w: Vec<f64>,
     ) -> (Matrix2x3<f64>, Vec<f64>, f64) {
         let m = self.len();
-        let a = self.shared_affine_for(&w, frame).unwrap_or(fallback);
+        let a = self.shared_affine_for(&w, frame, None).unwrap_or(fallback);
         let err = shared_error(l, &self.shapes, &w, &a);
         let (mut a, mut w, mut err) = (a, w, err);
         for _ in 1..SHARED_ITERATIONS {
-            let Some(a_next) = self.shared_affine_for(&w, frame) else {
+            let Some(a_next) = self.shared_affine_for(&w, frame, Some(&a)) else {
                 break;
             };
             let w_next = self.weights(&vec![a_next; m], frame, Some(&w));
@@ -497,49 +540,77 @@ pub fn stretch_cap(leaf_length: f64, own_growth: f64) -> f64 {
 ///
 /// With the translation eliminated (t = (sum l - A sum s)/N), the linear part minimizes tr(A C A^T) - 2 tr(A D) with
 /// C and D the centred moments, over the spectral-norm ball: a convex problem, solved by accelerated projected
-/// gradient (Beck & Teboulle 2009, FISTA), the projection clamping the singular values.
-fn bounded_affine(ss: &Matrix3<f64>, sl: &Matrix3x2<f64>, free: Matrix2x3<f64>, cap: f64) -> Matrix2x3<f64> {
-    let lin = |m: &Matrix2x3<f64>| Matrix2::new(m[(0, 0)], m[(0, 1)], m[(1, 0)], m[(1, 1)]);
-    if !cap.is_finite() || super::plausible::sigma_max(to_dmat2(&lin(&free))) <= cap {
+/// gradient (Beck & Teboulle 2009, FISTA), the projection clamping the singular values, from `warm` when given.
+fn bounded_affine(
+    ss: &Matrix3<f64>,
+    sl: &Matrix3x2<f64>,
+    free: Matrix2x3<f64>,
+    cap: f64,
+    warm: Option<&Matrix2x3<f64>>,
+) -> Matrix2x3<f64> {
+    let lin = |m: &Matrix2x3<f64>| DMat2::from_cols(DVec2::new(m[(0, 0)], m[(1, 0)]), DVec2::new(m[(0, 1)], m[(1, 1)]));
+    if !cap.is_finite() || super::plausible::sigma_max(lin(&free)) <= cap {
         return free;
     }
     let n = ss[(2, 2)].max(1e-300);
-    let sx = Vector2::new(ss[(0, 2)], ss[(1, 2)]);
-    let lsum = Vector2::new(sl[(2, 0)], sl[(2, 1)]);
-    let c = Matrix2::new(ss[(0, 0)], ss[(0, 1)], ss[(1, 0)], ss[(1, 1)]) - sx * sx.transpose() / n;
-    // D^T: rows are output coordinates, as A's.
-    let dt = Matrix2::new(sl[(0, 0)], sl[(1, 0)], sl[(0, 1)], sl[(1, 1)]) - lsum * sx.transpose() / n;
-    let lipschitz = 2.0 * c.symmetric_eigenvalues().max().max(1e-300);
-    let project = |a: Matrix2<f64>| -> Matrix2<f64> {
-        let svd = a.svd(true, true);
-        match (svd.u, svd.v_t) {
-            (Some(u), Some(vt)) => {
-                let s = svd.singular_values.map(|x| x.min(cap));
-                u * Matrix2::from_diagonal(&s) * vt
-            }
-            _ => a,
-        }
-    };
-    let mut a = project(lin(&free));
+    let sx = DVec2::new(ss[(0, 2)], ss[(1, 2)]);
+    let lsum = DVec2::new(sl[(2, 0)], sl[(2, 1)]);
+    // C = centred S S^T (symmetric) and D^T = centred L S^T, as column-major 2 x 2 matrices.
+    let c = DMat2::from_cols(
+        DVec2::new(ss[(0, 0)], ss[(1, 0)]) - sx * (sx.x / n),
+        DVec2::new(ss[(0, 1)], ss[(1, 1)]) - sx * (sx.y / n),
+    );
+    let dt = DMat2::from_cols(
+        DVec2::new(sl[(0, 0)], sl[(0, 1)]) - lsum * (sx.x / n),
+        DVec2::new(sl[(1, 0)], sl[(1, 1)]) - lsum * (sx.y / n),
+    );
+    // Largest eigenvalue of the symmetric C, in closed form.
+    let (p, q, r) = (c.x_axis.x, c.y_axis.x, c.y_axis.y);
+    let lambda = 0.5 * (p + r) + (0.25 * (p - r) * (p - r) + q * q).sqrt();
+    let lipschitz = 2.0 * lambda.max(1e-300);
+    let project = |a: DMat2| clamp_singular_values(a, cap);
+    let mut a = project(lin(warm.unwrap_or(&free)));
     let (mut y, mut t) = (a, 1.0f64);
     for _ in 0..CAP_ITERATIONS {
-        let grad = 2.0 * (y * c - dt);
-        let next = project(y - grad / lipschitz);
+        let grad = (y * c - dt) * 2.0;
+        let next = project(y - grad * (1.0 / lipschitz));
         let t_next = (1.0 + (1.0 + 4.0 * t * t).sqrt()) / 2.0;
         y = next + (next - a) * ((t - 1.0) / t_next);
-        let moved = (next - a).norm();
+        let d = next - a;
+        let moved = (d.x_axis.length_squared() + d.y_axis.length_squared()).sqrt();
         a = next;
         t = t_next;
-        if moved <= 1e-12 * cap {
+        if moved <= CAP_TOLERANCE * cap {
             break;
         }
     }
-    let tr = (lsum - a * sx) / n;
-    Matrix2x3::new(a[(0, 0)], a[(0, 1)], tr[0], a[(1, 0)], a[(1, 1)], tr[1])
+    let tr = lsum / n - a * (sx / n);
+    Matrix2x3::new(a.x_axis.x, a.y_axis.x, tr.x, a.x_axis.y, a.y_axis.y, tr.y)
 }
 
-fn to_dmat2(m: &Matrix2<f64>) -> DMat2 {
-    DMat2::from_cols(DVec2::new(m[(0, 0)], m[(1, 0)]), DVec2::new(m[(0, 1)], m[(1, 1)]))
+/// The nearest matrix (Frobenius) to `a` whose singular values are at most `cap`: A V diag(min(1, cap / sigma)) V^T,
+/// V the eigenvectors of A^T A, in closed form.
+fn clamp_singular_values(a: DMat2, cap: f64) -> DMat2 {
+    let ata = a.transpose() * a;
+    let (p, q, r) = (ata.x_axis.x, ata.y_axis.x, ata.y_axis.y);
+    let half = (0.25 * (p - r) * (p - r) + q * q).sqrt();
+    let (l1, l2) = (0.5 * (p + r) + half, (0.5 * (p + r) - half).max(0.0));
+    if l1 <= cap * cap {
+        return a;
+    }
+    // Eigenvector of the larger eigenvalue: (q, l1 - p) or (l1 - r, q), whichever is better conditioned.
+    let v1 = if (l1 - p).abs() > (l1 - r).abs() {
+        DVec2::new(q, l1 - p)
+    } else {
+        DVec2::new(l1 - r, q)
+    }
+    .normalize_or(DVec2::X);
+    let v2 = v1.perp();
+    let f1 = cap / l1.sqrt();
+    let f2 = if l2.sqrt() > cap { cap / l2.sqrt() } else { 1.0 };
+    // V diag(f) V^T, then A times it.
+    let m = DMat2::from_cols(v1 * (f1 * v1.x) + v2 * (f2 * v2.x), v1 * (f1 * v1.y) + v2 * (f2 * v2.y));
+    a * m
 }
 
 /// ||L - A sum_m w_m KL_m||^2.
@@ -597,22 +668,31 @@ impl PostureFit {
             .filter(|(_, d)| **d)
             .map(|(k, _)| *k)
             .collect();
-        // Frames are fitted independently (in parallel), then, in order, a frame whose weights jump from the frame
-        // before is fitted again after it (see `KeySet::fit_frame_after`): the same on any number of threads.
-        let mut frames: Vec<FramePosture> = (0..clip.frame_count())
+        // Frames are fitted independently (in parallel); then a frame whose weights jump from its predecessor's is
+        // refined again from them, keeping a near-equivalent solution nearer them (see `KeySet::refit_from`). Each
+        // refit starts from its predecessor's first fit, so the refits too are independent: the same on any number of
+        // threads.
+        let fresh: Vec<FramePosture> = (0..clip.frame_count())
             .into_par_iter()
             .map(|f| set.fit_frame(model, &centred_frame(clip, f)))
             .collect();
-        if model == FitModel::Shared {
-            for f in 1..frames.len() {
-                let prev = &frames[f - 1].weights;
-                let jump: f64 = prev.iter().zip(&frames[f].weights).map(|(a, b)| (a - b).abs()).sum();
-                if jump > REFIT_JUMP {
-                    let again = set.fit_frame_after(model, &centred_frame(clip, f), Some(prev));
-                    frames[f] = again;
-                }
-            }
-        }
+        let frames: Vec<FramePosture> = if model == FitModel::Shared {
+            (0..fresh.len())
+                .into_par_iter()
+                .map(|f| {
+                    let Some(prev) = f.checked_sub(1).map(|p| &fresh[p].weights) else {
+                        return fresh[f].clone();
+                    };
+                    let jump: f64 = prev.iter().zip(&fresh[f].weights).map(|(a, b)| (a - b).abs()).sum();
+                    let again = (jump > REFIT_JUMP)
+                        .then(|| set.refit_from(&centred_frame(clip, f), prev, &fresh[f]))
+                        .flatten();
+                    again.unwrap_or_else(|| fresh[f].clone())
+                })
+                .collect()
+        } else {
+            fresh
+        };
         Self {
             model,
             keys,

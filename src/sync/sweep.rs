@@ -148,6 +148,7 @@ pub fn audio_sweep(seed: u64, seconds: f64, rate: u32) -> Result<Vec<AudioSweepS
                 sections,
                 accented: true,
                 anticipated: false,
+                soft: false,
                 seed: seed.wrapping_mul(31).wrapping_add(i as u64),
                 noise: 0.005,
             };
