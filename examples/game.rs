@@ -39,7 +39,7 @@ fn play(
     wind.0 = glam::DVec2::new(1.5 * (t * 0.7).sin(), 0.0);
     let lowest = leaves
         .iter()
-        .filter(|s| s.opacity >= 1.0)
+        .filter(|s| !s.landed())
         .min_by(|a, b| a.pose.origin.y.total_cmp(&b.pose.origin.y));
     let Some(target) = lowest.map(|s| s.pose.origin.x as f32) else {
         return;

@@ -26,6 +26,7 @@ pub mod anim;
 pub mod audio;
 pub mod example;
 pub mod files;
+pub mod frame;
 pub mod leaf;
 pub mod plot;
 pub mod plugin;

@@ -28,6 +28,22 @@ pub struct LeafPose {
     pub unit: usize,
 }
 
+/// Eq. 7's inputs at one instant: the key weights w_m and affines A_m that blend the retargeted keys KL*_m
+/// ([`Retarget::keys`]). A renderer that blends on its own (a GPU skinning the keys) gets the same points as
+/// [`LeafPose::points`] from them: `origin + squash * (scale * mirror(sum_m w_m A_m KL*_m))`, with `mirror`
+/// negating x when `mirrored`.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct KeyBlend {
+    /// w_m, on the simplex (w >= 0, sum w = 1), one per key.
+    pub weights: Vec<f64>,
+    /// A_m, one per key, in the leaf's canonical frame (before mirroring and scale).
+    pub affines: Vec<DAffine2>,
+    /// The unit playing is mirrored (x -> -x about the origin).
+    pub mirrored: bool,
+    /// The squash-and-stretch matrix ([`Stretch`]), applied last, about the origin; `None` for none.
+    pub squash: Option<DMat2>,
+}
+
 /// Everything one leaf's motion needs. The library, posture fit and retarget are shared by every leaf of the same
 /// example and drawing; the plan and placement are the leaf's own.
 #[derive(Debug, Clone)]
@@ -98,16 +114,23 @@ impl Animation {
     /// [`pose_at`](Self::pose_at) written into `out`, reusing its point buffer: the runtime's per-frame path, which
     /// allocates nothing once `out` has its points (for up to 8 keys, which the default key choice never exceeds).
     pub fn pose_into(&self, t: f64, out: &mut LeafPose) {
-        self.pose_with(t, out, true);
+        self.pose_with(t, out, true, None);
     }
 
     /// The pose at `t` without its points: time, origin and side only (`out.points` is left empty). This is what
     /// stepping a simulation needs; the points cost 20 times as much and only a drawing needs them.
     pub fn place_into(&self, t: f64, out: &mut LeafPose) {
-        self.pose_with(t, out, false);
+        self.pose_with(t, out, false, None);
     }
 
-    fn pose_with(&self, t: f64, out: &mut LeafPose, points: bool) {
+    /// [`pose_into`](Self::pose_into) (with `points`) or [`place_into`](Self::place_into) (without), and eq. 7's
+    /// inputs written into `blend` (its buffers reused): what a renderer that blends the keys itself needs. The pose
+    /// is the same, bit for bit, as without the blend.
+    pub fn frame_into(&self, t: f64, out: &mut LeafPose, blend: &mut KeyBlend, points: bool) {
+        self.pose_with(t, out, points, Some(blend));
+    }
+
+    fn pose_with(&self, t: f64, out: &mut LeafPose, points: bool, blend: Option<&mut KeyBlend>) {
         const STACK_KEYS: usize = crate::posture::fit::MAX_KEYS;
         let local = t - self.start;
         let (i, f, origin) = self.plan.place_near(&self.library, local, out.unit);
@@ -155,11 +178,11 @@ impl Animation {
             for j in 0..m {
                 (weights[j], affines[j]) = (weight(j), affine(j));
             }
-            self.place_points(t, origin, mirrored, &weights[..m], &affines[..m], out, points);
+            self.place_points(t, origin, mirrored, &weights[..m], &affines[..m], out, points, blend);
         } else {
             let weights: Vec<f64> = (0..m).map(weight).collect();
             let affines: Vec<DAffine2> = (0..m).map(affine).collect();
-            self.place_points(t, origin, mirrored, &weights, &affines, out, points);
+            self.place_points(t, origin, mirrored, &weights, &affines, out, points, blend);
         }
     }
 
@@ -175,17 +198,31 @@ impl Animation {
         affines: &[DAffine2],
         out: &mut LeafPose,
         points: bool,
+        blend: Option<&mut KeyBlend>,
     ) {
         let det = self.posture.side(weights, affines);
         out.t = t;
         out.origin = origin;
         out.flipped = (det < 0.0) != mirrored;
+        // The squash costs two more plan lookups: only a drawing or a blend asked for needs it.
+        let squash = if points || blend.is_some() {
+            self.stretch.and_then(|s| self.squash(t, out.unit, &s))
+        } else {
+            None
+        };
+        if let Some(b) = blend {
+            b.weights.clear();
+            b.weights.extend_from_slice(weights);
+            b.affines.clear();
+            b.affines.extend_from_slice(affines);
+            b.mirrored = mirrored;
+            b.squash = squash;
+        }
         if !points {
             out.points.clear();
             return;
         }
         blend_into(weights, affines, &self.leaf.keys, &mut out.points);
-        let squash = self.stretch.and_then(|s| self.squash(t, out.unit, &s));
         for o in out.points.iter_mut() {
             let p = mirror(*o, mirrored) * self.scale;
             *o = origin + squash.map_or(p, |m| m * p);

@@ -27,9 +27,10 @@ use std::time::Duration;
 use bevy::prelude::*;
 use glam::DVec2;
 
-use crate::anim::LeafPose;
-use crate::render::raster::side_color;
-use crate::scene::{AtEnd, Canvas, Color as Rgb, Music as SceneMusic, Scene, SceneError, SceneLeaves};
+use crate::anim::{KeyBlend, LeafPose};
+pub use crate::frame::LeafSide;
+use crate::frame::{LeafCursor, Visibility, side_color};
+use crate::scene::{Canvas, Color as Rgb, Music as SceneMusic, Scene, SceneError, SceneLeaves};
 
 pub mod assets;
 #[cfg(feature = "window")]
@@ -181,15 +182,6 @@ pub struct Emitter {
     pub last: f64,
 }
 
-/// Which side of a leaf faces the camera.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum LeafSide {
-    /// The front (the drawing as drawn).
-    Front,
-    /// The back: the pose is flipped (the blended affine has a negative determinant).
-    Back,
-}
-
 /// How a leaf is shaded now: its side, from [`LeafPose::flipped`], and the colour that side shows (paler on the
 /// back, as the offline renderer draws it).
 #[derive(Component, Debug, Clone, Copy, PartialEq)]
@@ -204,7 +196,7 @@ impl LeafShade {
     /// The shade of a leaf of colour `color` in `pose`.
     pub fn of(color: Rgb, pose: &LeafPose) -> Self {
         Self {
-            side: if pose.flipped { LeafSide::Back } else { LeafSide::Front },
+            side: LeafSide::of(pose),
             color: side_color(color, pose.flipped),
         }
     }
@@ -216,20 +208,33 @@ pub enum PoseDetail {
     /// Every point of the drawn leaf (what a CPU renderer draws, and the window feature's mesh).
     #[default]
     Points,
-    /// Time, origin and side only (`LeafState::pose.points` stays empty): a simulation that draws leaves some
-    /// other way (GPU instancing with the key weights) or not at all. The points cost 20 times as much.
+    /// Time, origin and side only (`LeafState::pose.points` stays empty), with the key weights and affines in
+    /// `LeafState::blend`: a simulation that draws leaves some other way (GPU instancing with the key weights) or
+    /// not at all. The points cost 20 times as much.
     Placement,
 }
 
-/// A leaf's current drawn pose (scene units) and how visible it is.
+/// A leaf's current drawn pose (scene units) and how visible it is, as the core's frame layer ([`crate::frame`])
+/// computes it.
 #[derive(Component, Debug, Clone)]
 pub struct LeafState {
     /// The pose from `Animation::pose_at`, moved by the wind.
     pub pose: LeafPose,
+    /// Eq. 7's inputs behind the pose (for renderers that blend the keys themselves).
+    pub blend: KeyBlend,
     /// 1 while falling, down to 0 while fading after landing.
     pub opacity: f64,
     /// Displacement from the wind so far.
     pub drift: DVec2,
+    /// The unit the leaf is in and whether it has landed.
+    pub cursor: LeafCursor,
+}
+
+impl LeafState {
+    /// Whether the leaf has landed (it is fading now).
+    pub fn landed(&self) -> bool {
+        self.cursor.landed()
+    }
 }
 
 /// Sent when a leaf's trend ends and it lands (it then fades).
@@ -378,22 +383,31 @@ fn emit_leaves(
             if now >= leaf.animation.end() {
                 continue;
             }
-            let mut pose = leaf.animation.pose_at(now);
-            if *detail == PoseDetail::Placement {
-                pose.points = Vec::new();
-            }
-            let at = pose.origin;
+            let mut state = LeafState {
+                pose: LeafPose {
+                    t: now,
+                    origin: DVec2::ZERO,
+                    points: Vec::new(),
+                    flipped: false,
+                    unit: 0,
+                },
+                blend: KeyBlend::default(),
+                opacity: 1.0,
+                drift: DVec2::ZERO,
+                cursor: LeafCursor::new(),
+            };
+            let points = *detail == PoseDetail::Points;
+            state
+                .cursor
+                .pose(&leaf.animation, now, &mut state.pose, &mut state.blend, points);
+            let at = state.pose.origin;
             commands.spawn((
                 Leaf {
                     index,
                     group: emitter.group,
                 },
-                LeafShade::of(leaf.color, &pose),
-                LeafState {
-                    pose,
-                    opacity: 1.0,
-                    drift: DVec2::ZERO,
-                },
+                LeafShade::of(leaf.color, &state.pose),
+                state,
                 Transform::from_xyz(at.x as f32, at.y as f32, index as f32 * 1e-3),
             ));
         }
@@ -424,11 +438,7 @@ fn animate_leaves(
             if now < anim.end() {
                 state.drift += wind * dt;
             }
-            if points {
-                anim.pose_into(now, &mut state.pose);
-            } else {
-                anim.place_into(now, &mut state.pose);
-            }
+            state.cursor.pose(anim, now, &mut state.pose, &mut state.blend, points);
             let drift = state.drift;
             if drift != DVec2::ZERO {
                 for p in state.pose.points.iter_mut() {
@@ -455,35 +465,23 @@ fn end_leaves(
         let Some(instance) = scene.leaves.leaves.get(leaf.index) else {
             continue;
         };
-        let end = instance.animation.end();
-        if now < end {
-            continue;
+        let step = state.cursor.step(instance, now);
+        if step.landed {
+            landed.write(LeafLanded {
+                entity,
+                index: leaf.index,
+                at: state.pose.origin,
+            });
         }
-        match instance.at_end {
-            AtEnd::Despawn => {
+        match step.visibility {
+            Visibility::Waiting | Visibility::Falling => {}
+            Visibility::Fading(opacity) => state.opacity = opacity,
+            Visibility::Gone => {
                 commands.entity(entity).despawn();
                 gone.write(LeafDespawned {
                     entity,
                     index: leaf.index,
                 });
-            }
-            AtEnd::LandAndFade(seconds) => {
-                if state.opacity == 1.0 {
-                    landed.write(LeafLanded {
-                        entity,
-                        index: leaf.index,
-                        at: state.pose.origin,
-                    });
-                }
-                let faded = if seconds > 0.0 { (now - end) / seconds } else { 1.0 };
-                state.opacity = (1.0 - faded).clamp(0.0, 1.0 - f64::EPSILON);
-                if faded >= 1.0 {
-                    commands.entity(entity).despawn();
-                    gone.write(LeafDespawned {
-                        entity,
-                        index: leaf.index,
-                    });
-                }
             }
         }
     }

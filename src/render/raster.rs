@@ -8,23 +8,12 @@ use tiny_skia::{
     Transform,
 };
 
-use crate::anim::LeafPose;
-use crate::scene::{AtEnd, Canvas, Color as Rgb, SceneLeaves};
+pub use crate::frame::side_color;
+use crate::frame::{LeafFrame, by_depth, frame_at, mix};
+use crate::scene::{Canvas, Color as Rgb, SceneLeaves};
 
-/// One leaf to draw: its pose, colour, size and visibility.
-#[derive(Debug, Clone)]
-pub struct Sprite<'a> {
-    /// The pose.
-    pub pose: LeafPose,
-    /// Base colour.
-    pub color: Rgb,
-    /// The leaf's scale (larger is nearer).
-    pub scale: f64,
-    /// 1 falling, toward 0 fading.
-    pub opacity: f64,
-    /// Its drawing's layout (outline order, veins).
-    pub drawing: &'a crate::leaf::LeafDrawing,
-}
+/// One leaf to draw: what the frame layer says it shows.
+pub type Sprite<'a> = LeafFrame<'a>;
 
 /// Maps scene units to pixels for a canvas drawn at `width` x `height`.
 #[derive(Debug, Clone, Copy)]
@@ -58,51 +47,11 @@ impl View {
     }
 }
 
-/// The sprites of a scene at time `t`: every leaf that has spawned and not yet left, with its opacity.
+/// The sprites of a scene at time `t` ([`frame_at`]) in drawing order ([`by_depth`]).
 pub fn sprites_at(leaves: &SceneLeaves, t: f64) -> Vec<Sprite<'_>> {
-    let mut out: Vec<Sprite> = leaves
-        .leaves
-        .iter()
-        .filter_map(|leaf| {
-            let a = &leaf.animation;
-            if t < a.start {
-                return None;
-            }
-            let end = a.end();
-            let opacity = match leaf.at_end {
-                _ if t < end => 1.0,
-                AtEnd::Despawn => return None,
-                AtEnd::LandAndFade(s) => {
-                    let f = if s > 0.0 { 1.0 - (t - end) / s } else { 0.0 };
-                    if f <= 0.0 {
-                        return None;
-                    }
-                    f
-                }
-            };
-            Some(Sprite {
-                pose: a.pose_at(t),
-                color: leaf.color,
-                scale: a.scale,
-                opacity,
-                drawing: &leaf.drawing,
-            })
-        })
-        .collect();
-    // Far (small) leaves first; ties keep scene order, so the order never depends on anything but the scene.
-    out.sort_by(|a, b| a.scale.total_cmp(&b.scale));
+    let mut out = frame_at(leaves, t);
+    by_depth(&mut out);
     out
-}
-
-/// The colour a leaf of colour `c` shows: its own on the front, paler on its back (`flipped`). The Bevy runtime
-/// shades with the same function, so a window and a render agree.
-pub fn side_color(c: Rgb, flipped: bool) -> Rgb {
-    if flipped { mix(c, (236, 226, 196), 0.4) } else { c }
-}
-
-fn mix(a: Rgb, b: Rgb, u: f64) -> Rgb {
-    let m = |x: u8, y: u8| (x as f64 + (y as f64 - x as f64) * u).round().clamp(0.0, 255.0) as u8;
-    (m(a.0, b.0), m(a.1, b.1), m(a.2, b.2))
 }
 
 fn shade(c: Rgb, k: f64) -> Rgb {
@@ -163,8 +112,7 @@ fn draw_leaf(pixmap: &mut Pixmap, view: &View, s: &Sprite, haze: Rgb, nearness: 
     let p = d.parts;
     let pts = &s.pose.points;
     // Undersides are paler; far leaves fade into the haze.
-    let mut base = side_color(s.color, s.pose.flipped);
-    base = mix(base, haze, 0.45 * (1.0 - nearness));
+    let base = mix(s.shade, haze, 0.45 * (1.0 - nearness));
     let alpha = s.opacity;
     let outline = d.outline_of(pts);
     let mut pb = PathBuilder::new();

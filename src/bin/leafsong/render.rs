@@ -208,7 +208,9 @@ pub fn export(a: ExportArgs) -> Result<(), Failure> {
         .clone()
         .map(|k| {
             let t = k as f64 / fps;
-            let sprites: Vec<serde_json::Value> = leafsong::render::raster::sprites_at(&leaves, t)
+            let mut shown = leafsong::frame::frame_at(&leaves, t);
+            leafsong::frame::by_depth(&mut shown);
+            let sprites: Vec<serde_json::Value> = shown
                 .iter()
                 .map(|s| {
                     serde_json::json!({

@@ -1,0 +1,297 @@
+//! What a built scene shows at time t, for any renderer: each visible leaf's pose, eq. 7's inputs
+//! ([`KeyBlend`]), the side it shows and that side's colour, its scale, opacity and drawing. The rules of a leaf's
+//! life (it appears at its spawn time, falls along its plan, then lands and fades or disappears, as its group's
+//! [`AtEnd`] says) live here once; the offline rasterizer, the pose export and the Bevy plugin are adapters that
+//! draw or store what this module computes.
+//!
+//! [`frame_at`] is a function of time alone (a render farm evaluates any frame in any order). A runtime stepping
+//! forward keeps a [`LeafCursor`] per leaf instead: it starts each lookup from the unit the leaf was in and
+//! remembers that the leaf has landed, and gives the same poses, bit for bit.
+
+use crate::anim::{Animation, KeyBlend, LeafPose};
+use crate::leaf::LeafDrawing;
+use crate::scene::{AtEnd, Color, LeafInstance, SceneLeaves};
+
+/// Which side of a leaf faces the camera.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum LeafSide {
+    /// The front (the drawing as drawn).
+    #[default]
+    Front,
+    /// The back: the pose is flipped (the blended affine has a negative determinant, mirrored with its unit).
+    Back,
+}
+
+impl LeafSide {
+    /// The side a pose shows.
+    pub fn of(pose: &LeafPose) -> Self {
+        if pose.flipped { Self::Back } else { Self::Front }
+    }
+}
+
+/// The colour a leaf of colour `c` shows: its own on the front, paler on its back (`flipped`). Every renderer
+/// shades with this one function, so a window and a video agree.
+pub fn side_color(c: Color, flipped: bool) -> Color {
+    if flipped { mix(c, (236, 226, 196), 0.4) } else { c }
+}
+
+/// `a` moved toward `b` by `u` in sRGB, rounded.
+pub fn mix(a: Color, b: Color, u: f64) -> Color {
+    let m = |x: u8, y: u8| (x as f64 + (y as f64 - x as f64) * u).round().clamp(0.0, 255.0) as u8;
+    (m(a.0, b.0), m(a.1, b.1), m(a.2, b.2))
+}
+
+/// Where a leaf is in its life at some time, from its spawn time, its plan's end and its group's [`AtEnd`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Visibility {
+    /// Before its spawn time: not shown yet.
+    Waiting,
+    /// Between its spawn time and its plan's end: shown at full opacity.
+    Falling,
+    /// Landed ([`AtEnd::LandAndFade`]) and fading: shown at this opacity, in (0, 1].
+    Fading(f64),
+    /// Despawned at its end, or faded out.
+    Gone,
+}
+
+impl Visibility {
+    /// The visibility of a leaf with `animation` and `at_end` at scene time `t`.
+    pub fn at(animation: &Animation, at_end: &AtEnd, t: f64) -> Self {
+        if t < animation.start {
+            return Self::Waiting;
+        }
+        let end = animation.end();
+        if t < end {
+            return Self::Falling;
+        }
+        match *at_end {
+            AtEnd::Despawn => Self::Gone,
+            AtEnd::LandAndFade(seconds) => {
+                let f = if seconds > 0.0 { 1.0 - (t - end) / seconds } else { 0.0 };
+                if f <= 0.0 { Self::Gone } else { Self::Fading(f) }
+            }
+        }
+    }
+
+    /// The opacity a shown leaf has (1 falling, toward 0 fading); `None` when it is not shown.
+    pub fn opacity(self) -> Option<f64> {
+        match self {
+            Self::Falling => Some(1.0),
+            Self::Fading(f) => Some(f),
+            Self::Waiting | Self::Gone => None,
+        }
+    }
+}
+
+/// What one leaf shows at one time.
+#[derive(Debug, Clone)]
+pub struct LeafFrame<'a> {
+    /// Index of the leaf in [`SceneLeaves::leaves`].
+    pub index: usize,
+    /// The pose ([`Animation::pose_at`]).
+    pub pose: LeafPose,
+    /// Eq. 7's inputs behind the pose, for renderers that blend the keys themselves.
+    pub blend: KeyBlend,
+    /// The side facing the camera.
+    pub side: LeafSide,
+    /// The leaf's own colour (its front).
+    pub color: Color,
+    /// The colour of the side shown ([`side_color`]).
+    pub shade: Color,
+    /// The leaf's scale (larger is nearer).
+    pub scale: f64,
+    /// 1 falling, toward 0 fading.
+    pub opacity: f64,
+    /// Its drawing's layout (outline order, veins).
+    pub drawing: &'a LeafDrawing,
+}
+
+impl<'a> LeafFrame<'a> {
+    /// What leaf `index` of `leaves` shows at `t`; `None` when it is not shown then.
+    pub fn at(leaves: &'a SceneLeaves, index: usize, t: f64) -> Option<Self> {
+        let leaf = leaves.leaves.get(index)?;
+        let opacity = Visibility::at(&leaf.animation, &leaf.at_end, t).opacity()?;
+        let mut pose = LeafPose {
+            t,
+            origin: glam::DVec2::ZERO,
+            points: Vec::new(),
+            flipped: false,
+            unit: 0,
+        };
+        let mut blend = KeyBlend::default();
+        leaf.animation.frame_into(t, &mut pose, &mut blend, true);
+        Some(Self {
+            index,
+            side: LeafSide::of(&pose),
+            shade: side_color(leaf.color, pose.flipped),
+            pose,
+            blend,
+            color: leaf.color,
+            scale: leaf.animation.scale,
+            opacity,
+            drawing: &leaf.drawing,
+        })
+    }
+}
+
+/// Every leaf shown at scene time `t`, in scene order. A function of `t` alone.
+pub fn frame_at(leaves: &SceneLeaves, t: f64) -> Vec<LeafFrame<'_>> {
+    (0..leaves.leaves.len())
+        .filter_map(|i| LeafFrame::at(leaves, i, t))
+        .collect()
+}
+
+/// Sorts `frames` far (small) leaves first, the order a painter's-algorithm renderer draws them in; ties keep
+/// their order (scene order from [`frame_at`]), so the order never depends on anything but the scene.
+pub fn by_depth(frames: &mut [LeafFrame]) {
+    frames.sort_by(|a, b| a.scale.total_cmp(&b.scale));
+}
+
+/// What a [`LeafCursor`] step reports about the leaf's life.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Step {
+    /// Where the leaf is in its life now.
+    pub visibility: Visibility,
+    /// The leaf landed on this step (the first step at or after the end of a [`AtEnd::LandAndFade`] leaf).
+    pub landed: bool,
+}
+
+/// One leaf's state while a runtime steps time forward: the plan unit it was last in (where the next pose lookup
+/// starts, so a step costs O(1) instead of a search from the first unit) and whether it has landed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct LeafCursor {
+    unit: usize,
+    landed: bool,
+}
+
+impl LeafCursor {
+    /// A cursor at the first unit, not landed.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// The plan unit the leaf was last posed in.
+    pub fn unit(&self) -> usize {
+        self.unit
+    }
+
+    /// Whether the leaf has landed (its plan ended and it lands, per [`AtEnd::LandAndFade`]).
+    pub fn landed(&self) -> bool {
+        self.landed
+    }
+
+    /// Poses `animation` at `t` into `out` and eq. 7's inputs into `blend`, starting from the unit the leaf was
+    /// in; with `points` false only time, origin and side (see [`Animation::place_into`]). The same bits as
+    /// [`Animation::pose_at`].
+    pub fn pose(&mut self, animation: &Animation, t: f64, out: &mut LeafPose, blend: &mut KeyBlend, points: bool) {
+        out.unit = self.unit;
+        animation.frame_into(t, out, blend, points);
+        self.unit = out.unit;
+    }
+
+    /// The life of `leaf` at `t`, noting the landing the first time a landing leaf is at or past its end.
+    pub fn step(&mut self, leaf: &LeafInstance, t: f64) -> Step {
+        let visibility = Visibility::at(&leaf.animation, &leaf.at_end, t);
+        let ended = matches!(visibility, Visibility::Fading(_) | Visibility::Gone);
+        let landed = ended && !self.landed && matches!(leaf.at_end, AtEnd::LandAndFade(_));
+        self.landed |= landed;
+        Step { visibility, landed }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
+
+    use super::*;
+    use crate::scene::Scene;
+
+    /// Two landing leaves (one fading half a second, one at once) and one that despawns.
+    fn leaves() -> SceneLeaves {
+        let scene = Scene::parse(
+            r#"(
+                fps: 24.0,
+                duration: 8.0,
+                groups: [
+                    (example: "flutter_gentle", leaf: "birch", count: 1, at_end: LandAndFade(0.5),
+                     trend: (kind: Polyline, points: [(0.0, 0.0), (0.0, -3.0)])),
+                    (example: "tumble_steady", leaf: "maple", count: 1, spawn: Times([0.5]), at_end: Despawn,
+                     trend: (kind: Polyline, points: [(3.0, 0.0), (3.0, -3.0)])),
+                    (example: "flutter_gentle", leaf: "oak", count: 1, at_end: LandAndFade(0.0),
+                     trend: (kind: Polyline, points: [(6.0, 0.0), (6.0, -3.0)])),
+                ],
+            )"#,
+            Path::new("frame.ron"),
+        )
+        .unwrap();
+        SceneLeaves::build(&scene, Path::new(".")).unwrap()
+    }
+
+    #[test]
+    fn visibility_follows_spawn_end_and_fade() {
+        let leaves = leaves();
+        let [fade, despawn, instant] = [0, 1, 2].map(|i| &leaves.leaves[i]);
+        let at = |l: &LeafInstance, t: f64| Visibility::at(&l.animation, &l.at_end, t);
+        assert_eq!(at(despawn, 0.25), Visibility::Waiting);
+        assert_eq!(at(despawn, 0.5), Visibility::Falling);
+        assert_eq!(at(despawn, despawn.animation.end()), Visibility::Gone);
+        let end = fade.animation.end();
+        assert_eq!(at(fade, end), Visibility::Fading(1.0));
+        assert_eq!(at(fade, end + 0.25), Visibility::Fading(0.5));
+        assert_eq!(at(fade, end + 0.5), Visibility::Gone);
+        assert_eq!(at(instant, instant.animation.end()), Visibility::Gone);
+        assert_eq!(Visibility::Fading(0.5).opacity(), Some(0.5));
+        assert_eq!(Visibility::Waiting.opacity(), None);
+    }
+
+    #[test]
+    fn a_cursor_lands_a_leaf_once_and_poses_it_as_pose_at() {
+        let leaves = leaves();
+        for leaf in &leaves.leaves {
+            let a = &leaf.animation;
+            let mut cursor = LeafCursor::new();
+            let (mut pose, mut blend) = (a.pose_at(a.start), KeyBlend::default());
+            let mut landings = 0;
+            for k in 0..=((a.end() + 1.0) * 24.0) as usize {
+                let t = k as f64 / 24.0;
+                if t < a.start {
+                    continue;
+                }
+                cursor.pose(a, t, &mut pose, &mut blend, true);
+                assert_eq!(pose, a.pose_at(t), "t = {t}");
+                let step = cursor.step(leaf, t);
+                landings += usize::from(step.landed);
+                assert_eq!(
+                    cursor.landed(),
+                    t >= a.end() && matches!(leaf.at_end, AtEnd::LandAndFade(_))
+                );
+            }
+            assert_eq!(landings, usize::from(matches!(leaf.at_end, AtEnd::LandAndFade(_))));
+        }
+    }
+
+    #[test]
+    fn the_blend_gives_back_the_points() {
+        let leaves = leaves();
+        let mut shown = 0;
+        for k in 0..8 * 24 {
+            for f in frame_at(&leaves, k as f64 / 24.0) {
+                let a = &leaves.leaves[f.index].animation;
+                let mut blended = Vec::new();
+                crate::posture::fit::blend_into(&f.blend.weights, &f.blend.affines, &a.leaf.keys, &mut blended);
+                assert_eq!(blended.len(), f.pose.points.len());
+                for (q, p) in blended.iter().zip(&f.pose.points) {
+                    let m = crate::trajectory::units::mirror(*q, f.blend.mirrored) * a.scale;
+                    let m = f.blend.squash.map_or(m, |s| s * m);
+                    assert!((f.pose.origin + m).distance(*p) < 1e-12);
+                }
+                let w: f64 = f.blend.weights.iter().sum();
+                assert!((w - 1.0).abs() < 1e-9, "weights sum to {w}");
+                assert_eq!(f.side, LeafSide::of(&f.pose));
+                assert_eq!(f.shade, side_color(f.color, f.pose.flipped));
+                shown += 1;
+            }
+        }
+        assert!(shown > 100, "{shown} leaf-frames");
+    }
+}
