@@ -2,7 +2,7 @@
 //! the extracted trend and the drift the clip was built on. `cargo run --release --example trend_operators`.
 
 use leafsong::example::{DetailKind, Sketch};
-use leafsong::trajectory::trend::{TrendOperator, dominant_period};
+use leafsong::trend::{TrendOperator, dominant_period};
 
 fn main() {
     let kinds = DetailKind::ALL;
@@ -16,7 +16,7 @@ fn main() {
         print!("| {name} |");
         let mut sum = 0.0;
         for kind in kinds {
-            let e = leafsong::trajectory::trend::score_on_sketch(&Sketch::of_kind(kind), op);
+            let e = leafsong::example::sketch::score_on_sketch(&Sketch::of_kind(kind), op);
             sum += e;
             print!(" {e:.3} |");
         }

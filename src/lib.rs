@@ -28,15 +28,19 @@ pub mod example;
 pub mod files;
 pub mod frame;
 pub mod leaf;
+pub mod path;
 pub mod plot;
 pub mod plugin;
 pub mod posture;
 pub mod render;
+pub mod rhythm;
 pub mod scene;
+pub mod signal;
 pub mod svg;
 pub mod sync;
 pub mod synth;
 pub mod trajectory;
+pub mod trend;
 
 /// The types most programs need.
 pub mod prelude {

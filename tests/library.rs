@@ -4,12 +4,13 @@
 use std::process::Command;
 
 use glam::DVec2;
-use leafsong::example::classify::{clip_features, plan_features};
+use leafsong::example::classify::clip_features;
 use leafsong::example::import::{ImportOptions, from_csv, from_svg};
 use leafsong::example::physics::{Plate, PlateState, omega_reversals};
 use leafsong::example::{DetailKind, builtin, generator};
 use leafsong::posture::{FitModel, KeyChoice, PostureFit};
 use leafsong::prelude::*;
+use leafsong::synth::plan_features;
 
 const H: f64 = 0.005;
 

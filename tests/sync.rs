@@ -300,7 +300,7 @@ fn a_tempo_override_moves_the_accents_onto_its_grid() {
 
 #[test]
 fn loud_music_swings_wider_than_quiet_music_within_the_bounds() {
-    use leafsong::sync::grid::Loudness;
+    use leafsong::rhythm::grid::Loudness;
     // 40 s at 118 BPM: quiet for 20 s, then four times louder.
     let beats: Vec<f64> = (0..80).map(|k| k as f64 * 60.0 / 118.0).collect();
     let values = (0..2000).map(|k| if k < 1000 { 0.1 } else { 0.4 }).collect();

@@ -64,8 +64,7 @@ pub struct Animation {
     pub stretch: Option<Stretch>,
 }
 
-/// The range a squash-and-stretch factor may take.
-pub const STRETCH_RANGE: std::ops::RangeInclusive<f64> = 1.0..=2.0;
+pub use crate::example::clip::STRETCH_RANGE;
 
 /// Squash-and-stretch (the animation principle, Thomas & Johnston, "The Illusion of Life", 1981), an explicit,
 /// bounded style on a clip or scene group: the posed leaf is stretched along its direction of motion by

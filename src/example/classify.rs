@@ -8,9 +8,9 @@ use glam::DVec2;
 use serde::{Deserialize, Serialize};
 
 use super::clip::DetailKind;
-use crate::trajectory::TrendOperator;
-use crate::trajectory::trend::dominant_period;
-use crate::trajectory::units::{robust_half_range, unwrap};
+use crate::signal::{robust_half_range, unwrap};
+use crate::trend::TrendOperator;
+use crate::trend::dominant_period;
 
 /// Motion features of a fall.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -147,18 +147,4 @@ impl FallFeatures {
 /// Features of an example clip.
 pub fn clip_features(clip: &super::ExampleClip) -> FallFeatures {
     FallFeatures::measure(&clip.origins(), &clip.midrib_angles(), clip.fps, clip.leaf_length())
-}
-
-/// Features of a synthesized trajectory: the plan sampled at the example's rate, its origins and the midrib of
-/// the example posture it shows.
-pub fn plan_features(lib: &crate::synth::UnitLibrary, plan: &crate::synth::Plan) -> FallFeatures {
-    let fps = lib.trajectory.fps;
-    let n = plan.frame_count(fps);
-    let times: Vec<f64> = (0..n).map(|k| crate::synth::Plan::frame_time(k, fps)).collect();
-    let origins: Vec<DVec2> = times.iter().map(|&t| plan.origin_at(lib, t)).collect();
-    let angles: Vec<f64> = times
-        .iter()
-        .map(|&t| lib.clip.midrib_angle(&plan.shape_at(lib, t)))
-        .collect();
-    FallFeatures::measure(&origins, &angles, fps, lib.leaf_length())
 }

@@ -6,7 +6,10 @@ use glam::DVec2;
 use serde::{Deserialize, Serialize};
 
 use crate::files::{self, FileError};
-use crate::trajectory::path::ArcPath;
+use crate::path::ArcPath;
+
+/// The range a squash-and-stretch factor (a clip's or a scene group's `stretch`, see `anim::Stretch`) may take.
+pub const STRETCH_RANGE: std::ops::RangeInclusive<f64> = 1.0..=2.0;
 
 /// The style of detail (micro-movement) a clip shows; the paper's five kinds (after Desbenoit et al. 2006).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
@@ -220,7 +223,7 @@ impl ExampleClip {
             }
             prev = Some(frame);
         }
-        if let Some(s) = self.stretch.filter(|s| !crate::anim::STRETCH_RANGE.contains(s)) {
+        if let Some(s) = self.stretch.filter(|s| !STRETCH_RANGE.contains(s)) {
             return Err(ClipError::BadStretch(s));
         }
         if p.stalk.1 > p.stalk.0 {

@@ -10,8 +10,8 @@ use serde::{Deserialize, Serialize};
 use super::clip::{DetailKind, ExampleClip};
 use super::physics::{Plate, PlateState};
 use super::sketch::LeafOutline;
-use crate::trajectory::TrendOperator;
-use crate::trajectory::trend::dominant_period;
+use crate::trend::TrendOperator;
+use crate::trend::dominant_period;
 
 /// Where the motion comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

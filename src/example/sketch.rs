@@ -255,6 +255,21 @@ impl LeafOutline {
     }
 }
 
+/// RMS distance, in leaf lengths, between the trend `op` extracts from a sketch clip and the drift the sketch was
+/// built on: the measure the default operator was chosen by.
+pub fn score_on_sketch(sketch: &Sketch, op: crate::trend::TrendOperator) -> f64 {
+    let built = sketch.build();
+    let origins = built.clip.origins();
+    let period = crate::trend::dominant_period(&origins).unwrap_or(sketch.period * sketch.fps);
+    let trend = op.extract(&origins, period);
+    let sum: f64 = trend
+        .iter()
+        .zip(&built.true_trend)
+        .map(|(a, b)| a.distance_squared(*b))
+        .sum();
+    (sum / trend.len() as f64).sqrt() / built.clip.leaf_length()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -6,8 +6,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::path::project_onto_polyline;
 use crate::synth::{Plan, UnitLibrary};
-use crate::trajectory::path::project_onto_polyline;
 use crate::trajectory::units::visible_turns;
 
 /// Accent times (plan time, seconds) in the output motion of `plan`, sampled at `fps`.

@@ -1,30 +1,24 @@
 //! Music-driven motion (the paper's named future work): unit choice and playback rate retimed to the music's
 //! rhythm, and the motion shaped by its dynamics.
 //!
-//! - [`grid`]: beats, downbeats, markers and dynamics of the music ([`Rhythm`]), from the analyser or overrides.
-//! - [`rhythm`]: the rhythm term the matcher adds to eq. (1), so chosen units land their accents on beats.
-//! - [`warp`]: the smooth time warp that puts each landed accent exactly on its beat, rate within bounds.
-//! - [`intensity`]: swing gain from loudness, gusts from strong onsets.
+//! - [`crate::rhythm`] (below the synthesis): the music's beats and dynamics ([`Rhythm`]), the rhythm term the
+//!   matcher adds to eq. (1), the time warp and the swing gain a plan holds.
 //! - [`detect`]: accents found again in the output motion, and how well they sit on the beats.
 //!
 //! [`MusicSync`] joins them: one per piece of music, shared by every leaf that hears it.
 
 pub mod detect;
-pub mod grid;
-pub mod intensity;
-pub mod rhythm;
 pub mod sweep;
-pub mod warp;
 
 use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
+pub use crate::rhythm::{
+    Dynamics, GridError, GridPoint, IntensityOptions, LeafIntensity, Level, Marker, Overrides, Rhythm, RhythmError,
+    RhythmOptions, RhythmTrack, TimeWarp,
+};
 pub use detect::{SyncReport, output_accents};
-pub use grid::{GridError, GridPoint, Level, Marker, Overrides, Rhythm, RhythmError};
-pub use intensity::{Dynamics, IntensityOptions, LeafIntensity};
-pub use rhythm::{RhythmOptions, RhythmTrack};
-pub use warp::TimeWarp;
 
 use crate::synth::{Edits, Plan, SynthError, SynthOptions, TrendTrack, UnitLibrary};
 
@@ -63,7 +57,7 @@ impl MusicSync {
     /// The rhythm track of a leaf of `lib` that starts at music time `music_start`.
     pub fn track(&self, lib: &UnitLibrary, music_start: f64, seed: u64) -> RhythmTrack {
         let grid = self.rhythm.local_grid(music_start, self.options.rhythm.half_beats);
-        RhythmTrack::new(lib, grid, &self.options.rhythm, seed)
+        RhythmTrack::new(lib.accents(), grid, &self.options.rhythm, seed)
     }
 
     /// Plans a leaf of `lib` along `trend` that starts at music time `music_start`, in time with the music: its

@@ -7,9 +7,9 @@
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use super::grid::{Loudness, Rhythm};
 use crate::audio::testsong::{self, Meter, Section, SongPlan, Texture};
 use crate::audio::{AnalysisParams, AudioError, Onset};
+use crate::rhythm::grid::{Loudness, Rhythm};
 
 /// The tempo of a sweep song over time.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use super::SynthError;
 use crate::example::ExampleClip;
-use crate::trajectory::path::frame_tangent;
+use crate::path::frame_tangent;
 use crate::trajectory::units::mirror;
 use crate::trajectory::{ArcPath, CutRule, ExampleTrajectory, TrendOperator};
 
@@ -427,6 +427,16 @@ impl UnitLibrary {
 }
 
 impl UnitLibrary {
+    /// Per candidate, its accent's time from the unit's start and the unit's length, seconds: what a
+    /// [`RhythmTrack`](crate::rhythm::RhythmTrack) prices the landing of accents with.
+    pub fn accents(&self) -> Vec<(f64, f64)> {
+        let fps = self.trajectory.fps;
+        self.candidates
+            .iter()
+            .map(|c| (c.accent_frames as f64 / fps, c.len_frames as f64 / fps))
+            .collect()
+    }
+
     fn follows_matrix(&self, placement: Placement) -> Vec<bool> {
         let n = self.candidates.len();
         let way = &self.ways;

@@ -18,7 +18,7 @@ use serde::{Deserialize, Serialize};
 use super::SynthError;
 use super::library::{Placement, TREND_SAMPLES, UnitLibrary};
 use super::plan::Plan;
-use crate::sync::rhythm::{GridState, RhythmTrack};
+use crate::rhythm::track::{GridState, RhythmTrack};
 use crate::trajectory::{ArcPath, UniformPath};
 
 /// Which matcher to run.
@@ -355,7 +355,7 @@ impl UnitLibrary {
     }
 
     /// Plans one leaf along the drawn trend in time with its beat grid: the match gains the rhythm term of
-    /// [`crate::sync::rhythm`], and the plan is retimed so each landed accent falls on its grid point.
+    /// [`crate::rhythm::track`], and the plan is retimed so each landed accent falls on its grid point.
     pub fn plan_synced(
         &self,
         trend: &TrendTrack,

@@ -6,8 +6,8 @@ use serde::{Deserialize, Serialize};
 
 use super::library::{UnitLibrary, angle_between, rms_distance, speed_ratio};
 use super::plan::Plan;
+use crate::path::{distance_to_polyline, project_onto_polyline};
 use crate::trajectory::ArcPath;
-use crate::trajectory::path::{distance_to_polyline, project_onto_polyline};
 use crate::trajectory::units::{robust_half_range, visible_turns};
 
 /// Swing statistics of a trajectory's detail, measured across its trend: the signed offset along the trend's
@@ -247,4 +247,17 @@ fn percentile(values: impl Iterator<Item = f64>, q: f64) -> f64 {
     }
     v.sort_by(f64::total_cmp);
     v[((v.len() - 1) as f64 * q).round() as usize]
+}
+/// Features of a synthesized trajectory: the plan sampled at the example's rate, its origins and the midrib of
+/// the example posture it shows.
+pub fn plan_features(lib: &UnitLibrary, plan: &Plan) -> crate::example::classify::FallFeatures {
+    let fps = lib.trajectory.fps;
+    let n = plan.frame_count(fps);
+    let times: Vec<f64> = (0..n).map(|k| Plan::frame_time(k, fps)).collect();
+    let origins: Vec<DVec2> = times.iter().map(|&t| plan.origin_at(lib, t)).collect();
+    let angles: Vec<f64> = times
+        .iter()
+        .map(|&t| lib.clip.midrib_angle(&plan.shape_at(lib, t)))
+        .collect();
+    crate::example::classify::FallFeatures::measure(&origins, &angles, fps, lib.leaf_length())
 }

@@ -8,8 +8,8 @@ use serde::{Deserialize, Serialize};
 
 use super::library::{Placement, UnitLibrary};
 use super::matching::{Pick, TrendTrack};
-use crate::sync::intensity::LeafIntensity;
-use crate::sync::warp::TimeWarp;
+use crate::rhythm::intensity::LeafIntensity;
+use crate::rhythm::warp::TimeWarp;
 use crate::trajectory::UniformPath;
 use crate::trajectory::units::mirror;
 
@@ -274,7 +274,7 @@ impl Plan {
         let Some(x) = &self.intensity else {
             return (i, f, o);
         };
-        // The gain scales the detail about D at the arc length reached (see `sync::intensity`); a gust pushes
+        // The gain scales the detail about D at the arc length reached (see `rhythm::intensity`); a gust pushes
         // along x. Both are taken at the unit's ends (its accents) and eased between them with a smoothstep, so
         // they change mid-swing and never move a turning point off its beat.
         let u = &self.units[i];

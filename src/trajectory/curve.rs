@@ -5,8 +5,8 @@ use std::path::Path;
 use glam::DVec2;
 use serde::{Deserialize, Serialize};
 
-use super::path::ArcPath;
 use crate::files::{self, FileError};
+use crate::path::ArcPath;
 
 /// How the control points of a [`TrendCurve`] are read.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

@@ -2,17 +2,15 @@
 //! Also the user's trend curves D and the arc-length paths everything is measured along.
 
 pub mod curve;
-pub mod path;
-pub mod trend;
 pub mod units;
 
 use glam::DVec2;
 use serde::{Deserialize, Serialize};
 
 use crate::example::{DetailKind, ExampleClip};
+pub use crate::path::{ArcPath, UniformPath};
+pub use crate::trend::TrendOperator;
 pub use curve::{CurveError, CurveKind, TrendCurve};
-pub use path::{ArcPath, UniformPath};
-pub use trend::TrendOperator;
 pub use units::{CutRule, Unit};
 
 /// When a clip does not oscillate, its trend is taken over this window and its units are cut this long (seconds).
@@ -47,7 +45,7 @@ impl ExampleTrajectory {
     pub fn analyze(clip: &ExampleClip, operator: TrendOperator) -> Self {
         let origins = clip.origins();
         let leaf_length = clip.leaf_length();
-        let period_frames = trend::dominant_period(&origins).unwrap_or(FALLBACK_PERIOD_S * clip.fps);
+        let period_frames = crate::trend::dominant_period(&origins).unwrap_or(FALLBACK_PERIOD_S * clip.fps);
         let trend = operator.extract(&origins, period_frames);
         let detail: Vec<DVec2> = origins.iter().zip(&trend).map(|(o, d)| *o - *d).collect();
         // A tumble is cut where its path turns across its trend: a tumbling plate's lift changes with its angle,
@@ -56,7 +54,7 @@ impl ExampleTrajectory {
         let (cut_rule, turns) = if clip.kind == DetailKind::Tumble {
             let across: Vec<DVec2> = (0..origins.len())
                 .map(|f| {
-                    let t = path::frame_tangent(&trend, f);
+                    let t = crate::path::frame_tangent(&trend, f);
                     DVec2::new(detail[f].dot(t.perp()), 0.0)
                 })
                 .collect();

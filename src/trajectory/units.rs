@@ -7,6 +7,8 @@ use std::ops::Range;
 use glam::DVec2;
 use serde::{Deserialize, Serialize};
 
+pub use crate::signal::{robust_half_range, unwrap};
+
 /// One trajectory unit of the example.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Unit {
@@ -135,24 +137,6 @@ pub fn half_turn_points(midrib_angles: &[f64]) -> Vec<usize> {
     turns
 }
 
-/// Angles with 2pi jumps removed.
-pub fn unwrap(angles: &[f64]) -> Vec<f64> {
-    let mut out = Vec::with_capacity(angles.len());
-    let mut offset = 0.0;
-    for (i, &a) in angles.iter().enumerate() {
-        if i > 0 {
-            let d = a + offset - out[i - 1];
-            if d > PI {
-                offset -= 2.0 * PI;
-            } else if d < -PI {
-                offset += 2.0 * PI;
-            }
-        }
-        out.push(a + offset);
-    }
-    out
-}
-
 /// Cuts `frame_count` frames at the turning points into units covering every frame exactly once.
 /// Without turning points the clip is cut every `fallback_len` frames (a swingless "none" clip).
 pub fn cut(turns: &[usize], frame_count: usize, fallback_len: usize) -> Vec<Unit> {
@@ -210,17 +194,6 @@ pub fn mirror(offset: DVec2, mirrored: bool) -> DVec2 {
     } else {
         offset
     }
-}
-
-/// Half the 5th-95th percentile range: a swing amplitude that ignores a few outliers.
-pub fn robust_half_range(v: &[f64]) -> f64 {
-    if v.is_empty() {
-        return 0.0;
-    }
-    let mut s = v.to_vec();
-    s.sort_by(f64::total_cmp);
-    let at = |q: f64| s[((s.len() - 1) as f64 * q).round() as usize];
-    0.5 * (at(0.95) - at(0.05))
 }
 
 #[cfg(test)]

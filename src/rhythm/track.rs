@@ -15,7 +15,6 @@
 use serde::{Deserialize, Serialize};
 
 use super::grid::{GridPoint, Level, median_step};
-use crate::synth::UnitLibrary;
 
 /// Settings of the rhythm term and the time warp.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -127,15 +126,11 @@ impl RhythmTrack {
     /// Cost of an accent that does not land on the grid.
     pub const MISS: f64 = 2.0;
 
-    /// The rhythm of one leaf of `lib` on `grid` (its own time). `seed` picks the leaf's subdivision among those
-    /// that fit the units at a rate near 1, and its phase.
-    pub fn new(lib: &UnitLibrary, grid: Vec<GridPoint>, options: &RhythmOptions, seed: u64) -> Self {
-        let fps = lib.trajectory.fps;
-        let accents: Vec<(f64, f64)> = lib
-            .candidates
-            .iter()
-            .map(|c| (c.accent_frames as f64 / fps, c.len_frames as f64 / fps))
-            .collect();
+    /// The rhythm of one leaf on `grid` (its own time), whose library's candidate units have `accents`: per
+    /// candidate, its accent's time from the unit's start and the unit's length, seconds
+    /// (`synth::UnitLibrary::accents`). `seed` picks the leaf's subdivision among those that fit the units at a
+    /// rate near 1, and its phase.
+    pub fn new(accents: Vec<(f64, f64)>, grid: Vec<GridPoint>, options: &RhythmOptions, seed: u64) -> Self {
         let beats: Vec<f64> = grid
             .iter()
             .filter(|p| p.level != Level::HalfBeat)

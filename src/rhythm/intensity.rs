@@ -176,7 +176,7 @@ pub struct LeafIntensity {
 mod tests {
     use super::*;
     use crate::audio::Onset;
-    use crate::sync::grid::Loudness;
+    use crate::rhythm::grid::Loudness;
 
     fn rhythm() -> Rhythm {
         // Quiet for 5 s, loud for 5 s; one strong onset at 6 s among weak ones.

@@ -284,21 +284,6 @@ fn quadratic_residual(path: &[DVec2]) -> Vec<DVec2> {
         .collect()
 }
 
-/// RMS distance, in leaf lengths, between the trend `op` extracts from a sketch clip and the drift the sketch was
-/// built on: the measure the default operator was chosen by.
-pub fn score_on_sketch(sketch: &crate::example::Sketch, op: TrendOperator) -> f64 {
-    let built = sketch.build();
-    let origins = built.clip.origins();
-    let period = dominant_period(&origins).unwrap_or(sketch.period * sketch.fps);
-    let trend = op.extract(&origins, period);
-    let sum: f64 = trend
-        .iter()
-        .zip(&built.true_trend)
-        .map(|(a, b)| a.distance_squared(*b))
-        .sum();
-    (sum / trend.len() as f64).sqrt() / built.clip.leaf_length()
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -319,7 +304,7 @@ mod tests {
         let mean = |op: TrendOperator| {
             DetailKind::ALL
                 .iter()
-                .map(|k| score_on_sketch(&Sketch::of_kind(*k), op))
+                .map(|k| crate::example::sketch::score_on_sketch(&Sketch::of_kind(*k), op))
                 .sum::<f64>()
                 / 5.0
         };

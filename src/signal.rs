@@ -1,0 +1,33 @@
+//! Helpers on sampled signals that the clip analyses below the trajectory (fall-kind features) and above it
+//! (units, metrics) share: angle unwrapping and a robust swing amplitude.
+
+use std::f64::consts::PI;
+
+/// Angles with 2pi jumps removed.
+pub fn unwrap(angles: &[f64]) -> Vec<f64> {
+    let mut out = Vec::with_capacity(angles.len());
+    let mut offset = 0.0;
+    for (i, &a) in angles.iter().enumerate() {
+        if i > 0 {
+            let d = a + offset - out[i - 1];
+            if d > PI {
+                offset -= 2.0 * PI;
+            } else if d < -PI {
+                offset += 2.0 * PI;
+            }
+        }
+        out.push(a + offset);
+    }
+    out
+}
+
+/// Half the 5th-95th percentile range: a swing amplitude that ignores a few outliers.
+pub fn robust_half_range(v: &[f64]) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    let at = |q: f64| s[((s.len() - 1) as f64 * q).round() as usize];
+    0.5 * (at(0.95) - at(0.05))
+}
