@@ -9,9 +9,9 @@ use std::path::{Path, PathBuf};
 const ADAPTERS: &[&str] = &["plot", "plugin", "render"];
 
 /// Known arrows from the core into an adapter, each with the file that draws it and why it is still there.
-/// `audio -> plot`: the analysis chart (`src/audio/chart.rs`) draws with the plot kit; it closes the cycle
-/// audio -> plot -> sync -> rhythm -> audio. The audio module belongs to another change, which moves that chart.
-const ALLOWED: &[(&str, &str, &str)] = &[("audio", "plot", "src/audio/chart.rs")];
+/// Arrows allowed despite the rules, each named with its one file (none now: the analysis chart, which closed the
+/// cycle audio -> plot -> sync -> rhythm -> audio, moved from `audio` into `plot::analysis`).
+const ALLOWED: &[(&str, &str, &str)] = &[];
 
 /// `text` without comments, and with string and character literals emptied (they may hold braces or `crate::`).
 fn code_only(text: &str) -> String {

@@ -42,7 +42,6 @@
 pub mod analysis;
 pub mod beats;
 pub mod cache;
-pub mod chart;
 pub mod dbn;
 pub mod decode;
 pub mod downbeats;

@@ -116,7 +116,7 @@ pub(crate) fn run(args: AnalyzeArgs) -> Result<(), Failure> {
         None => print_summary(&args.audio, &analysis, &outcome),
     }
     if let Some(out) = &args.plot {
-        let chart = audio::chart::render(&analysis);
+        let chart = leafsong::plot::analysis::render(&analysis);
         leafsong::plot::save_png(&chart, out).map_err(|e| fail(1, format!("{}: cannot write: {e}", out.display())))?;
         if format.is_none() {
             println!("wrote {}", out.display());

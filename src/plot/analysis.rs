@@ -11,7 +11,7 @@
 use glam::DVec2;
 use tiny_skia::Pixmap;
 
-use super::MusicAnalysis;
+use crate::audio::MusicAnalysis;
 use crate::plot::{self, Line, Panel};
 
 /// Chart size in pixels.

@@ -1,4 +1,7 @@
-//! Inspection plots: the paper's Figure 5 panels (T', D, T, and T's trend against D) rendered with tiny-skia.
+//! Inspection plots: the paper's Figure 5 panels (T', D, T, and T's trend against D) rendered with tiny-skia, and the
+//! music analysis chart ([`analysis`]).
+
+pub mod analysis;
 
 use std::path::Path;
 
