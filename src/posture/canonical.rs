@@ -1,5 +1,5 @@
 //! The canonical leaf frame of key postures: origin O (one third along the midrib), x along the midrib from base to
-//! tip, unit midrib length (ALGORITHMS.md section 2: without it a key drawn elsewhere or at another size drags an
+//! tip, unit midrib length (without it a key drawn elsewhere or at another size drags an
 //! offset into every retargeted frame).
 
 use glam::{DAffine2, DVec2};

@@ -1,5 +1,5 @@
 //! Least squares on the probability simplex: min ||G w - b||^2 subject to w >= 0 and sum w = 1, the weight problem
-//! of eq. (4) with the constraints of ALGORITHMS.md section 2.
+//! of eq. (4) with its constraints (weights non-negative, summing to 1: a pose is a convex blend of keys).
 //!
 //! A primal active-set method (Nocedal & Wright, "Numerical Optimization", 2nd ed., algorithm 16.3) on the normal
 //! equations H = G^T G, f = G^T b. For the handful of key postures a leaf has it is exact and takes a few

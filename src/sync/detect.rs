@@ -1,7 +1,7 @@
 //! Accents found again in the output motion, not read back from the plan: the leaf's signed distance from its drawn
 //! trend D is sampled per frame, and its visible turns (extremes after which it retraces by at least 0.3 of its
 //! standard deviation) are refined to sub-frame time. Every kind is counted the same way, a tumble too: an accent
-//! is where the path visibly turns against the trend (ALGORITHMS.md section 6). [`SyncReport`] then says how many
+//! is where the path visibly turns against the trend (docs/sync.md). [`SyncReport`] then says how many
 //! sit on a beat or on the half-beat grid, and what playback rates it took.
 
 use serde::{Deserialize, Serialize};
@@ -165,7 +165,7 @@ pub struct Evaluation {
     pub plain_style: StyleStats,
 }
 
-/// What a viewer tolerates beyond one frame between a turn and its beat, seconds (ALGORITHMS.md section 6: one
+/// What a viewer tolerates beyond one frame between a turn and its beat, seconds (docs/sync.md: one
 /// frame at 30 fps plus 10 ms, about where sound and picture start to be seen apart).
 pub const TOLERANCE_EXTRA: f64 = 0.010;
 

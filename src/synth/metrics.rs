@@ -1,4 +1,4 @@
-//! Quality metrics of a synthesized trajectory (ALGORITHMS.md section 5): trend fidelity, seams against the
+//! Quality metrics of a synthesized trajectory (docs/synthesis.md): trend fidelity, seams against the
 //! example's own frame-to-frame changes, detail statistics kept, and variety.
 
 use glam::DVec2;

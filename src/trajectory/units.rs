@@ -59,7 +59,7 @@ pub fn lateral_turning_points(detail: &[DVec2], leaf_length: f64) -> Vec<usize> 
 pub const VISIBLE_RETRACE: f64 = 0.3;
 
 /// Visible turns of a signed offset from a trend (one sample per frame): extremes after which the offset retraces
-/// by at least [`VISIBLE_RETRACE`] of its standard deviation (ALGORITHMS.md section 6: an accent is seen only where
+/// by at least [`VISIBLE_RETRACE`] of its standard deviation (docs/sync.md: an accent is seen only where
 /// the motion really turns against the trend). Alternating maxima and minima, in order.
 pub fn visible_turns(offsets: &[f64]) -> Vec<usize> {
     if offsets.len() < 3 {
