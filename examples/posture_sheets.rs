@@ -6,13 +6,8 @@
 use glam::DVec2;
 use leafsong::example::builtin;
 use leafsong::plot::{Panel, leaf_panel, render, save_png};
+use leafsong::posture::plausible::extent;
 use leafsong::posture::{FitModel, KeyChoice, PostureFit, Retarget};
-
-fn extent(p: &[DVec2]) -> f64 {
-    p.iter()
-        .flat_map(|a| p.iter().map(move |b| a.distance(*b)))
-        .fold(0.0, f64::max)
-}
 
 fn main() {
     let dir = std::path::PathBuf::from(std::env::args().nth(1).unwrap_or_else(|| "docs/images".into()));

@@ -29,8 +29,7 @@ const SHARED_ITERATIONS: usize = 30;
 /// The alternation stops once an iteration improves the squared error by less than this share.
 const SHARED_TOL: f64 = 1e-3;
 /// Near-equivalent solutions of the shared fit: squared errors within this share of the best (a residual within
-/// 2.5% of it). Of those the fit takes the one nearest the previous frame's weights (see
-/// [`KeySet::fit_frame_after`]).
+/// 2.5% of it). Of those the fit takes the one nearest the previous frame's weights (see `KeySet::refit_from`).
 pub const CONTINUITY: f64 = 0.05;
 /// A frame whose weights differ from the previous frame's by more than this (L1, of at most 2: a quarter of a full
 /// swap) is refined again from them.
@@ -363,14 +362,6 @@ impl KeySet {
 
     /// Fits one frame `l` (origin subtracted).
     pub fn fit_frame(&self, model: FitModel, l: &[DVec2]) -> FramePosture {
-        self.fit_frame_after(model, l, None)
-    }
-
-    /// Fits one frame `l` (origin subtracted) that follows a frame fitted with weights `prev`. Eq. (3) has
-    /// near-equivalent solutions wherever keys resemble each other under some affine; of those (squared errors
-    /// within [`CONTINUITY`] of the best) the shared fit takes the one nearest the previous frame's weights, so the
-    /// weights do not flicker between them from frame to frame.
-    pub fn fit_frame_after(&self, model: FitModel, l: &[DVec2], prev: Option<&[f64]>) -> FramePosture {
         let keys = &self.shapes;
         let m = keys.len();
         let frame = FrameMoments::new(l, keys);
@@ -381,18 +372,15 @@ impl KeySet {
                 (self.weights(&mats, &frame, None), affines)
             }
             FitModel::Shared => {
-                // Starts, each giving weights, each weight vector then given its best bounded affine: the closed
-                // form (exact for data of the model's form), the paper's weights (robust when the keys are far from
-                // affinely independent) and the previous frame's. The alternation only lowers the error, so each
-                // ends no worse than where it began.
+                // Two starts, each giving weights, each weight vector then given its best bounded affine: the closed
+                // form (exact for data of the model's form) and the paper's weights (robust when the keys are far
+                // from affinely independent). The better start is refined by alternation, which only lowers the
+                // error.
                 let closed = mat23(&self.shared_start(l));
                 let w_closed = self.weights(&vec![closed; m], &frame, None);
                 let per_key: Vec<Matrix2x3<f64>> =
                     self.projectors.iter().map(|q| mat23(&apply_projector(l, q))).collect();
                 let w_paper = self.weights(&per_key, &frame, None);
-                let prev = prev.filter(|p| p.len() == m);
-                // The better of the two fresh starts is refined (as the error of each start, one bounded affine
-                // for its weights, already tells), and the previous frame's weights when given.
                 let start_error = |w: &[f64]| {
                     let a = self.shared_affine_for(w, &frame, None).unwrap_or(closed);
                     shared_error(l, keys, w, &a)
@@ -402,23 +390,7 @@ impl KeySet {
                 } else {
                     w_closed
                 };
-                let ends: Vec<(Matrix2x3<f64>, Vec<f64>, f64)> = [Some(fresh), prev.map(<[f64]>::to_vec)]
-                    .into_iter()
-                    .flatten()
-                    .map(|w| self.alternate(l, &frame, closed, w))
-                    .collect();
-                // Of the ends within CONTINUITY of the best error (near-equivalent solutions of eq. 3), the one
-                // nearest the previous frame's weights: the weights then do not flicker between them from frame to
-                // frame, and an exact fit stays exact.
-                let best = ends.iter().map(|e| e.2).fold(f64::INFINITY, f64::min);
-                let near = |w: &[f64]| prev.map_or(0.0, |p| p.iter().zip(w).map(|(x, y)| (x - y).abs()).sum::<f64>());
-                let Some((a, w, _)) = ends
-                    .into_iter()
-                    .filter(|e| e.2 <= best * (1.0 + CONTINUITY) + 1e-300)
-                    .min_by(|x, y| near(&x.1).total_cmp(&near(&y.1)))
-                else {
-                    return self.fit_frame_after(FitModel::Paper, l, None);
-                };
+                let (a, w, _) = self.alternate(l, &frame, closed, fresh);
                 (w, vec![affine23(&a); m])
             }
         };
@@ -437,8 +409,8 @@ impl KeySet {
     }
 
     /// The shared fit of frame `l` refined from the previous frame's weights `prev`, if it ends within
-    /// [`CONTINUITY`] of `fitted`'s squared error (a near-equivalent solution, nearer `prev`): what
-    /// [`fit_frame_after`](Self::fit_frame_after) would choose, given `fitted` from the fresh starts.
+    /// [`CONTINUITY`] of `fitted`'s squared error and nearer `prev` (eq. 3 has near-equivalent solutions wherever
+    /// keys resemble each other under some affine: this keeps the weights from flickering between them).
     fn refit_from(&self, l: &[DVec2], prev: &[f64], fitted: &FramePosture) -> Option<FramePosture> {
         if prev.len() != self.len() {
             return None;
@@ -624,6 +596,30 @@ fn shared_error(l: &[DVec2], keys: &[Vec<DVec2>], w: &[f64], a: &Matrix2x3<f64>)
         .sum()
 }
 
+/// What every fit of one clip needs of the clip as a whole, computed once however many key sets are tried.
+#[derive(Debug, Clone, Copy)]
+struct ClipFacts {
+    leaf_length: f64,
+    own_growth: f64,
+    /// +1 or -1: the sign of the side the example shows most (area-weighted). The library's generator projects its
+    /// leaves seen from below, so their frames are mirror images of their rest shapes throughout.
+    front: f64,
+    /// |signed area| of the canonical rest shape.
+    rest_area: f64,
+}
+
+impl ClipFacts {
+    fn of(clip: &ExampleClip) -> Self {
+        let canonical_area = |f: &[DVec2]| signed_area(&canonical(f, &clip.parts), &clip.parts);
+        Self {
+            leaf_length: clip.leaf_length(),
+            own_growth: super::plausible::own_growth(clip),
+            front: clip.frames.iter().map(|f| canonical_area(f)).sum::<f64>().signum(),
+            rest_area: canonical_area(&clip.rest).abs().max(1e-300),
+        }
+    }
+}
+
 impl PostureFit {
     /// Fits `model` to every frame of a (valid) clip with the chosen keys.
     pub fn fit(clip: &ExampleClip, choice: &KeyChoice, model: FitModel) -> Result<Self, PostureError> {
@@ -642,23 +638,25 @@ impl PostureFit {
             }
             KeyChoice::Count(m) => {
                 let mut fits = Self::greedy(clip, (*m).clamp(1, clip.frame_count()), model, 0.0);
-                return Ok(fits.pop().unwrap_or_else(|| Self::fit_keys(clip, vec![0], model)));
+                return Ok(fits
+                    .pop()
+                    .unwrap_or_else(|| Self::fit_keys(clip, &ClipFacts::of(clip), vec![0], model)));
             }
             KeyChoice::Auto { max } => return Ok(Self::fit_auto(clip, (*max).clamp(1, clip.frame_count()), model)),
         };
-        Ok(Self::fit_keys(clip, keys, model))
+        Ok(Self::fit_keys(clip, &ClipFacts::of(clip), keys, model))
     }
 
-    fn fit_keys(clip: &ExampleClip, keys: Vec<usize>, model: FitModel) -> Self {
-        let (leaf_length, own_growth) = (clip.leaf_length(), super::plausible::own_growth(clip));
-        // The front is the side the example shows most (area-weighted): the library's generator projects its
-        // leaves seen from below, so their frames are mirror images of their rest shapes throughout.
-        let canonical_area = |f: &[DVec2]| signed_area(&canonical(f, &clip.parts), &clip.parts);
-        let front = clip.frames.iter().map(|f| canonical_area(f)).sum::<f64>().signum();
-        let rest_area = canonical_area(&clip.rest).abs().max(1e-300);
+    fn fit_keys(clip: &ExampleClip, facts: &ClipFacts, keys: Vec<usize>, model: FitModel) -> Self {
+        let ClipFacts {
+            leaf_length,
+            own_growth,
+            front,
+            rest_area,
+        } = *facts;
         let key_sides = keys
             .iter()
-            .map(|&k| front * canonical_area(&clip.frames[k]) / rest_area)
+            .map(|&k| front * signed_area(&canonical(&clip.frames[k], &clip.parts), &clip.parts) / rest_area)
             .collect();
         let set = KeySet::new(keys.iter().map(|&k| canonical(&clip.frames[k], &clip.parts)).collect())
             .with_cap(stretch_cap(leaf_length, own_growth));
@@ -709,10 +707,11 @@ impl PostureFit {
     /// [`nearest_rest_frame`]), and each next key is the frame the keys so far fit worst, so keys go where the clip
     /// needs them. Stops early once the mean residual is below `enough`.
     fn greedy(clip: &ExampleClip, max: usize, model: FitModel, enough: f64) -> Vec<Self> {
+        let facts = ClipFacts::of(clip);
         let mut keys = vec![nearest_rest_frame(clip)];
         let mut fits: Vec<Self> = Vec::new();
         while keys.len() <= max {
-            let fit = Self::fit_keys(clip, keys.clone(), model);
+            let fit = Self::fit_keys(clip, &facts, keys.clone(), model);
             let worst = fit
                 .frames
                 .iter()
@@ -791,49 +790,6 @@ pub fn nearest_rest_frame(clip: &ExampleClip) -> usize {
         })
         .collect();
     argmax(&d)
-}
-
-/// The extreme shapes of the motion: farthest-point selection in shape space after affine alignment. The first
-/// key is the frame farthest from the mean canonical shape; each next one is the frame whose affine-aligned
-/// distance to its nearest chosen key is largest.
-pub fn extreme_frames(clip: &ExampleClip, m: usize) -> Vec<usize> {
-    let shapes: Vec<Vec<DVec2>> = clip.frames.iter().map(|f| canonical(f, &clip.parts)).collect();
-    let n = clip.point_count();
-    let mut mean = vec![DVec2::ZERO; n];
-    for s in &shapes {
-        for (a, p) in mean.iter_mut().zip(s) {
-            *a += *p / shapes.len() as f64;
-        }
-    }
-    let dist_to = |key: &[DVec2]| -> Vec<f64> {
-        let q = projector(key).0;
-        shapes
-            .iter()
-            .map(|s| {
-                let a = apply_projector(s, &q);
-                key.iter()
-                    .zip(s)
-                    .map(|(p, q)| a.transform_point2(*p).distance_squared(*q))
-                    .sum::<f64>()
-                    .sqrt()
-            })
-            .collect()
-    };
-    let from_mean = dist_to(&mean);
-    let first = argmax(&from_mean);
-    let mut keys = vec![first];
-    let mut nearest = dist_to(&shapes[first]);
-    while keys.len() < m {
-        let k = argmax(&nearest);
-        if nearest[k] <= 1e-12 {
-            break;
-        }
-        keys.push(k);
-        for (d, e) in nearest.iter_mut().zip(dist_to(&shapes[k])) {
-            *d = d.min(e);
-        }
-    }
-    keys
 }
 
 fn argmax(v: &[f64]) -> usize {
