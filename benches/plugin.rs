@@ -14,19 +14,7 @@ use leafsong::anim::LeafPose;
 use leafsong::plugin::{Leaf, LeafShade, LeafSongPlugin, LeafState, PoseDetail, SceneHandle};
 use leafsong::scene::{Scene, SceneLeaves};
 
-const SCENE: &str = r#"(
-    fps: 60.0,
-    duration: 60.0,
-    seed: 9,
-    groups: [
-        (example: "flutter_gentle", leaf: "maple", spawn: AtStart, count: 170, spread: (16.0, 6.0),
-         trend: (kind: Polyline, points: [(0.0, 6.0), (2.0, -80.0)]), scale: (0.6, 1.2)),
-        (example: "spiral_slow", leaf: "birch", spawn: AtStart, count: 165, spread: (16.0, 6.0),
-         trend: (kind: Polyline, points: [(0.0, 6.0), (-2.0, -80.0)]), scale: (0.6, 1.2)),
-        (example: "chaotic_gusty", leaf: "oak", spawn: AtStart, count: 165, spread: (16.0, 6.0),
-         trend: (kind: Polyline, points: [(0.0, 6.0), (1.0, -80.0)]), scale: (0.6, 1.2)),
-    ],
-)"#;
+const SCENE: &str = include_str!("../tests/common/dense_500.ron");
 
 /// Resident memory of this process, bytes (Linux; 0 elsewhere).
 fn rss() -> usize {
@@ -41,7 +29,9 @@ fn main() {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(100_000);
-    let scene = Scene::parse(SCENE, Path::new("bench.ron")).expect("bench scene parses");
+    let mut scene = Scene::parse(SCENE, Path::new("bench.ron")).expect("bench scene parses");
+    // A game's update rate: the plugin steps a 60 fps scene.
+    scene.fps = 60.0;
     let planned = SceneLeaves::build(&scene, Path::new(".")).expect("bench scene builds");
     let min_end = planned
         .leaves

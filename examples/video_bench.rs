@@ -21,19 +21,7 @@ use leafsong::render::{FrameSettings, Shot};
 use leafsong::scene::{Scene, SceneLeaves};
 use rayon::prelude::*;
 
-const DENSE: &str = r#"(
-    canvas: (size: (1920, 1080), center: (0.0, -8.0), view_height: 18.0),
-    duration: 60.0,
-    seed: 5,
-    groups: [
-        (example: "flutter_gentle", leaf: "maple", spawn: AtStart, count: 170, spread: (16.0, 6.0),
-         trend: (kind: Polyline, points: [(0.0, 6.0), (2.0, -60.0)]), scale: (0.6, 1.2)),
-        (example: "spiral_slow", leaf: "birch", spawn: AtStart, count: 165, spread: (16.0, 6.0),
-         trend: (kind: Polyline, points: [(0.0, 6.0), (-2.0, -60.0)]), scale: (0.6, 1.2)),
-        (example: "chaotic_gusty", leaf: "oak", spawn: AtStart, count: 165, spread: (16.0, 6.0),
-         trend: (kind: Polyline, points: [(0.0, 6.0), (1.0, -60.0)]), scale: (0.6, 1.2)),
-    ],
-)"#;
+const DENSE: &str = include_str!("../tests/common/dense_500.ron");
 
 fn load_average() -> String {
     std::fs::read_to_string("/proc/loadavg")

@@ -1,4 +1,4 @@
-//! Reading RON files with located errors, and writing outputs atomically.
+//! Reading RON files with located errors, naming files or built-ins, and writing outputs atomically.
 //!
 //! Every file leafsong reads (clips, trends, later scenes) goes through [`read_ron`], so every parse error reads
 //! `file:line:column: message`; every file it writes goes through [`write_atomic`], so an interrupted run never leaves
@@ -38,6 +38,71 @@ impl FileError {
             position: None,
             message: message.into(),
         }
+    }
+}
+
+/// What a name in a scene or on the command line means: a built-in, or a file.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Named {
+    /// A built-in, by its name.
+    Builtin(String),
+    /// A file, resolved against the base folder.
+    File(PathBuf),
+}
+
+/// The one rule for names, in scenes and on the command line alike: a name with a folder separator or an extension
+/// (`leaves/oak.ron`, `mine.svg`, `./mine`) is a file, relative to `base` (the scene's folder, or the working folder
+/// for the command line) unless absolute; any other name (`maple`) is a built-in. Whether a file of that name
+/// exists plays no part, so one name never means two things.
+pub fn named(name: &str, base: &Path) -> Named {
+    if names_a_file(name) {
+        Named::File(resolve(base, name))
+    } else {
+        Named::Builtin(name.to_string())
+    }
+}
+
+/// Whether `name` is a file name under [`named`]'s rule (a folder separator or an extension).
+pub fn names_a_file(name: &str) -> bool {
+    name.contains('/') || name.contains(std::path::MAIN_SEPARATOR) || Path::new(name).extension().is_some()
+}
+
+/// A path named in a scene, relative to `base` (the scene's folder) unless absolute.
+pub fn resolve(base: &Path, path: &str) -> PathBuf {
+    let p = Path::new(path);
+    if p.is_absolute() { p.to_path_buf() } else { base.join(p) }
+}
+
+/// The built-ins of one kind (clips, leaves, trends), for [`load_named`].
+pub struct Builtins<'a, T> {
+    /// What they are, for messages: "clip", "leaf", "trend".
+    pub what: &'a str,
+    /// Every built-in name.
+    pub names: &'a [&'a str],
+    /// The built-in of a name.
+    pub get: fn(&str) -> Option<T>,
+}
+
+/// Loads what `name` means under [`named`]'s rule: the built-in, or the file through `load`. An unknown built-in
+/// name is an error that lists the built-ins and says how to name a file.
+pub fn load_named<T>(
+    name: &str,
+    base: &Path,
+    builtins: &Builtins<'_, T>,
+    load: impl FnOnce(&Path) -> Result<T, FileError>,
+) -> Result<T, FileError> {
+    match named(name, base) {
+        Named::File(path) => load(&path),
+        Named::Builtin(n) => (builtins.get)(&n).ok_or_else(|| {
+            FileError::new(
+                &n,
+                format!(
+                    "no built-in {} of this name (built-ins: {}); a file needs a folder or an extension, as `./{n}.ron`",
+                    builtins.what,
+                    builtins.names.join(", ")
+                ),
+            )
+        }),
     }
 }
 
@@ -110,6 +175,36 @@ mod tests {
         let err = parse_ron::<P>("(\n  a: oops,\n)", Path::new("x.ron")).unwrap_err();
         let text = err.to_string();
         assert!(text.starts_with("x.ron:2:"), "{text}");
+    }
+
+    #[test]
+    fn a_name_is_a_file_only_with_a_folder_or_an_extension() {
+        let base = Path::new("scenes");
+        assert_eq!(named("maple", base), Named::Builtin("maple".into()));
+        assert_eq!(named("maple.ron", base), Named::File(PathBuf::from("scenes/maple.ron")));
+        assert_eq!(named("./maple", base), Named::File(PathBuf::from("scenes/./maple")));
+        assert_eq!(
+            named("leaves/oak.svg", base),
+            Named::File(PathBuf::from("scenes/leaves/oak.svg"))
+        );
+        assert_eq!(
+            named("/abs/clip.ron", base),
+            Named::File(PathBuf::from("/abs/clip.ron"))
+        );
+        let numbers = Builtins {
+            what: "number",
+            names: &["one"],
+            get: |n| (n == "one").then_some(1),
+        };
+        let never = |_: &Path| -> Result<i32, FileError> { panic!("not a file") };
+        assert_eq!(load_named("one", base, &numbers, never).unwrap(), 1);
+        let e = load_named("two", base, &numbers, never).unwrap_err().to_string();
+        assert!(
+            e.starts_with("two: no built-in number") && e.contains("one") && e.contains("./two.ron"),
+            "{e}"
+        );
+        let file = load_named("two.ron", base, &numbers, |p| Err(FileError::new(p, "cannot read")));
+        assert_eq!(file.unwrap_err().path, PathBuf::from("scenes/two.ron"));
     }
 
     #[test]

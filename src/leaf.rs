@@ -171,6 +171,17 @@ impl LeafDrawing {
     }
 }
 
+/// The leaf drawing a scene or the command line names: a built-in, or a drawing file (RON or SVG) relative to
+/// `base`, by the one rule of [`crate::files::named`].
+pub fn load_named(name: &str, base: &Path) -> Result<LeafDrawing, FileError> {
+    let builtins = crate::files::Builtins {
+        what: "leaf",
+        names: &BUILTIN_NAMES,
+        get: builtin,
+    };
+    crate::files::load_named(name, base, &builtins, LeafDrawing::load)
+}
+
 /// A built-in drawing by name, embedded from `assets/leaves/`.
 pub fn builtin(name: &str) -> Option<LeafDrawing> {
     let text = match name {

@@ -29,9 +29,12 @@ pub mod files;
 pub mod frame;
 pub mod leaf;
 pub mod path;
+#[cfg(feature = "render")]
 pub mod plot;
+#[cfg(feature = "bevy")]
 pub mod plugin;
 pub mod posture;
+#[cfg(feature = "render")]
 pub mod render;
 pub mod rhythm;
 pub mod scene;

@@ -1,32 +1,16 @@
 //! Music analysis: decoding every kind of file, the accuracy targets on the shared songs, bad input, sample-rate
 //! and channel independence, the cache, and the `analyze` command's contract.
 
-use std::path::{Path, PathBuf};
+mod common;
+
+use common::{missing, shared_data};
+
+use std::path::Path;
 use std::process::Command;
 
 use leafsong::audio::{
     self, AnalysisParams, AnalyzeOptions, AudioError, CacheOutcome, CachePolicy, MusicAnalysis, eval, testsong,
 };
-
-/// The shared test data, if this checkout has it beside it. Under `CI=true` its absence fails the test instead of
-/// skipping it.
-fn shared_data() -> Option<PathBuf> {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data");
-    if p.is_dir() {
-        return Some(p);
-    }
-    missing("../shared/data");
-    None
-}
-
-/// Says that a test input is absent: a skip locally, a failure under `CI=true`.
-fn missing(what: &str) {
-    assert!(
-        std::env::var("CI").as_deref() != Ok("true"),
-        "{what} is absent and CI=true: the test cannot run"
-    );
-    eprintln!("skipped: {what} is absent");
-}
 
 #[derive(Clone, Copy)]
 enum Format {
@@ -122,7 +106,7 @@ fn assert_same_beats(a: &[f64], b: &[f64], tolerance: f64) {
 
 #[test]
 fn accuracy_targets_on_the_shared_songs() {
-    let Some(data) = shared_data() else {
+    let Some(data) = shared_data("") else {
         eprintln!("skipped the accuracy targets: ../shared/data is absent");
         return;
     };
@@ -287,7 +271,7 @@ fn downbeats_and_meter_on_generated_songs() {
 /// `--tempo-hint 88`, a user who knows the tempo, brings the beats onto the annotation.
 #[test]
 fn a_tempo_hint_puts_the_beats_on_the_known_level() {
-    let Some(data) = shared_data() else {
+    let Some(data) = shared_data("") else {
         return;
     };
     let wav = data.join("madmom-sample/sample.wav");
@@ -295,7 +279,7 @@ fn a_tempo_hint_puts_the_beats_on_the_known_level() {
     let score = |extra: &[&str]| {
         let mut args = vec!["analyze", wav.to_str().unwrap(), "--json", "--no-cache"];
         args.extend_from_slice(extra);
-        let out = leafsong(&args);
+        let out = common::leafsong(&args, Path::new("."));
         assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
         let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
         let beats: Vec<f64> = v["beats_s"]
@@ -313,7 +297,7 @@ fn a_tempo_hint_puts_the_beats_on_the_known_level() {
 
 #[test]
 fn decodes_the_madmom_stereo_flac() {
-    let Some(data) = shared_data() else {
+    let Some(data) = shared_data("") else {
         eprintln!("skipped the shared FLAC: ../shared/data is absent");
         return;
     };
@@ -650,13 +634,6 @@ fn the_cache_is_keyed_by_content_and_never_beside_the_audio() {
     assert_eq!(audio::analyze_cached(&path, &off).unwrap().1, CacheOutcome::Off);
 }
 
-fn leafsong(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_leafsong"))
-        .args(args)
-        .output()
-        .unwrap()
-}
-
 #[test]
 fn analyze_command_prints_the_json_contract_and_plots() {
     let dir = tempfile::tempdir().unwrap();
@@ -674,7 +651,7 @@ fn analyze_command_prints_the_json_contract_and_plots() {
         "--plot",
         png.to_str().unwrap(),
     ];
-    let out = leafsong(&args);
+    let out = common::leafsong(&args, Path::new("."));
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let keys: Vec<&str> = v.as_object().unwrap().keys().map(String::as_str).collect();
@@ -724,10 +701,10 @@ fn analyze_command_prints_the_json_contract_and_plots() {
     assert_eq!(&std::fs::read(&png).unwrap()[..8], b"\x89PNG\r\n\x1a\n");
     assert!(std::fs::read_dir(&cache).unwrap().count() == 1);
     // The second run reads the cache and prints the same bytes.
-    assert_eq!(leafsong(&args).stdout, out.stdout);
+    assert_eq!(common::leafsong(&args, Path::new(".")).stdout, out.stdout);
 
     // The summary, without the cache.
-    let out = leafsong(&["analyze", path.to_str().unwrap(), "--no-cache"]);
+    let out = common::leafsong(&["analyze", path.to_str().unwrap(), "--no-cache"], Path::new("."));
     assert!(out.status.success());
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(text.contains("BPM") && text.contains("cache: off"), "{text}");
@@ -735,7 +712,10 @@ fn analyze_command_prints_the_json_contract_and_plots() {
     // Silence: tempo_bpm is null, the lists empty.
     let silence = dir.path().join("silence.wav");
     write_wav(&silence, 44_100, &[vec![0.0; 44_100]], Format::I16);
-    let out = leafsong(&["analyze", silence.to_str().unwrap(), "--json", "--no-cache"]);
+    let out = common::leafsong(
+        &["analyze", silence.to_str().unwrap(), "--json", "--no-cache"],
+        Path::new("."),
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert!(v["tempo_bpm"].is_null() && v["beats_s"].as_array().unwrap().is_empty());
 }
@@ -753,7 +733,10 @@ fn analyze_command_writes_csv_and_audacity_labels() {
     let p = path.to_str().unwrap();
     let duration = song.mono.len() as f64 / 44_100.0;
 
-    let out = leafsong(&["analyze", p, "--no-cache", "--format", "csv", "--fps", "24"]);
+    let out = common::leafsong(
+        &["analyze", p, "--no-cache", "--format", "csv", "--fps", "24"],
+        Path::new("."),
+    );
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let text = String::from_utf8(out.stdout).unwrap();
     let mut lines = text.lines();
@@ -779,7 +762,7 @@ fn analyze_command_writes_csv_and_audacity_labels() {
         rows[240]
     );
 
-    let out = leafsong(&["analyze", p, "--no-cache", "--format", "audacity"]);
+    let out = common::leafsong(&["analyze", p, "--no-cache", "--format", "audacity"], Path::new("."));
     let text = String::from_utf8(out.stdout).unwrap();
     let labels: Vec<Vec<&str>> = text.lines().map(|l| l.split('\t').collect()).collect();
     assert!(labels.iter().all(|l| l.len() == 3 && l[0] == l[1]));
@@ -789,15 +772,18 @@ fn analyze_command_writes_csv_and_audacity_labels() {
             && labels.iter().any(|l| l[2] == "3")
             && !labels.iter().any(|l| l[2] == "4")
     );
-    let out = leafsong(&[
-        "analyze",
-        p,
-        "--no-cache",
-        "--format",
-        "audacity",
-        "--labels",
-        "downbeats",
-    ]);
+    let out = common::leafsong(
+        &[
+            "analyze",
+            p,
+            "--no-cache",
+            "--format",
+            "audacity",
+            "--labels",
+            "downbeats",
+        ],
+        Path::new("."),
+    );
     let downs: Vec<f64> = String::from_utf8(out.stdout)
         .unwrap()
         .lines()
@@ -806,16 +792,19 @@ fn analyze_command_writes_csv_and_audacity_labels() {
     assert!(eval::f_measure(&song.downbeats, &downs, eval::BEAT_WINDOW).f_measure >= 0.9);
 
     // --meter 4 imposes four-beat bars; --tempo-hint is accepted in range and refused outside it.
-    let out = leafsong(&[
-        "analyze",
-        p,
-        "--no-cache",
-        "--json",
-        "--meter",
-        "4",
-        "--tempo-hint",
-        "126",
-    ]);
+    let out = common::leafsong(
+        &[
+            "analyze",
+            p,
+            "--no-cache",
+            "--json",
+            "--meter",
+            "4",
+            "--tempo-hint",
+            "126",
+        ],
+        Path::new("."),
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["meter"].as_str(), Some("4/4"));
     let beats: Vec<f64> = v["beats_s"]
@@ -825,7 +814,10 @@ fn analyze_command_writes_csv_and_audacity_labels() {
         .map(|b| b.as_f64().unwrap())
         .collect();
     assert!(eval::f_measure(&song.beats, &beats, eval::BEAT_WINDOW).f_measure >= 0.95);
-    let out = leafsong(&["analyze", p, "--no-cache", "--json", "--tempo-hint", "900"]);
+    let out = common::leafsong(
+        &["analyze", p, "--no-cache", "--json", "--tempo-hint", "900"],
+        Path::new("."),
+    );
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--tempo-hint"));
 }
@@ -839,7 +831,10 @@ fn analyze_command_exits_2_on_bad_files() {
     std::fs::write(&junk, b"this is not an mp3 file at all, just some text").unwrap();
     let missing = dir.path().join("missing.flac");
     for p in [&empty, &junk, &missing] {
-        let out = leafsong(&["analyze", p.to_str().unwrap(), "--json", "--no-cache"]);
+        let out = common::leafsong(
+            &["analyze", p.to_str().unwrap(), "--json", "--no-cache"],
+            Path::new("."),
+        );
         assert_eq!(out.status.code(), Some(2), "{}", p.display());
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(err.contains(p.to_str().unwrap()), "{err}");

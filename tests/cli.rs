@@ -1,15 +1,10 @@
 //! The command line contract: synth JSON keys, plot output, and errors with place and exit code 2.
 
-use std::path::Path;
-use std::process::Command;
+mod common;
 
-fn leafsong(args: &[&str], dir: &Path) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_leafsong"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .unwrap()
-}
+use common::leafsong;
+
+use std::path::Path;
 
 #[test]
 fn synth_json_has_the_contract_keys() {

@@ -1,7 +1,9 @@
 //! The example library: the plate model's published regimes, bit-for-bit regeneration, the fall classifier, the
 //! posture fit of every clip, and importing artists' clips.
 
-use std::process::Command;
+mod common;
+
+use common::leafsong;
 
 use glam::DVec2;
 use leafsong::example::classify::clip_features;
@@ -217,14 +219,6 @@ fn svg_import_reads_one_path_per_frame_y_down() {
     .unwrap();
     let err = from_svg(&path, &o).unwrap_err().to_string();
     assert!(err.contains("frame 1 has 27 points, frame 0 has 26"), "{err}");
-}
-
-fn leafsong(args: &[&str], dir: &std::path::Path) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_leafsong"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .unwrap()
 }
 
 #[test]

@@ -345,7 +345,7 @@ fn the_plugin_has_no_ambiguous_system_order() {
 }
 
 #[test]
-#[should_panic]
+#[should_panic(expected = "conflicting data access have indeterminate execution order")]
 fn the_ambiguity_check_catches_an_unordered_conflict() {
     // The same settings reject two unordered systems writing the leaves' state: the check above can fail.
     fn a(mut q: Query<&mut LeafState>) {

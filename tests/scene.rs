@@ -1,17 +1,12 @@
 //! Scenes: defaults, located parse errors, every problem named, deterministic leaves on any thread count.
 
+mod common;
+
+use common::leafsong;
+
 use std::path::Path;
-use std::process::Command;
 
 use leafsong::scene::{Scene, SceneLeaves, Spawn};
-
-fn leafsong(args: &[&str], dir: &Path) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_leafsong"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .unwrap()
-}
 
 #[test]
 fn a_three_line_scene_works_with_defaults() {

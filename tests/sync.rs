@@ -2,29 +2,25 @@
 //! Accents are found again in the output motion (not read from the plan) and must sit on the detected beats, at
 //! playback rates near 1, without changing the trend fidelity or the swing statistics.
 
+mod common;
+
+use common::library;
+
 use std::path::{Path, PathBuf};
 
 use leafsong::audio::{self, AnalysisParams, testsong};
 use leafsong::sync::{MusicSync, Rhythm, SyncOptions, detect, output_accents};
-use leafsong::synth::{Edits, SynthOptions, TrendTrack, UnitLibrary};
-use leafsong::trajectory::{TrendOperator, curve};
+use leafsong::synth::{Edits, SynthOptions, TrendTrack};
+use leafsong::trajectory::curve;
 
 /// The shared test songs, if this checkout has them beside it.
 fn shared_songs() -> Vec<PathBuf> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/songs");
     let songs: Vec<PathBuf> = audio::eval::find_annotated(&dir).into_iter().map(|s| s.audio).collect();
     if songs.is_empty() {
-        eprintln!("SKIPPED: no shared songs under {}", dir.display());
+        common::missing(&format!("the shared songs under {}", dir.display()));
     }
     songs
-}
-
-fn library(name: &str) -> UnitLibrary {
-    UnitLibrary::new(
-        leafsong::example::builtin(name).expect("built-in clip"),
-        TrendOperator::default(),
-    )
-    .expect("plans")
 }
 
 /// Leaves spawned every 1.5 s over the first half of a song.

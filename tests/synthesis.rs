@@ -1,5 +1,9 @@
 //! Trajectory synthesis on real clips: units, mirroring, continuity, determinism, fidelity, edits.
 
+mod common;
+
+use common::library;
+
 use glam::DVec2;
 use leafsong::example::{DetailKind, Sketch, builtin};
 use leafsong::prelude::*;
@@ -8,10 +12,6 @@ use leafsong::synth::library::Candidate;
 use leafsong::trajectory::curve;
 use leafsong::trajectory::units::mirror;
 use proptest::prelude::*;
-
-fn library(name: &str) -> UnitLibrary {
-    UnitLibrary::new(builtin(name).unwrap(), TrendOperator::default()).unwrap()
-}
 
 fn track(lib: &UnitLibrary, trend: &TrendCurve) -> TrendTrack {
     TrendTrack::new(&trend.to_path().unwrap(), lib)

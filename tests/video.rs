@@ -4,8 +4,12 @@
 //! Tests that need ffmpeg print why they skip when it is missing (`.ci/run` installs it). A machine without ffmpeg
 //! is simulated with an empty PATH (the binary is started by its full path).
 
+mod common;
+
+use common::{leafsong_with_path as leafsong, require_tools};
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Command;
 
 use leafsong::render::{self, FrameSettings};
 use leafsong::scene::{Scene, SceneLeaves};
@@ -33,28 +37,12 @@ fn small_scene(dir: &Path, seconds: f64, music_path: &Path, offset: f64) -> Path
     path
 }
 
-fn leafsong(args: &[&str], dir: &Path, path_env: Option<&Path>) -> Output {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_leafsong"));
-    c.args(args).current_dir(dir);
-    if let Some(p) = path_env {
-        c.env("PATH", p);
-    }
-    c.output().unwrap()
-}
-
-fn have(tool: &str) -> bool {
-    Command::new(tool)
-        .arg("-version")
-        .output()
-        .is_ok_and(|o| o.status.success())
-}
-
+/// Whether the test must stop here for want of ffmpeg (a skip locally, a failure under `CI=true`).
 fn skip_without_ffmpeg(test: &str) -> bool {
-    if have("ffmpeg") && have("ffprobe") {
-        return false;
-    }
-    println!("{test}: SKIPPED, ffmpeg/ffprobe not on the PATH (apt-get install ffmpeg; .ci/run installs it)");
-    true
+    !require_tools(
+        &["ffmpeg", "ffprobe"],
+        &format!("{test} needs it; apt-get install ffmpeg, .ci/run installs it"),
+    )
 }
 
 fn ffprobe(file: &Path) -> serde_json::Value {

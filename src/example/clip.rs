@@ -12,7 +12,9 @@ use crate::path::ArcPath;
 pub const STRETCH_RANGE: std::ops::RangeInclusive<f64> = 1.0..=2.0;
 
 /// The style of detail (micro-movement) a clip shows; the paper's five kinds (after Desbenoit et al. 2006).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+// Command-line values only with the `cli` feature: the core does not depend on clap otherwise.
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum DetailKind {
     /// Pure trend, at most a gentle sway.
     None,

@@ -70,6 +70,18 @@ pub fn builtin(name: &str) -> Option<ExampleClip> {
         .map(|s| s.build().clip)
 }
 
+/// The clip a scene or the command line names: a built-in, or a clip file relative to `base`, by the one rule of
+/// [`crate::files::named`].
+pub fn load_named(name: &str, base: &std::path::Path) -> Result<ExampleClip, crate::files::FileError> {
+    let names: Vec<&str> = builtin_names().collect();
+    let builtins = crate::files::Builtins {
+        what: "clip",
+        names: &names,
+        get: builtin,
+    };
+    crate::files::load_named(name, base, &builtins, ExampleClip::load)
+}
+
 /// Every built-in name: library clips first, then sketches.
 pub fn builtin_names() -> impl Iterator<Item = &'static str> {
     LIBRARY_NAMES.into_iter().chain(SKETCH_NAMES)

@@ -155,13 +155,13 @@ impl AssetLoader for SceneLoader {
         let scene = Scene::parse(&text, &path)?;
         // Check the files the scene names here, so their errors carry their own line and column.
         for (i, g) in scene.groups.iter().enumerate() {
-            if crate::example::builtin(&g.example).is_none() {
+            if crate::files::names_a_file(&g.example) {
                 let text = self
                     .read_named(ctx, &format!("groups[{i}].example"), &g.example)
                     .await?;
                 parse_clip(&text, Path::new(&g.example))?;
             }
-            if g.drawing.is_none() && crate::leaf::builtin(&g.leaf).is_none() {
+            if g.drawing.is_none() && crate::files::names_a_file(&g.leaf) {
                 let text = self.read_named(ctx, &format!("groups[{i}].leaf"), &g.leaf).await?;
                 parse_drawing(&text, Path::new(&g.leaf))?;
             }

@@ -12,7 +12,9 @@ use super::qp::simplex_qp_from;
 use crate::example::ExampleClip;
 
 /// Which model of eq. (3) to fit.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+// Command-line values only with the `cli` feature: the core does not depend on clap otherwise.
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum FitModel {
     /// The paper's: each A_m by least squares against L alone (eq. 6), then w by quadratic programming on eq. (4).
     Paper,

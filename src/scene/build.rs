@@ -11,10 +11,10 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
-use super::{AtEnd, Color, Problem, Scene, Spawn, resolve};
+use super::{AtEnd, Color, Problem, Scene, Spawn};
 use crate::anim::{Animation, Stretch};
-use crate::example::ExampleClip;
 use crate::files::FileError;
+use crate::files::resolve;
 use crate::leaf::LeafDrawing;
 use crate::posture::{FitModel, KeyChoice, PostureFit, Retarget};
 use crate::sync::{MusicSync, Rhythm};
@@ -95,7 +95,7 @@ impl SceneLeaves {
         let mut specs = Vec::new();
         for (gi, g) in scene.groups.iter().enumerate() {
             if let Entry::Vacant(slot) = motion.entry(g.example.clone()) {
-                let clip = load_clip(base, &g.example)?;
+                let clip = crate::example::load_named(&g.example, base)?;
                 let posture = PostureFit::fit(&clip, &KeyChoice::default(), FitModel::Shared)
                     .map_err(|e| FileError::new(&g.example, e.to_string()))?;
                 let lib = UnitLibrary::new(clip, TrendOperator::default())
@@ -106,7 +106,7 @@ impl SceneLeaves {
             if let Entry::Vacant(slot) = drawings.entry(leaf_key.clone()) {
                 let drawing = match &g.drawing {
                     Some(d) => d.clone(),
-                    None => load_leaf(base, &g.leaf)?,
+                    None => crate::leaf::load_named(&g.leaf, base)?,
                 };
                 slot.insert(Arc::new(drawing));
             }
@@ -278,19 +278,5 @@ fn spread(rng: &mut ChaCha8Rng, half: f64) -> f64 {
         rng.random_range(-half..=half)
     } else {
         0.0
-    }
-}
-
-fn load_clip(base: &Path, name: &str) -> Result<ExampleClip, FileError> {
-    match crate::example::builtin(name) {
-        Some(c) => Ok(c),
-        None => ExampleClip::load(&resolve(base, name)),
-    }
-}
-
-fn load_leaf(base: &Path, name: &str) -> Result<LeafDrawing, FileError> {
-    match crate::leaf::builtin(name) {
-        Some(d) => Ok(d),
-        None => LeafDrawing::load(&resolve(base, name)),
     }
 }

@@ -6,7 +6,7 @@ mod build;
 
 pub use build::{LeafInstance, SceneError, SceneLeaves, load_music};
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
@@ -356,17 +356,20 @@ impl Scene {
             );
         }
         if let Some(m) = &self.music {
-            if !resolve(base, &m.path).exists() {
+            if !files::resolve(base, &m.path).exists() {
                 bad(
                     "music.path".into(),
-                    format!("no such file: {}", resolve(base, &m.path).display()),
+                    format!("no such file: {}", files::resolve(base, &m.path).display()),
                 );
             }
             for (field, file) in [("music.beats", &m.beats), ("music.markers", &m.markers)] {
                 if let Some(f) = file
-                    && !resolve(base, f).exists()
+                    && !files::resolve(base, f).exists()
                 {
-                    bad(field.into(), format!("no such file: {}", resolve(base, f).display()));
+                    bad(
+                        field.into(),
+                        format!("no such file: {}", files::resolve(base, f).display()),
+                    );
                 }
             }
             if m.beats.is_some() && m.tempo.is_some() {
@@ -411,21 +414,16 @@ impl Scene {
         }
         for (i, g) in self.groups.iter().enumerate() {
             let field = |name: &str| format!("groups[{i}].{name}");
-            if crate::example::builtin(&g.example).is_none() && !resolve(base, &g.example).exists() {
-                bad(
-                    field("example"),
-                    format!("`{}` is neither a built-in clip nor a file", g.example),
-                );
+            let names: Vec<&str> = crate::example::builtin_names().collect();
+            if let Some(problem) = unknown_name(&g.example, base, "clip", &names) {
+                bad(field("example"), problem);
             }
             if let Some(d) = &g.drawing {
                 if let Err(e) = d.validate() {
                     bad(field("drawing"), e.to_string());
                 }
-            } else if crate::leaf::builtin(&g.leaf).is_none() && !resolve(base, &g.leaf).exists() {
-                bad(
-                    field("leaf"),
-                    format!("`{}` is neither a built-in leaf nor a file", g.leaf),
-                );
+            } else if let Some(problem) = unknown_name(&g.leaf, base, "leaf", &crate::leaf::BUILTIN_NAMES) {
+                bad(field("leaf"), problem);
             }
             let trend = match g.trend_curve(base) {
                 Ok(t) => t,
@@ -492,9 +490,7 @@ impl Scene {
             }
             if !g.pins.is_empty() || !g.exclude.is_empty() {
                 // Pins and exclusions name complete units of the example (what `synth --json` lists as `source`).
-                let clip = crate::example::builtin(&g.example)
-                    .map(Ok)
-                    .unwrap_or_else(|| crate::example::ExampleClip::load(&resolve(base, &g.example)));
+                let clip = crate::example::load_named(&g.example, base);
                 if let Ok(clip) = clip
                     && clip.validate().is_ok()
                 {
@@ -555,14 +551,22 @@ impl Group {
     /// The group's trend curve: from `trend_file` when it names one (paths relative to `base`), else `trend`.
     pub fn trend_curve(&self, base: &Path) -> Result<TrendCurve, crate::files::FileError> {
         match &self.trend_file {
-            Some(file) => TrendCurve::load(&resolve(base, file)),
+            Some(file) => TrendCurve::load(&files::resolve(base, file)),
             None => Ok(self.trend.clone()),
         }
     }
 }
 
-/// A path in a scene, relative to the scene's folder unless absolute.
-pub fn resolve(base: &Path, path: &str) -> PathBuf {
-    let p = Path::new(path);
-    if p.is_absolute() { p.to_path_buf() } else { base.join(p) }
+/// What is wrong with a name of a clip or leaf, if anything: a file name whose file is absent, or a name that is no
+/// built-in (the rule of [`files::named`]).
+fn unknown_name(name: &str, base: &Path, what: &str, builtins: &[&str]) -> Option<String> {
+    match files::named(name, base) {
+        files::Named::File(path) => (!path.exists()).then(|| format!("no such file: {}", path.display())),
+        files::Named::Builtin(n) => (!builtins.contains(&n.as_str())).then(|| {
+            format!(
+                "`{n}` is no built-in {what} (built-ins: {}); a file needs a folder or an extension, as `./{n}.ron`",
+                builtins.join(", ")
+            )
+        }),
+    }
 }

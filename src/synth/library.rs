@@ -32,7 +32,9 @@ const SEAM_WEIGHTS: SeamWeights = SeamWeights {
 const DETAIL_GAP_WEIGHT: f64 = 2.0;
 
 /// How a unit's motion is placed along the drawn trend D.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+// Command-line values only with the `cli` feature: the core does not depend on clap otherwise.
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum Placement {
     /// The unit's detail T'_j - D'_j laid along D (motion path editing, Gleicher 2001):
     /// T(t) = D(s(t)) + detail(t), with s(t) advancing at the example trend's own speed and the detail in a frame

@@ -22,7 +22,9 @@ use crate::rhythm::track::{GridState, RhythmTrack};
 use crate::trajectory::{ArcPath, UniformPath};
 
 /// Which matcher to run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+// Command-line values only with the `cli` feature: the core does not depend on clap otherwise.
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum MatchMode {
     /// Paper eq. (1): each trend part takes the unit whose trend matches best, one after another.
     Paper,

@@ -142,6 +142,17 @@ impl TrendCurve {
 /// Names of the built-in trend curves in `assets/trends/`.
 pub const BUILTIN_NAMES: [&str; 3] = ["straight", "curved", "s_curve"];
 
+/// The trend a scene or the command line names: a built-in, or a trend file (RON or SVG) relative to `base`, by
+/// the one rule of [`crate::files::named`].
+pub fn load_named(name: &str, base: &Path) -> Result<TrendCurve, FileError> {
+    let builtins = crate::files::Builtins {
+        what: "trend",
+        names: &BUILTIN_NAMES,
+        get: builtin,
+    };
+    crate::files::load_named(name, base, &builtins, TrendCurve::load)
+}
+
 /// A built-in trend curve by name (`straight`, `curved`, `s_curve`), embedded from `assets/trends/`.
 pub fn builtin(name: &str) -> Option<TrendCurve> {
     let text = match name {

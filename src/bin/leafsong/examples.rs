@@ -9,7 +9,7 @@ use leafsong::example::{self, DetailKind, generator};
 use leafsong::plot;
 use serde_json::json;
 
-use super::{Failure, fail, load_clip};
+use super::{Failure, fail};
 
 /// The example library.
 #[derive(Subcommand)]
@@ -128,14 +128,14 @@ pub fn run(cmd: ExamplesCommand) -> Result<(), Failure> {
             Ok(())
         }
         ExamplesCommand::Sheet { name, output, every } => {
-            let clip = load_clip(&name)?;
+            let clip = leafsong::example::load_named(&name, std::path::Path::new("."))?;
             let pm = plot::clip_sheet(&clip, every);
             plot::save_png(&pm, &output).map_err(|e| fail(1, format!("{}: cannot write: {e}", output.display())))?;
             println!("wrote {}", output.display());
             Ok(())
         }
         ExamplesCommand::Classify { name, json } => {
-            let clip = load_clip(&name)?;
+            let clip = leafsong::example::load_named(&name, std::path::Path::new("."))?;
             let f = clip_features(&clip);
             if json {
                 println!(

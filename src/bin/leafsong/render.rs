@@ -1,5 +1,5 @@
 //! `leafsong render`: a scene to a video with its music (through ffmpeg), or to PNG frames and an animated preview;
-//! and the main job on the embedded default scene.
+//! with no scene, the main job on the embedded default scene.
 
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -10,16 +10,10 @@ use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use leafsong::render::video::{self, AudioTrack, Codec, Pending, VideoError, VideoSpec};
 use leafsong::render::{self, Shot};
-use leafsong::scene::{self, Scene, SceneLeaves};
+use leafsong::scene::SceneLeaves;
 
-use super::{Failure, fail};
-
-/// The default scene, embedded so the main job runs from any folder.
-pub const DEFAULT_SCENE: &str = include_str!("../../../scenes/music_dance.ron");
-/// Its name: the scene file's stem, and the output's.
-pub const DEFAULT_NAME: &str = "music_dance";
-/// The default scene's music (`assets/music/LICENSE`: CC0-1.0), embedded with it.
-const DEFAULT_MUSIC: &[u8] = include_bytes!("../../../assets/music/falling_light.ogg");
+use super::input::{frame_range, load_scene};
+use super::{Failure, fail, positive_fps};
 
 /// Set by the Ctrl-C handler; every render loop checks it and stops, removing its temporary files.
 static CANCEL: AtomicBool = AtomicBool::new(false);
@@ -88,161 +82,15 @@ fn parse_size(s: &str) -> Result<(u64, u64), Failure> {
     Ok((p(a)?, p(b)?))
 }
 
-/// A scene ready to render.
-struct Loaded {
-    scene: Scene,
-    /// The folder its paths are relative to.
-    base: PathBuf,
-    /// For messages.
-    name: String,
-    /// For file names: the scene file's stem.
-    stem: String,
-    /// The music's file name, for messages.
-    music_name: Option<String>,
-    /// The embedded music written to a temporary file (removed when this is dropped), for the default scene.
-    _music: Option<Pending>,
-}
-
-fn file_name_of(path: &str) -> String {
-    Path::new(path)
-        .file_name()
-        .map_or_else(|| path.to_string(), |n| n.to_string_lossy().into_owned())
-}
-
-/// The scene named on the command line, or the embedded default (its music written to a temporary file, since
-/// ffmpeg reads files).
-fn load_scene(path: Option<&Path>) -> Result<Loaded, Failure> {
-    Ok(match path {
-        Some(path) => {
-            let scene = Scene::load(path)?;
-            let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
-            let stem = path
-                .file_stem()
-                .map(|s| s.to_string_lossy().into_owned())
-                .unwrap_or_else(|| "render".into());
-            Loaded {
-                music_name: scene.music.as_ref().map(|m| file_name_of(&m.path)),
-                scene,
-                base,
-                name: path.display().to_string(),
-                stem,
-                _music: None,
-            }
-        }
-        None => {
-            let mut scene = Scene::parse(DEFAULT_SCENE, Path::new(&format!("{DEFAULT_NAME}.ron")))?;
-            let mut music = None;
-            let music_name = scene.music.as_ref().map(|m| file_name_of(&m.path));
-            if let Some(m) = scene.music.as_mut() {
-                let tmp = Pending::new(&std::env::temp_dir().join("leafsong_falling_light.ogg"))
-                    .map_err(|e| fail(1, e.to_string()))?;
-                std::fs::write(tmp.path(), DEFAULT_MUSIC)
-                    .map_err(|e| fail(1, format!("{}: cannot write: {e}", tmp.path().display())))?;
-                m.path = tmp.path().to_string_lossy().into_owned();
-                music = Some(tmp);
-            }
-            Loaded {
-                scene,
-                base: PathBuf::from("."),
-                name: format!("the default scene ({DEFAULT_NAME})"),
-                stem: DEFAULT_NAME.into(),
-                music_name,
-                _music: music,
-            }
-        }
-    })
-}
-
-/// The frames `A..B` (half-open, as Rust ranges) of a scene at `fps`, or all of them.
-fn frame_range(frames: Option<&str>, scene: &Scene, fps: f64) -> Result<std::ops::Range<usize>, Failure> {
-    let total = (scene.duration * fps).round() as usize;
-    let Some(r) = frames else {
-        return Ok(0..total);
-    };
-    let (s, e) = r
-        .split_once("..")
-        .ok_or_else(|| fail(2, format!("--frames: expected A..B, got `{r}`")))?;
-    let p = |x: &str| {
-        x.trim()
-            .parse::<usize>()
-            .map_err(|_| fail(2, format!("--frames: `{x}` is not a whole number")))
-    };
-    let (s, e) = (p(s)?, p(e)?);
-    if s >= e || e > total {
-        return Err(fail(
-            2,
-            format!("--frames: {r} is empty or past the last frame ({total} frames)"),
-        ));
-    }
-    Ok(s..e)
-}
-
-/// Options of `export`.
-#[derive(Args, Clone)]
-pub struct ExportArgs {
-    /// Scene file (default: the embedded music_dance scene).
-    pub scene: Option<PathBuf>,
-    /// Output JSON file.
-    #[arg(short, long, default_value = "out/poses.json")]
-    pub output: PathBuf,
-    /// Frames to export, half-open `A..B` (default: all).
-    #[arg(long)]
-    pub frames: Option<String>,
-    /// Frames per second (default: the scene's).
-    #[arg(long)]
-    pub fps: Option<f64>,
-}
-
-/// Writes every leaf's pose per frame as JSON, for other tools.
-pub fn export(a: ExportArgs) -> Result<(), Failure> {
-    // Held to the end: dropping it removes the default scene's temporary music file, which `build` checks.
-    let loaded = load_scene(a.scene.as_deref())?;
-    let (scene, base, name) = (&loaded.scene, &loaded.base, &loaded.name);
-    let fps = a.fps.unwrap_or(scene.fps);
-    if !(fps.is_finite() && fps > 0.0) {
-        return Err(fail(2, format!("--fps: must be a positive number, got {fps}")));
-    }
-    let range = frame_range(a.frames.as_deref(), scene, fps)?;
-    let leaves = SceneLeaves::build(scene, base).map_err(|e| fail(2, format!("{name}: {e}")))?;
-    let frames: Vec<serde_json::Value> = range
-        .clone()
-        .map(|k| {
-            let t = k as f64 / fps;
-            let mut shown = leafsong::frame::frame_at(&leaves, t);
-            leafsong::frame::by_depth(&mut shown);
-            let sprites: Vec<serde_json::Value> = shown
-                .iter()
-                .map(|s| {
-                    serde_json::json!({
-                        "origin": [s.pose.origin.x, s.pose.origin.y],
-                        "points": s.pose.points.iter().map(|p| [p.x, p.y]).collect::<Vec<_>>(),
-                        "flipped": s.pose.flipped,
-                        "opacity": s.opacity,
-                        "scale": s.scale,
-                        "color": [s.color.0, s.color.1, s.color.2],
-                        "leaf": s.drawing.name,
-                    })
-                })
-                .collect();
-            serde_json::json!({"frame": k, "t": t, "leaves": sprites})
-        })
-        .collect();
-    let doc = serde_json::json!({"fps": fps, "frames": frames});
-    leafsong::files::write_atomic(&a.output, doc.to_string().as_bytes())
-        .map_err(|e| fail(1, format!("{}: cannot write: {e}", a.output.display())))?;
-    println!("exported {} frames of {name} -> {}", range.len(), a.output.display());
-    Ok(())
-}
-
 /// What a run writes, decided from the flags and whether ffmpeg is there.
-enum Plan {
+enum Output {
     /// A video file.
     Video(Codec, PathBuf),
     /// PNG frames into the output folder, and for a full run an animated preview because ffmpeg is missing.
     Frames { preview: bool },
 }
 
-fn plan(a: &RenderArgs, stem: &str) -> Result<Plan, Failure> {
+fn output(a: &RenderArgs, stem: &str) -> Result<Output, Failure> {
     let ext = a
         .output
         .extension()
@@ -271,7 +119,7 @@ fn plan(a: &RenderArgs, stem: &str) -> Result<Plan, Failure> {
                 "--frames writes PNG frames (join them with ffmpeg afterwards, see docs/render-farm.md); drop --format or -o FILE.mp4",
             ));
         }
-        return Ok(Plan::Frames { preview: false });
+        return Ok(Output::Frames { preview: false });
     }
     let have_ffmpeg = video::ffmpeg_available();
     if format == Format::Auto {
@@ -282,7 +130,7 @@ fn plan(a: &RenderArgs, stem: &str) -> Result<Plan, Failure> {
         };
     }
     let codec = match format {
-        Format::Png | Format::Auto => return Ok(Plan::Frames { preview: !have_ffmpeg }),
+        Format::Png | Format::Auto => return Ok(Output::Frames { preview: !have_ffmpeg }),
         Format::Mp4 if a.transparent => {
             return Err(fail(
                 2,
@@ -300,7 +148,7 @@ fn plan(a: &RenderArgs, stem: &str) -> Result<Plan, Failure> {
     } else {
         a.output.join(format!("{stem}.{}", codec.extension()))
     };
-    Ok(Plan::Video(codec, dest))
+    Ok(Output::Video(codec, dest))
 }
 
 /// The progress bar on stderr: frames, frames per second, time left. Hidden with `--quiet` or when stderr is not a
@@ -344,10 +192,7 @@ pub fn run(a: RenderArgs) -> Result<(), Failure> {
     let _ = ctrlc::set_handler(|| CANCEL.store(true, Ordering::Relaxed));
     let loaded = load_scene(a.scene.as_deref())?;
     let (scene, base, name) = (&loaded.scene, &loaded.base, &loaded.name);
-    let fps = a.fps.unwrap_or(scene.fps);
-    if !(fps.is_finite() && fps > 0.0) {
-        return Err(fail(2, format!("--fps: must be a positive number, got {fps}")));
-    }
+    let fps = positive_fps(a.fps, scene.fps)?;
     let mut size = scene.canvas.size;
     if let Some(s) = &a.size {
         let (w, h) = parse_size(s)?;
@@ -360,15 +205,15 @@ pub fn run(a: RenderArgs) -> Result<(), Failure> {
         size = ((size.0 / 2).max(1), (size.1 / 2).max(1));
     }
     let range = frame_range(a.frames.as_deref(), scene, fps)?;
-    let plan = plan(&a, &loaded.stem)?;
+    let plan = output(&a, &loaded.stem)?;
     match &plan {
-        Plan::Video(_, dest) if !a.force && dest.exists() => {
+        Output::Video(_, dest) if !a.force && dest.exists() => {
             return Err(fail(
                 2,
                 format!("{}: exists already (use --force to replace)", dest.display()),
             ));
         }
-        Plan::Frames { .. } if !a.force => {
+        Output::Frames { .. } if !a.force => {
             let clash = range.clone().find(|k| a.output.join(render::frame_name(*k)).exists());
             if let Some(k) = clash {
                 return Err(fail(
@@ -410,9 +255,9 @@ pub fn run(a: RenderArgs) -> Result<(), Failure> {
         }
     );
     match plan {
-        Plan::Video(codec, dest) => {
+        Output::Video(codec, dest) => {
             let audio = scene.music.as_ref().map(|m| AudioTrack {
-                path: scene::resolve(base, &m.path),
+                path: leafsong::files::resolve(base, &m.path),
                 offset: m.offset,
             });
             let spec = VideoSpec {
@@ -449,7 +294,7 @@ pub fn run(a: RenderArgs) -> Result<(), Failure> {
                 count as f64 / secs.max(1e-9)
             );
         }
-        Plan::Frames { preview } => {
+        Output::Frames { preview } => {
             // Frames go to a staging folder first and move in only when all are done, so an interrupted or failed
             // run leaves none of them.
             let staging = Pending::new(&a.output.join("frames")).map_err(video_failure)?;

@@ -1,0 +1,104 @@
+//! What `render` and `export` read: the scene named on the command line or the embedded default, and a frame range.
+
+use std::path::{Path, PathBuf};
+
+use leafsong::render::video::Pending;
+use leafsong::scene::Scene;
+
+use super::{Failure, fail};
+
+/// The default scene, embedded so the main job runs from any folder.
+pub const DEFAULT_SCENE: &str = include_str!("../../../scenes/music_dance.ron");
+/// Its name: the scene file's stem, and the output's.
+pub const DEFAULT_NAME: &str = "music_dance";
+/// The default scene's music (`assets/music/LICENSE`: CC0-1.0), embedded with it.
+const DEFAULT_MUSIC: &[u8] = include_bytes!("../../../assets/music/falling_light.ogg");
+
+/// A scene ready to render.
+pub struct Loaded {
+    pub scene: Scene,
+    /// The folder its paths are relative to.
+    pub base: PathBuf,
+    /// For messages.
+    pub name: String,
+    /// For file names: the scene file's stem.
+    pub stem: String,
+    /// The music's file name, for messages.
+    pub music_name: Option<String>,
+    /// The embedded music written to a temporary file (removed when this is dropped), for the default scene.
+    _music: Option<Pending>,
+}
+
+fn file_name_of(path: &str) -> String {
+    Path::new(path)
+        .file_name()
+        .map_or_else(|| path.to_string(), |n| n.to_string_lossy().into_owned())
+}
+
+/// The scene named on the command line, or the embedded default (its music written to a temporary file, since
+/// ffmpeg reads files).
+pub fn load_scene(path: Option<&Path>) -> Result<Loaded, Failure> {
+    Ok(match path {
+        Some(path) => {
+            let scene = Scene::load(path)?;
+            let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
+            let stem = path
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "render".into());
+            Loaded {
+                music_name: scene.music.as_ref().map(|m| file_name_of(&m.path)),
+                scene,
+                base,
+                name: path.display().to_string(),
+                stem,
+                _music: None,
+            }
+        }
+        None => {
+            let mut scene = Scene::parse(DEFAULT_SCENE, Path::new(&format!("{DEFAULT_NAME}.ron")))?;
+            let mut music = None;
+            let music_name = scene.music.as_ref().map(|m| file_name_of(&m.path));
+            if let Some(m) = scene.music.as_mut() {
+                let tmp = Pending::new(&std::env::temp_dir().join("leafsong_falling_light.ogg"))
+                    .map_err(|e| fail(1, e.to_string()))?;
+                std::fs::write(tmp.path(), DEFAULT_MUSIC)
+                    .map_err(|e| fail(1, format!("{}: cannot write: {e}", tmp.path().display())))?;
+                m.path = tmp.path().to_string_lossy().into_owned();
+                music = Some(tmp);
+            }
+            Loaded {
+                scene,
+                base: PathBuf::from("."),
+                name: format!("the default scene ({DEFAULT_NAME})"),
+                stem: DEFAULT_NAME.into(),
+                music_name,
+                _music: music,
+            }
+        }
+    })
+}
+
+/// The frames `A..B` (half-open, as Rust ranges) of a scene at `fps`, or all of them.
+pub fn frame_range(frames: Option<&str>, scene: &Scene, fps: f64) -> Result<std::ops::Range<usize>, Failure> {
+    let total = (scene.duration * fps).round() as usize;
+    let Some(r) = frames else {
+        return Ok(0..total);
+    };
+    let (s, e) = r
+        .split_once("..")
+        .ok_or_else(|| fail(2, format!("--frames: expected A..B, got `{r}`")))?;
+    let p = |x: &str| {
+        x.trim()
+            .parse::<usize>()
+            .map_err(|_| fail(2, format!("--frames: `{x}` is not a whole number")))
+    };
+    let (s, e) = (p(s)?, p(e)?);
+    if s >= e || e > total {
+        return Err(fail(
+            2,
+            format!("--frames: {r} is empty or past the last frame ({total} frames)"),
+        ));
+    }
+    Ok(s..e)
+}
