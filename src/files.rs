@@ -121,6 +121,34 @@ pub fn read_ron<T: DeserializeOwned>(path: &Path) -> Result<T, FileError> {
     parse_ron(&text, path)
 }
 
+/// A file format that is parsed, then checked: clips, leaf drawings, trends. [`parse_validated`] and
+/// [`read_validated`] are the one way to read one, so every reader reports a parse error at its line and column and
+/// an invalid value against the file.
+pub trait Validated: DeserializeOwned {
+    /// Why a parsed value is invalid.
+    type Invalid: fmt::Display;
+    /// Checks a parsed value.
+    fn validate(&self) -> Result<(), Self::Invalid>;
+}
+
+/// Parses RON text that came from `path`, then validates it.
+pub fn parse_validated<T: Validated>(text: &str, path: &Path) -> Result<T, FileError> {
+    let value: T = parse_ron(text, path)?;
+    checked(value, path)
+}
+
+/// Reads and parses a RON file, then validates it.
+pub fn read_validated<T: Validated>(path: &Path) -> Result<T, FileError> {
+    let value: T = read_ron(path)?;
+    checked(value, path)
+}
+
+/// `value` if it is valid, else its problem against `path` (for values built another way, as from SVG).
+pub fn checked<T: Validated>(value: T, path: &Path) -> Result<T, FileError> {
+    value.validate().map_err(|e| FileError::new(path, e.to_string()))?;
+    Ok(value)
+}
+
 /// Serializes a value as pretty RON.
 pub fn to_ron<T: serde::Serialize>(value: &T) -> String {
     to_ron_depth(value, 3)

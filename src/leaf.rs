@@ -110,13 +110,11 @@ impl LeafDrawing {
     /// (optional), `midrib` (from the base to the tip), `margin` (base to tip on one side, back on the other) and
     /// any number of `vein...`, turned y-up.
     pub fn load(path: &Path) -> Result<Self, FileError> {
-        let d: Self = if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("svg")) {
-            Self::from_svg(path)?
+        if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("svg")) {
+            files::checked(Self::from_svg(path)?, path)
         } else {
-            files::read_ron(path)?
-        };
-        d.validate().map_err(|e| FileError::new(path, e.to_string()))?;
-        Ok(d)
+            files::read_validated(path)
+        }
     }
 
     fn from_svg(path: &Path) -> Result<Self, FileError> {
@@ -195,4 +193,11 @@ pub fn builtin(name: &str) -> Option<LeafDrawing> {
     };
     // The embedded files are checked by a test; a failure here is a build defect, not bad input.
     Some(files::parse_ron(text, Path::new(name)).unwrap_or_else(|e| panic!("embedded leaf {e}")))
+}
+
+impl files::Validated for LeafDrawing {
+    type Invalid = DrawingError;
+    fn validate(&self) -> Result<(), DrawingError> {
+        LeafDrawing::validate(self)
+    }
 }

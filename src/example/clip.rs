@@ -288,13 +288,18 @@ impl ExampleClip {
 
     /// Reads and validates a clip file.
     pub fn load(path: &Path) -> Result<Self, FileError> {
-        let clip: Self = files::read_ron(path)?;
-        clip.validate().map_err(|e| FileError::new(path, e.to_string()))?;
-        Ok(clip)
+        files::read_validated(path)
     }
 
     /// Writes the clip as RON, atomically: one line per frame.
     pub fn save(&self, path: &Path) -> std::io::Result<()> {
         files::write_atomic(path, files::to_ron_depth(self, 2).as_bytes())
+    }
+}
+
+impl files::Validated for ExampleClip {
+    type Invalid = ClipError;
+    fn validate(&self) -> Result<(), ClipError> {
+        ExampleClip::validate(self)
     }
 }

@@ -6,6 +6,7 @@
 //! (`asset_server.load::<SceneAsset>("scenes/calm.ron")`). A scene's clip and leaf files are read through the asset
 //! server too (so editing one reloads the scene), then the leaves are built from the asset folder on disk.
 
+use std::marker::PhantomData;
 use std::path::{Path, PathBuf};
 
 use bevy::asset::io::Reader;
@@ -76,37 +77,63 @@ pub struct SceneLoader {
     pub root: PathBuf,
 }
 
+/// An asset read from one file of its own: parsed (and checked) from the file's bytes, errors against the file.
+pub trait FileAsset: Asset + Sized {
+    /// The file extensions it loads from, the most specific first.
+    const EXTENSIONS: &'static [&'static str];
+    /// Parses the file's bytes (`path` for messages).
+    fn parse(bytes: &[u8], path: &Path) -> Result<Self, FileError>;
+}
+
+/// Loads any [`FileAsset`]: the one loader of clips, leaf drawings and cached analyses.
+#[derive(TypePath)]
+pub struct FileLoader<A: FileAsset>(PhantomData<fn() -> A>);
+
+impl<A: FileAsset> Default for FileLoader<A> {
+    fn default() -> Self {
+        Self(PhantomData)
+    }
+}
+
 /// Loads example clips.
-#[derive(TypePath, Default)]
-pub struct ClipLoader;
-
+pub type ClipLoader = FileLoader<ClipAsset>;
 /// Loads leaf drawings.
-#[derive(TypePath, Default)]
-pub struct LeafDrawingLoader;
-
+pub type LeafDrawingLoader = FileLoader<LeafDrawingAsset>;
 /// Loads cached music analyses.
-#[derive(TypePath, Default)]
-pub struct MusicAnalysisLoader;
+pub type MusicAnalysisLoader = FileLoader<MusicAnalysisAsset>;
 
-async fn read_text(reader: &mut dyn Reader, path: &Path) -> Result<String, LoadError> {
+impl FileAsset for ClipAsset {
+    const EXTENSIONS: &'static [&'static str] = &["clip.ron", "ron"];
+    fn parse(bytes: &[u8], path: &Path) -> Result<Self, FileError> {
+        Ok(Self(files::parse_validated(utf8(bytes, path)?, path)?))
+    }
+}
+
+impl FileAsset for LeafDrawingAsset {
+    const EXTENSIONS: &'static [&'static str] = &["leaf.ron", "ron"];
+    fn parse(bytes: &[u8], path: &Path) -> Result<Self, FileError> {
+        Ok(Self(files::parse_validated(utf8(bytes, path)?, path)?))
+    }
+}
+
+impl FileAsset for MusicAnalysisAsset {
+    const EXTENSIONS: &'static [&'static str] = &["analysis.json", "json"];
+    fn parse(bytes: &[u8], path: &Path) -> Result<Self, FileError> {
+        Ok(Self(parse_analysis(bytes, path)?))
+    }
+}
+
+fn utf8<'a>(bytes: &'a [u8], path: &Path) -> Result<&'a str, FileError> {
+    std::str::from_utf8(bytes).map_err(|e| FileError::new(path, format!("not UTF-8 text: {e}")))
+}
+
+async fn read_bytes(reader: &mut dyn Reader, path: &Path) -> Result<Vec<u8>, LoadError> {
     let mut bytes = Vec::new();
     reader.read_to_end(&mut bytes).await.map_err(|e| LoadError::Read {
         path: path.to_path_buf(),
         message: e.to_string(),
     })?;
-    String::from_utf8(bytes).map_err(|e| FileError::new(path, format!("not UTF-8 text: {e}")).into())
-}
-
-fn parse_clip(text: &str, path: &Path) -> Result<ExampleClip, FileError> {
-    let clip: ExampleClip = files::parse_ron(text, path)?;
-    clip.validate().map_err(|e| FileError::new(path, e.to_string()))?;
-    Ok(clip)
-}
-
-fn parse_drawing(text: &str, path: &Path) -> Result<LeafDrawing, FileError> {
-    let drawing: LeafDrawing = files::parse_ron(text, path)?;
-    drawing.validate().map_err(|e| FileError::new(path, e.to_string()))?;
-    Ok(drawing)
+    Ok(bytes)
 }
 
 /// Parses a cached analysis (JSON), with the line and column of a syntax or type error.
@@ -130,12 +157,11 @@ pub fn parse_analysis(bytes: &[u8], path: &Path) -> Result<MusicAnalysis, FileEr
 
 impl SceneLoader {
     /// Reads a file the scene names (a clip or a drawing), through the asset server so it is a dependency.
-    async fn read_named(&self, ctx: &mut LoadContext<'_>, field: &str, name: &str) -> Result<String, LoadError> {
-        let bytes = ctx
+    async fn read_named(&self, ctx: &mut LoadContext<'_>, field: &str, name: &str) -> Result<Vec<u8>, LoadError> {
+        Ok(ctx
             .read_asset_bytes(name.to_owned())
             .await
-            .map_err(|e| FileError::new(ctx.path().path(), format!("field `{field}`: {e}")))?;
-        String::from_utf8(bytes).map_err(|e| FileError::new(name, format!("not UTF-8 text: {e}")).into())
+            .map_err(|e| FileError::new(ctx.path().path(), format!("field `{field}`: {e}")))?)
     }
 }
 
@@ -151,19 +177,19 @@ impl AssetLoader for SceneLoader {
         ctx: &mut LoadContext<'_>,
     ) -> Result<SceneAsset, LoadError> {
         let path = ctx.path().path().to_path_buf();
-        let text = read_text(reader, &path).await?;
-        let scene = Scene::parse(&text, &path)?;
+        let bytes = read_bytes(reader, &path).await?;
+        let scene = Scene::parse(utf8(&bytes, &path)?, &path)?;
         // Check the files the scene names here, so their errors carry their own line and column.
         for (i, g) in scene.groups.iter().enumerate() {
             if crate::files::names_a_file(&g.example) {
-                let text = self
+                let bytes = self
                     .read_named(ctx, &format!("groups[{i}].example"), &g.example)
                     .await?;
-                parse_clip(&text, Path::new(&g.example))?;
+                ClipAsset::parse(&bytes, Path::new(&g.example))?;
             }
             if g.drawing.is_none() && crate::files::names_a_file(&g.leaf) {
-                let text = self.read_named(ctx, &format!("groups[{i}].leaf"), &g.leaf).await?;
-                parse_drawing(&text, Path::new(&g.leaf))?;
+                let bytes = self.read_named(ctx, &format!("groups[{i}].leaf"), &g.leaf).await?;
+                LeafDrawingAsset::parse(&bytes, Path::new(&g.leaf))?;
             }
         }
         let handle = SceneHandle::build(&scene, &self.root).map_err(|source| LoadError::Scene {
@@ -178,65 +204,19 @@ impl AssetLoader for SceneLoader {
     }
 }
 
-impl AssetLoader for ClipLoader {
-    type Asset = ClipAsset;
+impl<A: FileAsset> AssetLoader for FileLoader<A> {
+    type Asset = A;
     type Settings = ();
     type Error = LoadError;
 
-    async fn load(&self, reader: &mut dyn Reader, _: &(), ctx: &mut LoadContext<'_>) -> Result<ClipAsset, LoadError> {
+    async fn load(&self, reader: &mut dyn Reader, _: &(), ctx: &mut LoadContext<'_>) -> Result<A, LoadError> {
         let path = ctx.path().path().to_path_buf();
-        let text = read_text(reader, &path).await?;
-        Ok(ClipAsset(parse_clip(&text, &path)?))
+        let bytes = read_bytes(reader, &path).await?;
+        Ok(A::parse(&bytes, &path)?)
     }
 
     fn extensions(&self) -> &[&str] {
-        &["clip.ron", "ron"]
-    }
-}
-
-impl AssetLoader for LeafDrawingLoader {
-    type Asset = LeafDrawingAsset;
-    type Settings = ();
-    type Error = LoadError;
-
-    async fn load(
-        &self,
-        reader: &mut dyn Reader,
-        _: &(),
-        ctx: &mut LoadContext<'_>,
-    ) -> Result<LeafDrawingAsset, LoadError> {
-        let path = ctx.path().path().to_path_buf();
-        let text = read_text(reader, &path).await?;
-        Ok(LeafDrawingAsset(parse_drawing(&text, &path)?))
-    }
-
-    fn extensions(&self) -> &[&str] {
-        &["leaf.ron", "ron"]
-    }
-}
-
-impl AssetLoader for MusicAnalysisLoader {
-    type Asset = MusicAnalysisAsset;
-    type Settings = ();
-    type Error = LoadError;
-
-    async fn load(
-        &self,
-        reader: &mut dyn Reader,
-        _: &(),
-        ctx: &mut LoadContext<'_>,
-    ) -> Result<MusicAnalysisAsset, LoadError> {
-        let path = ctx.path().path().to_path_buf();
-        let mut bytes = Vec::new();
-        reader.read_to_end(&mut bytes).await.map_err(|e| LoadError::Read {
-            path: path.clone(),
-            message: e.to_string(),
-        })?;
-        Ok(MusicAnalysisAsset(parse_analysis(&bytes, &path)?))
-    }
-
-    fn extensions(&self) -> &[&str] {
-        &["analysis.json", "json"]
+        A::EXTENSIONS
     }
 }
 
@@ -258,9 +238,9 @@ pub(super) fn register(app: &mut App) {
         .init_asset::<LeafDrawingAsset>()
         .init_asset::<MusicAnalysisAsset>()
         .register_asset_loader(SceneLoader { root })
-        .register_asset_loader(ClipLoader)
-        .register_asset_loader(LeafDrawingLoader)
-        .register_asset_loader(MusicAnalysisLoader)
+        .register_asset_loader(ClipLoader::default())
+        .register_asset_loader(LeafDrawingLoader::default())
+        .register_asset_loader(MusicAnalysisLoader::default())
         .add_systems(
             Update,
             apply_scene

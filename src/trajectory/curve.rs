@@ -121,21 +121,20 @@ impl TrendCurve {
     /// Reads and validates a trend file: RON, or an SVG whose path (the one named `trend`, else the first) is the
     /// curve, flattened and turned y-up, in the SVG's units.
     pub fn load(path: &Path) -> Result<Self, FileError> {
-        let curve: Self = if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("svg")) {
+        if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("svg")) {
             let paths = crate::svg::read_paths(path, crate::svg::Curves::Flatten(16))?;
             let chosen = paths
                 .iter()
                 .find(|p| p.name.as_deref() == Some("trend"))
                 .unwrap_or(&paths[0]);
-            Self {
+            let curve = Self {
                 kind: CurveKind::Polyline,
                 points: crate::svg::y_up(&chosen.points),
-            }
+            };
+            files::checked(curve, path)
         } else {
-            files::read_ron(path)?
-        };
-        curve.validate().map_err(|e| FileError::new(path, e.to_string()))?;
-        Ok(curve)
+            files::read_validated(path)
+        }
     }
 }
 
@@ -169,6 +168,13 @@ pub fn builtin(name: &str) -> Option<TrendCurve> {
 fn cubic_bezier(p: &[DVec2], u: f64) -> DVec2 {
     let v = 1.0 - u;
     p[0] * (v * v * v) + p[1] * (3.0 * v * v * u) + p[2] * (3.0 * v * u * u) + p[3] * (u * u * u)
+}
+
+impl files::Validated for TrendCurve {
+    type Invalid = CurveError;
+    fn validate(&self) -> Result<(), CurveError> {
+        TrendCurve::validate(self)
+    }
 }
 
 #[cfg(test)]
