@@ -300,6 +300,110 @@ fn leaf_drawings_and_trends_read_from_svg() {
     );
 }
 
+/// An SVG as Inkscape 1.x saves an A4 millimetre page, `body` inside a layer translated by (-12.5, 30), and a hidden
+/// draft layer before it holding a path named like the real ones (a hidden layer is not drawn, so not read).
+fn inkscape_svg(body: &str, draft: &str) -> String {
+    format!(
+        r#"<?xml version="1.0" encoding="UTF-8" standalone="no"?>
+<svg width="210mm" height="297mm" viewBox="0 0 210 297" version="1.1" id="svg1"
+   xmlns:inkscape="http://www.inkscape.org/namespaces/inkscape"
+   xmlns:sodipodi="http://sodipodi.sourceforge.net/DTD/sodipodi-0.dtd"
+   xmlns="http://www.w3.org/2000/svg" xmlns:svg="http://www.w3.org/2000/svg">
+  <sodipodi:namedview id="namedview1" inkscape:document-units="mm" />
+  <defs id="defs1" />
+  <g inkscape:groupmode="layer" id="layer2" inkscape:label="Draft" style="display:none">
+    <path inkscape:label="{draft}" id="path99" d="M 0,0 L 100,100" />
+  </g>
+  <g inkscape:label="Layer 1" inkscape:groupmode="layer" id="layer1" transform="translate(-12.5,30)">
+{body}  </g>
+</svg>
+"#
+    )
+}
+
+#[test]
+fn svg_layers_translated_by_inkscape_load_as_drawn() {
+    let dir = tempfile::tempdir().unwrap();
+    // The maple drawing as SVG twice: plainly, and as Inkscape keeps what is drawn in a translated layer (every
+    // coordinate less the layer's translation), one vein also under its own scale(2) at half its coordinates.
+    let maple = leafsong::leaf::builtin("maple").unwrap();
+    let path = |name: &str, pts: &[glam::DVec2], shift: glam::DVec2, scale: f64, transform: &str| {
+        let d: Vec<String> = pts
+            .iter()
+            .map(|p| (glam::DVec2::new(p.x, -p.y) + shift) / scale)
+            .enumerate()
+            .map(|(k, p)| format!("{} {},{}", if k == 0 { "M" } else { "L" }, p.x, p.y))
+            .collect();
+        format!(
+            "    <path inkscape:label=\"{name}\" id=\"p{name}\" d=\"{}\"{transform} />\n",
+            d.join(" ")
+        )
+    };
+    let p = &maple.points;
+    // Every part's path; `layered` shifts them by the layer's inverse and writes vein0 under scale(2).
+    let parts = |layered: bool| {
+        let shift = if layered {
+            glam::DVec2::new(12.5, -30.0)
+        } else {
+            glam::DVec2::ZERO
+        };
+        let mut body = path("stalk", &p[maple.parts.stalk.0..maple.parts.stalk.1], shift, 1.0, "");
+        body += &path("midrib", &p[maple.parts.midrib.0..maple.parts.midrib.1], shift, 1.0, "");
+        body += &path("margin", &p[maple.parts.margin.0..maple.parts.margin.1], shift, 1.0, "");
+        for (k, v) in maple.veins.iter().enumerate() {
+            body += &if k == 0 && layered {
+                path("vein0", &p[v.0..v.1], shift, 2.0, " transform=\"scale(2)\"")
+            } else {
+                path(&format!("vein{k}"), &p[v.0..v.1], shift, 1.0, "")
+            };
+        }
+        body
+    };
+    std::fs::write(
+        dir.path().join("plain.svg"),
+        format!(
+            "<svg xmlns=\"http://www.w3.org/2000/svg\" xmlns:inkscape=\"http://www.inkscape.org/namespaces/inkscape\">\n{}</svg>\n",
+            parts(false)
+        ),
+    )
+    .unwrap();
+    std::fs::write(dir.path().join("layered.svg"), inkscape_svg(&parts(true), "midrib")).unwrap();
+    let a = leafsong::leaf::LeafDrawing::load(&dir.path().join("plain.svg")).unwrap();
+    let b = leafsong::leaf::LeafDrawing::load(&dir.path().join("layered.svg")).unwrap();
+    assert_eq!((a.parts, &a.veins), (b.parts, &b.veins));
+    assert_eq!(a.points.len(), b.points.len());
+    for (p, q) in a.points.iter().zip(&b.points) {
+        assert!(p.distance(*q) < 1e-9, "{p} {q}");
+    }
+    for (p, q) in a.points.iter().zip(&maple.points) {
+        assert!(p.distance(*q) < 1e-9, "{p} {q}");
+    }
+
+    // A trend drawn in the translated layer is the plain trend moved by the translation, y-up: (-12.5, -30).
+    let trend = "M 0,0 C 0,8 6,12 6,20 a 5,5 0 0 0 10,0";
+    std::fs::write(
+        dir.path().join("plain_trend.svg"),
+        format!("<svg xmlns=\"http://www.w3.org/2000/svg\"><path id=\"trend\" d=\"{trend}\"/></svg>"),
+    )
+    .unwrap();
+    std::fs::write(
+        dir.path().join("layered_trend.svg"),
+        inkscape_svg(&format!("    <path id=\"trend\" d=\"{trend}\" />\n"), "trend"),
+    )
+    .unwrap();
+    let a = leafsong::trajectory::TrendCurve::load(&dir.path().join("plain_trend.svg")).unwrap();
+    let b = leafsong::trajectory::TrendCurve::load(&dir.path().join("layered_trend.svg")).unwrap();
+    let moved = a.translated(glam::DVec2::new(-12.5, -30.0));
+    assert_eq!(moved.points.len(), b.points.len());
+    for (p, q) in moved.points.iter().zip(&b.points) {
+        assert!(p.distance(*q) < 1e-9, "{p} {q}");
+    }
+    // The arc after the cubic bulges below its chord from (6, -20) to (16, -20) in y-up terms (sweep 0 from the
+    // left end: counter-clockwise on screen, under the chord), to a depth of its radius 5.
+    let lowest = a.points.iter().map(|p| p.y).fold(f64::INFINITY, f64::min);
+    assert!((lowest + 25.0).abs() < 1e-9, "{lowest}");
+}
+
 #[test]
 fn a_leaf_drawing_can_be_written_inline() {
     // The maple drawing's own file, pasted into the scene: the same leaves as naming it.
