@@ -10,7 +10,7 @@
 
 use crate::anim::{Animation, KeyBlend, LeafPose};
 use crate::leaf::LeafDrawing;
-use crate::scene::{AtEnd, Color, LeafInstance, SceneLeaves};
+use crate::scene::{AtEnd, LeafInstance, Rgb, SceneLeaves};
 
 /// Which side of a leaf faces the camera.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
@@ -31,12 +31,12 @@ impl LeafSide {
 
 /// The colour a leaf of colour `c` shows: its own on the front, paler on its back (`flipped`). Every renderer
 /// shades with this one function, so a window and a video agree.
-pub fn side_color(c: Color, flipped: bool) -> Color {
+pub fn side_color(c: Rgb, flipped: bool) -> Rgb {
     if flipped { mix(c, (236, 226, 196), 0.4) } else { c }
 }
 
 /// `a` moved toward `b` by `u` in sRGB, rounded.
-pub fn mix(a: Color, b: Color, u: f64) -> Color {
+pub fn mix(a: Rgb, b: Rgb, u: f64) -> Rgb {
     let m = |x: u8, y: u8| (x as f64 + (y as f64 - x as f64) * u).round().clamp(0.0, 255.0) as u8;
     (m(a.0, b.0), m(a.1, b.1), m(a.2, b.2))
 }
@@ -95,9 +95,9 @@ pub struct LeafFrame<'a> {
     /// The side facing the camera.
     pub side: LeafSide,
     /// The leaf's own colour (its front).
-    pub color: Color,
+    pub color: Rgb,
     /// The colour of the side shown ([`side_color`]).
-    pub shade: Color,
+    pub shade: Rgb,
     /// The leaf's scale (larger is nearer).
     pub scale: f64,
     /// 1 falling, toward 0 fading.

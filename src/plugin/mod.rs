@@ -30,7 +30,7 @@ use glam::DVec2;
 use crate::anim::{KeyBlend, LeafPose};
 pub use crate::frame::LeafSide;
 use crate::frame::{LeafCursor, Visibility, side_color};
-use crate::scene::{Canvas, Color as Rgb, Music as SceneMusic, Scene, SceneError, SceneLeaves};
+use crate::scene::{Canvas, Rgb, Scene, SceneError, SceneLeaves, SceneMusic};
 
 pub mod assets;
 #[cfg(feature = "window")]

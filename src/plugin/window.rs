@@ -17,7 +17,7 @@ use bevy::prelude::*;
 use bevy::sprite_render::AlphaMode2d;
 
 use super::{Leaf, LeafShade, LeafSongSet, LeafState, MusicClock, SceneHandle};
-use crate::scene::Music as SceneMusic;
+use crate::scene::SceneMusic;
 
 /// Draws the leaves and plays the music.
 pub struct LeafSongWindowPlugin {

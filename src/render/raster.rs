@@ -10,7 +10,7 @@ use tiny_skia::{
 
 pub use crate::frame::side_color;
 use crate::frame::{LeafFrame, by_depth, frame_at, mix};
-use crate::scene::{Canvas, Color as Rgb, SceneLeaves};
+use crate::scene::{Canvas, Rgb, SceneLeaves};
 
 /// One leaf to draw: what the frame layer says it shows.
 pub type Sprite<'a> = LeafFrame<'a>;

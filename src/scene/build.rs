@@ -11,7 +11,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
-use super::{AtEnd, Color, Problem, Scene, Spawn};
+use super::{AtEnd, Problem, Rgb, Scene, Spawn};
 use crate::anim::{Animation, Stretch};
 use crate::files::FileError;
 use crate::files::resolve;
@@ -53,7 +53,7 @@ pub struct LeafInstance {
     /// Its motion.
     pub animation: Animation,
     /// Its colour.
-    pub color: Color,
+    pub color: Rgb,
     /// What it does when its trend ends.
     pub at_end: AtEnd,
     /// The drawing it is (for outlines and veins).
@@ -73,7 +73,7 @@ struct Spec {
     index: usize,
     trend: TrendCurve,
     scale: f64,
-    color: Color,
+    color: Rgb,
     spawn: f64,
     seed: u64,
 }

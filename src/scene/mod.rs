@@ -33,7 +33,7 @@ pub const MAX_RATE: f64 = 1000.0;
 pub const MAX_COUNT: usize = 1_000_000;
 
 /// An sRGB colour.
-pub type Color = (u8, u8, u8);
+pub type Rgb = (u8, u8, u8);
 
 /// A scene.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -56,7 +56,7 @@ pub struct Scene {
     pub seed: u64,
     /// Background music.
     #[serde(default)]
-    pub music: Option<Music>,
+    pub music: Option<SceneMusic>,
     /// Groups of leaves.
     #[serde(default = "groups")]
     pub groups: Vec<Group>,
@@ -71,7 +71,7 @@ pub struct Canvas {
     pub size: (u32, u32),
     /// Background colour.
     #[serde(default = "background")]
-    pub background: Color,
+    pub background: Rgb,
     /// Scene point at the picture's centre (scene units, y up).
     #[serde(default = "center")]
     pub center: (f64, f64),
@@ -94,7 +94,7 @@ impl Default for Canvas {
 /// Background music.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct Music {
+pub struct SceneMusic {
     /// Audio file, relative to the scene file.
     pub path: String,
     /// Seconds into the audio at which the scene starts.
@@ -180,7 +180,7 @@ pub struct Group {
     pub jitter: f64,
     /// Leaf colours, one per leaf in turn (seeded).
     #[serde(default = "palette")]
-    pub palette: Vec<Color>,
+    pub palette: Vec<Rgb>,
     /// Leaf scale range: multiplies the drawing and the swing.
     #[serde(default = "scale")]
     pub scale: (f64, f64),
@@ -245,7 +245,7 @@ fn duration() -> f64 {
 fn size() -> (u32, u32) {
     (1280, 720)
 }
-fn background() -> Color {
+fn background() -> Rgb {
     (28, 32, 48)
 }
 fn center() -> (f64, f64) {
@@ -272,7 +272,7 @@ fn trend() -> TrendCurve {
         points: vec![glam::DVec2::new(0.0, 2.0), glam::DVec2::new(2.0, -22.0)],
     }
 }
-fn palette() -> Vec<Color> {
+fn palette() -> Vec<Rgb> {
     vec![(214, 96, 36), (232, 160, 48), (176, 58, 30), (196, 140, 60)]
 }
 fn scale() -> (f64, f64) {

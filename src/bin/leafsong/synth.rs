@@ -99,11 +99,11 @@ pub struct Synthesis {
     pub plan: Plan,
     metrics: Metrics,
     fps: f64,
-    music: Option<Music>,
+    music: Option<MusicRun>,
 }
 
 /// The music a synthesis moved with, and where the leaf started in it.
-struct Music {
+struct MusicRun {
     sync: MusicSync,
     start: f64,
 }
@@ -151,7 +151,7 @@ impl Synthesis {
         let edits = a.edits();
         let track = TrendTrack::new(&drawn, &lib);
         let music = match &a.music {
-            Some(path) => Some(Music {
+            Some(path) => Some(MusicRun {
                 sync: MusicSync::new(load_rhythm(a, path)?, SyncOptions::default()),
                 start: a.music_start,
             }),
