@@ -3,9 +3,8 @@
 //! the same frames, placed at its origin and drawn at the size it is drawn. The last column is the frame where some
 //! leaf poses largest. `cargo run --release --example posture_sheets -- DIR` writes `DIR/posture-<example>.png`.
 
-use glam::DVec2;
 use leafsong::example::builtin;
-use leafsong::plot::{Panel, leaf_panel, render, save_png};
+use leafsong::plot::{posture_grid, save_png};
 use leafsong::posture::plausible::extent;
 use leafsong::posture::{FitModel, KeyChoice, PostureFit, Retarget};
 
@@ -46,28 +45,14 @@ fn main() {
             })
             .unwrap_or(0);
         frames.push(worst);
-        let leaf = clip.leaf_length();
-        let layout = leafsong::leaf::LeafDrawing::of_clip(&clip);
-        let mut panel = Panel::default();
-        for (col, &f) in frames.iter().enumerate() {
-            let at = DVec2::new(col as f64 * 2.2 * leaf, 0.0);
-            let fill = if fit.keys.contains(&f) {
-                [205, 60, 50, 255]
-            } else {
-                [140, 150, 130, 255]
-            };
-            let example_frame = leafsong::posture::fit::centred_frame(&clip, f);
-            let placed: Vec<DVec2> = example_frame.iter().map(|p| *p + at).collect();
-            leaf_panel(&mut panel, &layout, &placed, fill);
-            for (row, (d, t)) in drawings.iter().zip(&targets).enumerate() {
-                let (r, g, b) = d.color;
-                let offset = at - DVec2::new(0.0, 2.2 * leaf * (row + 1) as f64);
-                let pose: Vec<DVec2> = t.pose(&fit.frames[f]).iter().map(|p| *p + offset).collect();
-                leaf_panel(&mut panel, d, &pose, [r, g, b, 255]);
-            }
-        }
+        let rows: Vec<_> = drawings.iter().zip(&targets).collect();
+        let title = format!(
+            "{example} ({}): {} keys, six leaves posed from one drawing each; last column: largest pose",
+            clip.kind.name(),
+            fit.keys.len()
+        );
         let path = dir.join(format!("posture-{example}.png"));
-        save_png(&render(&[panel], 110 * frames.len() as u32, 770), &path).expect("write sheet");
+        save_png(&posture_grid(&title, &clip, &fit, &rows, &frames), &path).expect("write sheet");
         println!(
             "wrote {} (keys {:?}, largest pose at frame {worst})",
             path.display(),
