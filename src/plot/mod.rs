@@ -163,7 +163,7 @@ mod tests {
             "clip sheet",
             &[
                 ("title", 0, w, 0, 34),
-                ("subtitle", 0, w, 34, 54),
+                ("subtitle and legend", 0, w, 34, 54),
                 ("x label", 64, w, h - 20, h),
                 ("y label", 0, 22, 100, h - 100),
             ],

@@ -241,12 +241,13 @@ pub fn posture_grid(
     pm
 }
 
-/// Height of a clip sheet, and the header above its plot area: title, subtitle and legend.
-const CLIP_HEIGHT: f32 = 900.0;
-const CLIP_HEAD: f32 = TITLE_BAND + 20.0 + legend::ROW + 8.0;
+/// Height of a clip sheet (tall enough that the leaves along a long fall stay large), and the header above its
+/// plot area: title, then the subtitle and legend on one row.
+const CLIP_HEIGHT: f32 = 1100.0;
+const CLIP_HEAD: f32 = TITLE_BAND + legend::ROW + 6.0;
 
-/// A contact sheet of a clip: every `every`-th frame as a leaf along the path of its origin O(t) (grey), numbered by
-/// frame, with axes in leaf lengths.
+/// A contact sheet of a clip: every `every`-th frame as a leaf along the path of its origin O(t) (grey), labelled
+/// with its frame number, with axes in leaf lengths.
 pub fn clip_sheet(clip: &ExampleClip, every: usize) -> Pixmap {
     let every = every.max(1);
     let leaf = clip.leaf_length().max(1e-9);
@@ -262,21 +263,29 @@ pub fn clip_sheet(clip: &ExampleClip, every: usize) -> Pixmap {
     // As wide as the data's aspect asks for the plot area's height, within reason.
     let plot_h = (CLIP_HEIGHT - CLIP_HEAD - BOTTOM) as f64;
     let aspect = ((hi.x - lo.x) / (hi.y - lo.y).max(1e-9)).clamp(0.25, 3.0);
-    let width = ((plot_h * aspect) as f32 + LEFT + 14.0).max(380.0);
+    let width = ((plot_h * aspect) as f32 + LEFT + 14.0).max(400.0);
     let mut pm = canvas(width as u32, CLIP_HEIGHT as u32);
     title(&mut pm, &format!("{} ({})", clip.name, clip.kind.name()), 12.0, 0.0);
     let sub = format!(
-        "1 frame in {every} of {} at {} fps; numbers are frame numbers",
+        "frames 0, {every}, {}, ... of {} at {} fps",
+        2 * every,
         clip.frame_count(),
         clip.fps
     );
-    text::draw(&mut pm, &sub, SMALL, (12.0, TITLE_BAND), Align::Start, Align::Start);
+    let [_, _, sub_w, _] = text::draw(
+        &mut pm,
+        &sub,
+        SMALL,
+        (12.0, TITLE_BAND + 0.5 * legend::ROW),
+        Align::Start,
+        Align::Center,
+    );
     let entries = [Entry::new("origin O(t)", ORIGIN_PATH, Swatch::Line)];
-    legend::draw(&mut pm, &entries, 12.0, TITLE_BAND + 20.0, width);
+    legend::draw(&mut pm, &entries, 12.0 + sub_w + 16.0, TITLE_BAND, width);
     let Some(cell) = Rect::from_xywh(0.0, 0.0, width, CLIP_HEIGHT) else {
         return pm;
     };
-    let axes = Axes::equal_aspect(plot_area(cell, CLIP_HEAD), lo, hi, 0.02);
+    let axes = Axes::equal_aspect(plot_area(cell, CLIP_HEAD), lo, hi, 0.01);
     axes.underlay(&mut pm);
     axes.draw(&mut pm, &panel);
     // Frame numbers beside the origins, skipping any that would cover one already placed.
