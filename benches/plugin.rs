@@ -42,6 +42,7 @@ fn main() {
         leaves: (0..n)
             .map(|i| planned.leaves[i % planned.leaves.len()].clone())
             .collect(),
+        beats: Vec::new(),
     };
     let scene_bytes: usize = leaves
         .leaves

@@ -1,5 +1,5 @@
-//! Steps a scene headless (MinimalPlugins + LeafSongPlugin, one update per frame at the scene's fps) and prints what
-//! happened: leaves out over time, landings, despawns, back-side frames, time per frame.
+//! Steps a scene headless (MinimalPlugins + LeafSongPlugin, one update per scene frame: `MusicClock::stepped`) and
+//! prints what happened: leaves out over time, landings, despawns, back-side frames, time per frame.
 //!
 //! `cargo run --release --example headless [SCENE]` (default `scenes/calm_drift.ron`).
 
@@ -69,6 +69,7 @@ fn main() -> ExitCode {
         .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(
             1.0 / scene.fps,
         )))
+        .insert_resource(MusicClock::stepped())
         .insert_resource(handle)
         .init_resource::<Stats>()
         .add_systems(PostUpdate, observe);

@@ -1,7 +1,10 @@
-//! The Bevy plugin, headless: an app stepped frame by frame poses every leaf exactly as `Animation::pose_at` at
-//! t = frame / fps, spawns leaves from their group's emitter when the scene says, shades flipped leaves on their
-//! back, lands and despawns leaves with messages, follows the wind, is deterministic (also across frame rates), has
-//! no ambiguous system order, and loads scenes, clips, drawings and analyses as assets with located errors.
+//! The Bevy plugin, headless: an app stepped frame by frame (`MusicClock::stepped`) poses every leaf exactly as
+//! `Animation::pose_at` at t = frame / fps, spawns leaves from their group's emitter when the scene says, shades
+//! flipped leaves on their back, lands and despawns leaves with messages, follows the wind, is deterministic (also
+//! across frame rates), has no ambiguous system order, and loads scenes, clips, drawings and analyses as assets
+//! with located errors. On the default clock (Bevy's virtual time) a game at 30, 60 or 144 Hz or at irregular frame
+//! times shows the same scene at the same time, the wind moves leaves by its integral over scene time, an audio
+//! position drives the clock, and beats, downbeats and accents arrive once each, in order, at any frame rate.
 
 use std::collections::hash_map::DefaultHasher;
 use std::hash::{Hash, Hasher};
@@ -13,8 +16,9 @@ use bevy::ecs::schedule::{LogLevel, ScheduleBuildSettings};
 use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
 use leafsong::plugin::{
-    ClipAsset, Emitter, Leaf, LeafDespawned, LeafDrawingAsset, LeafLanded, LeafScene, LeafShade, LeafSide,
-    LeafSongPlugin, LeafState, MusicAnalysisAsset, MusicClock, SceneAsset, SceneHandle, Wind,
+    ClipAsset, Emitter, Leaf, LeafAccent, LeafDespawned, LeafDrawingAsset, LeafLanded, LeafScene, LeafShade, LeafSide,
+    LeafSongPlugin, LeafSpawned, LeafState, Music, MusicAnalysisAsset, MusicClock, OnBeat, OnDownbeat, PoseDetail,
+    SceneAsset, SceneHandle, Wind, WindHistory,
 };
 use leafsong::render::raster::side_color;
 use leafsong::scene::Scene;
@@ -34,10 +38,11 @@ fn count(mut counts: ResMut<Counts>, mut landed: MessageReader<LeafLanded>, mut 
 fn app(scene_text: &str) -> App {
     let scene = Scene::parse(scene_text, Path::new("test.ron")).unwrap();
     let mut app = App::new();
-    // Bevy's own clock advances by a fixed step, so nothing depends on the machine's speed; the music clock
-    // counts frames regardless.
+    // Bevy's own clock advances by a fixed step, so nothing depends on the machine's speed; the stepped music
+    // clock counts frames regardless (t = frame / fps exactly, as the offline renderer).
     app.add_plugins((MinimalPlugins, LeafSongPlugin))
         .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(1.0 / 24.0)))
+        .insert_resource(MusicClock::stepped())
         .insert_resource(SceneHandle::build(&scene, Path::new(".")).unwrap())
         .init_resource::<Counts>()
         .add_systems(PostUpdate, count);
@@ -126,9 +131,10 @@ fn the_wind_pushes_leaves_sideways() {
     for ((i, x0), (_, x1)) in a.iter().zip(&b) {
         assert!(x1 > x0, "leaf {i}");
     }
-    // Leaf 0 has been pushed on all 48 frames (0 to 47) at 2 units/s.
+    // Leaf 0 spawned at 0 and it is 47 / 24 s now: pushed at 2 units/s for that long (the wind's integral over
+    // scene time; the old per-update sum also counted the frame at t = 0, one frame too many).
     assert!(
-        (b[0].1 - a[0].1 - 2.0 * 48.0 / 24.0).abs() < 1e-9,
+        (b[0].1 - a[0].1 - 2.0 * 47.0 / 24.0).abs() < 1e-9,
         "{} vs {}",
         b[0].1,
         a[0].1
@@ -596,6 +602,7 @@ fn the_video_and_the_runtime_show_the_same_leaves_frame_by_frame() {
         .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(
             1.0 / scene.fps,
         )))
+        .insert_resource(MusicClock::stepped())
         .insert_resource(handle);
     let frames = (scene.duration * scene.fps) as usize;
     let mut seen = 0;
@@ -624,4 +631,398 @@ fn the_video_and_the_runtime_show_the_same_leaves_frame_by_frame() {
         seen += video.len();
     }
     assert!(seen > 1000, "the scene shows leaves: {seen} leaf-frames");
+}
+
+// --- the clock, the wind and the messages on a game's clock ------------------------------------------------------
+
+/// Two landing and fading groups and one that despawns, with no spawn near 2 s (so "2 s of time" counts the same
+/// leaves whether the last update lands just before or just after it).
+const PACE_SCENE: &str = r#"(
+    fps: 30.0,
+    duration: 8.0,
+    seed: 21,
+    groups: [
+        (example: "flutter_gentle", leaf: "birch", count: 7, spawn: Rate(2.2), at_end: LandAndFade(0.5),
+         spread: (2.0, 0.3), trend: (kind: Polyline, points: [(0.0, 0.0), (0.0, -2.5)])),
+        (example: "tumble_steady", leaf: "maple", spawn: Times([0.3, 1.7, 2.9]), at_end: Despawn,
+         trend: (kind: Polyline, points: [(4.0, 0.0), (4.5, -3.0)])),
+        (example: "spiral_tight", leaf: "oak", count: 2, spawn: AtStart, at_end: LandAndFade(0.0),
+         trend: (kind: Polyline, points: [(-4.0, 0.0), (-4.0, -2.0)])),
+    ],
+)"#;
+
+/// How a test steps Bevy's clock: a fixed rate, or seeded irregular frame times.
+#[derive(Clone, Copy, Debug)]
+enum Pace {
+    Hz(f64),
+    /// Frame times between 3 and 50 ms from this seed.
+    Irregular(u64),
+}
+
+impl Pace {
+    /// The frame times of the first `n` updates after the first.
+    fn deltas(self, n: usize) -> Vec<Duration> {
+        match self {
+            Pace::Hz(hz) => vec![Duration::from_secs_f64(1.0 / hz); n],
+            Pace::Irregular(seed) => {
+                // splitmix64: a seeded sequence, the same on every machine.
+                let mut x = seed;
+                (0..n)
+                    .map(|_| {
+                        x = x.wrapping_add(0x9E37_79B9_7F4A_7C15);
+                        let mut z = x;
+                        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+                        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+                        z ^= z >> 31;
+                        Duration::from_micros(3_000 + z % 47_001)
+                    })
+                    .collect()
+            }
+        }
+    }
+}
+
+/// Everything the plugin said, in order.
+#[derive(Resource, Default, Debug)]
+struct Heard {
+    spawned: Vec<usize>,
+    beats: Vec<(usize, f64, bool)>,
+    downbeats: Vec<(usize, usize, f64)>,
+    accents: Vec<(usize, usize, f64)>,
+}
+
+fn hear(
+    mut heard: ResMut<Heard>,
+    mut spawned: MessageReader<LeafSpawned>,
+    mut beats: MessageReader<OnBeat>,
+    mut downbeats: MessageReader<OnDownbeat>,
+    mut accents: MessageReader<LeafAccent>,
+) {
+    heard.spawned.extend(spawned.read().map(|m| m.index));
+    heard.beats.extend(beats.read().map(|m| (m.index, m.time, m.downbeat)));
+    heard
+        .downbeats
+        .extend(downbeats.read().map(|m| (m.beat, m.bar, m.time)));
+    heard
+        .accents
+        .extend(accents.read().map(|m| (m.index, m.accent, m.time)));
+}
+
+/// An app on the default clock (Bevy's virtual time), as a game builds it.
+fn game_app(scene: &Scene, base: &Path) -> App {
+    let mut app = App::new();
+    app.add_plugins((MinimalPlugins, LeafSongPlugin))
+        .insert_resource(SceneHandle::build(scene, base).unwrap())
+        .init_resource::<Heard>()
+        .add_systems(PostUpdate, hear);
+    app
+}
+
+/// One update with Bevy's clock advanced by `delta` (the first update of an app advances it by nothing).
+fn update_by(app: &mut App, delta: Duration) {
+    app.insert_resource(TimeUpdateStrategy::ManualDuration(delta));
+    app.update();
+}
+
+/// Checks the leaves against the core at `Time<Music>`'s time: the same leaves alive as the scene's own schedule
+/// says, each posed as the frame layer poses it plus the wind's displacement from the history.
+fn check_against_the_core(app: &mut App, leaves: &leafsong::scene::SceneLeaves, what: &str) -> (f64, usize) {
+    let t = app.world().resource::<Time<Music>>().elapsed_secs_f64();
+    assert_eq!(
+        app.world().resource::<MusicClock>().now(),
+        t,
+        "{what}: the clock is Time<Music>"
+    );
+    let history = app.world().resource::<WindHistory>().clone();
+    let expected = leafsong::frame::frame_at(leaves, t);
+    let mut q = app.world_mut().query::<(&Leaf, &LeafState)>();
+    let mut got: Vec<(usize, &LeafState)> = q.iter(app.world()).map(|(l, s)| (l.index, s)).collect();
+    got.sort_by_key(|g| g.0);
+    let alive: Vec<usize> = got.iter().map(|g| g.0).collect();
+    let scheduled: Vec<usize> = expected.iter().map(|f| f.index).collect();
+    assert_eq!(alive, scheduled, "{what}: leaves alive at t = {t}");
+    for ((index, state), frame) in got.iter().zip(&expected) {
+        let a = &leaves.leaves[*index].animation;
+        let drift = history.displacement(a.start, t.min(a.end()));
+        let close = |p: glam::DVec2, q: glam::DVec2| (p - q).length() < 1e-9;
+        assert!(
+            close(state.pose.origin, frame.pose.origin + drift),
+            "{what}: leaf {index} at t = {t}: origin {} vs {}",
+            state.pose.origin,
+            frame.pose.origin + drift
+        );
+        assert_eq!(state.pose.points.len(), frame.pose.points.len());
+        for (p, q) in state.pose.points.iter().zip(&frame.pose.points) {
+            assert!(
+                close(*p, *q + drift),
+                "{what}: leaf {index} at t = {t}: point {p} vs {}",
+                *q + drift
+            );
+        }
+        assert!((state.opacity - frame.opacity).abs() < 1e-12);
+    }
+    (t, alive.len())
+}
+
+#[test]
+fn the_scene_keeps_its_pace_at_any_frame_rate_with_the_wind_from_scene_time() {
+    // Before the clock followed time, each update was a scene frame: after 2 s of a 144 Hz game the scene was at
+    // 9.6 s (10 leaves out here and there at 30 Hz: 3), and the wind was a sum of one frame's push per update (one
+    // frame too many at every rate, and 4.8 times too fast at 144 Hz). Both checks below fail on that.
+    let scene = Scene::parse(PACE_SCENE, Path::new("pace.ron")).unwrap();
+    let leaves = SceneHandle::build(&scene, Path::new(".")).unwrap().leaves;
+    let mut out_at_two_seconds = Vec::new();
+    for pace in [
+        Pace::Hz(30.0),
+        Pace::Hz(60.0),
+        Pace::Hz(144.0),
+        Pace::Irregular(7),
+        Pace::Irregular(8),
+    ] {
+        let what = format!("{pace:?}");
+        let mut app = game_app(&scene, Path::new("."));
+        app.insert_resource(Wind(glam::DVec2::new(0.8, 0.25)));
+        update_by(&mut app, Duration::ZERO);
+        check_against_the_core(&mut app, &leaves, &what);
+        let mut at_two = None;
+        let mut changed = false;
+        for delta in pace.deltas(2_000) {
+            let before = app.world().resource::<Time<Virtual>>().elapsed();
+            if before + delta > Duration::from_secs(2) && at_two.is_none() {
+                // The last update at or before 2 s of Bevy time: the leaves out then.
+                let n = app.world_mut().query::<&Leaf>().iter(app.world()).count();
+                at_two = Some((n, app.world().resource::<Heard>().spawned.len()));
+            }
+            if !changed && app.world().resource::<MusicClock>().now() >= 1.2 {
+                // The game turns the wind mid-run.
+                app.insert_resource(Wind(glam::DVec2::new(-1.5, 0.0)));
+                changed = true;
+            }
+            update_by(&mut app, delta);
+            let (t, _) = check_against_the_core(&mut app, &leaves, &what);
+            if t >= 4.0 {
+                break;
+            }
+        }
+        assert!(changed, "{what}: the wind changed");
+        assert_eq!(app.world().resource::<WindHistory>().changes().len(), 2, "{what}");
+        out_at_two_seconds.push((what, at_two.expect("ran past 2 s")));
+    }
+    // The same leaves out after 2 s of time, whatever the frame rate: the scene's own count by then.
+    let spawned = leaves.leaves.iter().filter(|l| l.animation.start < 2.0).count();
+    let alive = leafsong::frame::frame_at(&leaves, 1.95).len();
+    assert!(spawned >= 8 && alive >= 5, "{spawned} spawned, {alive} alive");
+    for (what, (n, spawns)) in &out_at_two_seconds {
+        assert_eq!((*n, *spawns), (alive, spawned), "{what}: leaves out at 2 s");
+    }
+}
+
+#[test]
+fn a_seek_back_gives_the_drift_of_arriving_forward() {
+    let scene = Scene::parse(PACE_SCENE, Path::new("pace.ron")).unwrap();
+    let drifts = |app: &mut App| {
+        let mut q = app.world_mut().query::<(&Leaf, &LeafState)>();
+        let mut v: Vec<(usize, [u64; 2])> = q
+            .iter(app.world())
+            .map(|(l, s)| (l.index, [s.drift.x.to_bits(), s.drift.y.to_bits()]))
+            .collect();
+        v.sort();
+        v
+    };
+    let run = || {
+        let mut app = game_app(&scene, Path::new("."));
+        app.insert_resource(Wind(glam::DVec2::new(1.0, 0.0)));
+        update_by(&mut app, Duration::ZERO);
+        for k in 0..150 {
+            if k == 40 {
+                app.insert_resource(Wind(glam::DVec2::new(-0.5, 0.5)));
+            }
+            update_by(&mut app, Duration::from_millis(20));
+        }
+        app.world_mut().resource_mut::<MusicClock>().seek(1.5);
+        update_by(&mut app, Duration::from_millis(20));
+        let t = app.world().resource::<MusicClock>().now();
+        (t, drifts(&mut app))
+    };
+    let (t, back) = run();
+    assert_eq!(t, 1.5);
+    // Forward: the same history, stepped to 1.5 s.
+    let mut app = game_app(&scene, Path::new("."));
+    app.insert_resource(Wind(glam::DVec2::new(1.0, 0.0)));
+    update_by(&mut app, Duration::ZERO);
+    for k in 0..75 {
+        if k == 40 {
+            app.insert_resource(Wind(glam::DVec2::new(-0.5, 0.5)));
+        }
+        update_by(&mut app, Duration::from_millis(20));
+    }
+    assert_eq!(app.world().resource::<MusicClock>().now(), 1.5);
+    let forward = drifts(&mut app);
+    assert!(
+        forward.len() >= 3 && forward.iter().any(|(_, d)| d != &[0, 0]),
+        "{forward:?}"
+    );
+    assert_eq!(back, forward);
+}
+
+#[test]
+fn virtual_time_pause_and_speed_move_the_scene_and_an_audio_position_drives_it() {
+    let scene = Scene::parse(PACE_SCENE, Path::new("pace.ron")).unwrap();
+    let mut app = game_app(&scene, Path::new("."));
+    let now = |app: &App| app.world().resource::<MusicClock>().now();
+    let step = Duration::from_millis(100);
+    update_by(&mut app, Duration::ZERO);
+    update_by(&mut app, step);
+    assert_eq!(now(&app), 0.1);
+    // Bevy's pause and relative speed act on the scene.
+    app.world_mut().resource_mut::<Time<Virtual>>().pause();
+    update_by(&mut app, step);
+    assert_eq!(now(&app), 0.1);
+    app.world_mut().resource_mut::<Time<Virtual>>().unpause();
+    app.world_mut().resource_mut::<Time<Virtual>>().set_relative_speed(2.0);
+    update_by(&mut app, step);
+    assert!((now(&app) - 0.3).abs() < 1e-9, "{}", now(&app));
+    // And so do the clock's own.
+    app.world_mut().resource_mut::<MusicClock>().set_speed(0.5).unwrap();
+    update_by(&mut app, step);
+    assert!((now(&app) - 0.4).abs() < 1e-9, "{}", now(&app));
+    // A backend's audio position, with the device latency, is the time while it is set.
+    {
+        let mut clock = app.world_mut().resource_mut::<MusicClock>();
+        clock.latency = 0.05;
+        clock.set_audio_position(2.0).unwrap();
+    }
+    update_by(&mut app, step);
+    assert!((now(&app) - 2.05).abs() < 1e-9, "{}", now(&app));
+    assert_eq!(app.world().resource::<Time<Music>>().elapsed_secs_f64(), now(&app));
+    app.world_mut().resource_mut::<MusicClock>().clear_audio_position();
+    update_by(&mut app, step);
+    assert!((now(&app) - 2.15).abs() < 1e-9, "{}", now(&app));
+    let leaves = app.world().resource::<SceneHandle>().leaves.clone();
+    check_against_the_core(&mut app, &leaves, "after the audio");
+}
+
+/// A short scene on the bundled song's known grid (112 BPM, 4 beats a bar), leaves spawned and synced on the beats.
+const BEAT_SCENE: &str = r#"(
+    fps: 30.0,
+    duration: 8.0,
+    seed: 4,
+    music: Some((
+        path: "../assets/music/falling_light.ogg",
+        tempo: Some((112.0, 0.0)),
+        bar: Some((4, 0)),
+    )),
+    groups: [
+        (example: "flutter_swoop", leaf: "maple", spawn: Beats(every: 3), count: 1, at_end: LandAndFade(0.5),
+         trend: (kind: Polyline, points: [(0.0, 4.0), (2.0, -14.0)])),
+    ],
+)"#;
+
+#[test]
+fn beats_downbeats_and_accents_arrive_once_in_order_at_any_frame_rate() {
+    let base = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    let scene = Scene::parse(BEAT_SCENE, &base.join("beats.ron")).unwrap();
+    let handle = SceneHandle::build(&scene, &base).unwrap();
+    let beats = &handle.leaves.beats;
+    assert!(beats.len() > 20 && beats.iter().filter(|b| b.downbeat()).count() > 5);
+    // Runs to 6 s; with `seek`, seeks from the first update at or past `.0` to `.1`, and tells how many beats
+    // had been heard then.
+    let run = |pace: Pace, seek: Option<(f64, f64)>| {
+        let mut app = game_app(&scene, &base);
+        update_by(&mut app, Duration::ZERO);
+        let mut heard_at_seek = None;
+        for delta in pace.deltas(10_000) {
+            update_by(&mut app, delta);
+            let t = app.world().resource::<MusicClock>().now();
+            if let Some((at, to)) = seek
+                && heard_at_seek.is_none()
+                && t >= at
+            {
+                app.world_mut().resource_mut::<MusicClock>().seek(to);
+                heard_at_seek = Some(app.world().resource::<Heard>().beats.len());
+            } else if t >= 6.0 {
+                break;
+            }
+        }
+        let t = app.world().resource::<MusicClock>().now();
+        let heard = std::mem::take(&mut *app.world_mut().resource_mut::<Heard>());
+        (heard, t, heard_at_seek)
+    };
+    let (slow, t30, _) = run(Pace::Hz(30.0), None);
+    let (fast, t144, _) = run(Pace::Hz(144.0), None);
+    let (rough, _, _) = run(Pace::Irregular(3), None);
+    // Every beat from 0 up to the end, once, in order; a downbeat every fourth beat (the `bar` override).
+    let upto = t30.min(t144);
+    let keep = |v: &[(usize, f64, bool)]| v.iter().copied().filter(|b| b.1 <= upto).collect::<Vec<_>>();
+    let expected: Vec<(usize, f64, bool)> = beats
+        .iter()
+        .enumerate()
+        .filter(|(_, b)| (0.0..=upto).contains(&b.time))
+        .map(|(i, b)| (i, b.time, b.downbeat()))
+        .collect();
+    assert!(expected.len() > 10);
+    assert_eq!(keep(&slow.beats), expected);
+    assert_eq!(keep(&fast.beats), expected);
+    assert_eq!(keep(&rough.beats), expected);
+    assert!(expected.iter().all(|b| b.2 == (b.0 % 4 == 0)));
+    let bars: Vec<usize> = slow.downbeats.iter().map(|d| d.1).collect();
+    assert_eq!(bars, (0..bars.len()).collect::<Vec<_>>());
+    assert_eq!(slow.downbeats.len(), slow.beats.iter().filter(|b| b.2).count());
+    // The leaves' accents: the same ones in the same order at every rate, each at its planned time, each once.
+    let keep = |v: &[(usize, usize, f64)]| v.iter().copied().filter(|a| a.2 <= upto).collect::<Vec<_>>();
+    assert_eq!(keep(&slow.accents), keep(&fast.accents));
+    assert_eq!(keep(&slow.accents), keep(&rough.accents));
+    assert!(keep(&slow.accents).len() > 3, "{:?}", slow.accents);
+    assert!(slow.accents.windows(2).all(|w| w[0].2 <= w[1].2), "in time order");
+    for &(index, k, time) in &slow.accents {
+        assert_eq!(handle.accents[index][k], time);
+    }
+    let mut once = slow.accents.clone();
+    once.sort_by_key(|a| (a.0, a.1));
+    once.dedup_by(|a, b| (a.0, a.1) == (b.0, b.1));
+    assert_eq!(once.len(), slow.accents.len(), "no accent twice");
+    assert_eq!(slow.spawned, fast.spawned);
+    // A seek back from 4 s to 1 s: the beats up to 4 s, then those from 1 s on again as the clock crosses them.
+    let (sought, _, at_seek) = run(Pace::Hz(144.0), Some((4.0, 1.0)));
+    let at_seek = at_seek.expect("sought");
+    let before = &sought.beats[..at_seek];
+    assert_eq!(
+        before,
+        &expected.iter().copied().filter(|b| b.1 <= 4.01).collect::<Vec<_>>()[..]
+    );
+    let again: Vec<_> = beats
+        .iter()
+        .enumerate()
+        .filter(|(_, b)| b.time >= 1.0 && b.time <= 6.0)
+        .map(|(i, b)| (i, b.time, b.downbeat()))
+        .collect();
+    let after: Vec<_> = sought.beats[at_seek..].iter().copied().filter(|b| b.1 <= 6.0).collect();
+    assert_eq!(after, again);
+}
+
+#[test]
+fn components_and_resources_are_registered_for_reflection() {
+    use bevy::ecs::reflect::{ReflectComponent, ReflectResource};
+    use std::any::TypeId;
+    let mut app = app(SCENE);
+    app.update();
+    let registry = app.world().resource::<AppTypeRegistry>().read();
+    let has = |id: TypeId, name: &str, component: bool| {
+        let r = registry.get(id).unwrap_or_else(|| panic!("{name} is not registered"));
+        if component {
+            assert!(r.data::<ReflectComponent>().is_some(), "{name}: ReflectComponent");
+        } else {
+            assert!(r.data::<ReflectResource>().is_some(), "{name}: ReflectResource");
+        }
+    };
+    has(TypeId::of::<Leaf>(), "Leaf", true);
+    has(TypeId::of::<LeafState>(), "LeafState", true);
+    has(TypeId::of::<LeafShade>(), "LeafShade", true);
+    has(TypeId::of::<Emitter>(), "Emitter", true);
+    has(TypeId::of::<MusicClock>(), "MusicClock", false);
+    has(TypeId::of::<Time<Music>>(), "Time<Music>", false);
+    has(TypeId::of::<Wind>(), "Wind", false);
+    has(TypeId::of::<WindHistory>(), "WindHistory", false);
+    has(TypeId::of::<PoseDetail>(), "PoseDetail", false);
+    has(TypeId::of::<SceneHandle>(), "SceneHandle", false);
 }

@@ -14,6 +14,7 @@ use crate::scene::{AtEnd, Color, LeafInstance, SceneLeaves};
 
 /// Which side of a leaf faces the camera.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect))]
 pub enum LeafSide {
     /// The front (the drawing as drawn).
     #[default]
@@ -132,6 +133,15 @@ impl<'a> LeafFrame<'a> {
             drawing: &leaf.drawing,
         })
     }
+}
+
+/// The scene times at which a leaf's swings land: each unit's planned accent after the music's time warp
+/// ([`planned_accents`](crate::sync::detect::planned_accents)), from its spawn time; increasing.
+pub fn accents(animation: &Animation) -> Vec<f64> {
+    crate::sync::detect::planned_accents(&animation.library, &animation.plan)
+        .into_iter()
+        .map(|a| a + animation.start)
+        .collect()
 }
 
 /// Every leaf shown at scene time `t`, in scene order. A function of `t` alone.

@@ -19,120 +19,67 @@
 //! With an `AssetPlugin` (added before this plugin, as `DefaultPlugins` does), scenes, clips, leaf drawings and
 //! cached music analyses are assets ([`assets`]); inserting a [`LeafScene`] with a scene handle spawns its leaves
 //! once it has loaded, and again whenever it is reloaded.
+//!
+//! Scene time comes from the [`MusicClock`] ([`clock`]: Bevy's virtual time by default, an audio position when a
+//! backend sets one, or one frame per update); the [`Wind`] moves leaves by its integral over scene time
+//! ([`wind`]); game logic hears beats, accents and the leaves' lives as messages ([`messages`]). `docs/plugin.md`
+//! is the guide.
 
 use std::path::Path;
 use std::sync::Arc;
-use std::time::Duration;
 
 use bevy::prelude::*;
 use glam::DVec2;
 
 use crate::anim::{KeyBlend, LeafPose};
 pub use crate::frame::LeafSide;
-use crate::frame::{LeafCursor, Visibility, side_color};
+use crate::frame::{LeafCursor, Visibility, accents, side_color};
 use crate::scene::{Canvas, Color as Rgb, Music as SceneMusic, Scene, SceneError, SceneLeaves};
 
 pub mod assets;
+pub mod clock;
+pub mod messages;
+pub mod wind;
 #[cfg(feature = "window")]
 pub mod window;
 
 pub use assets::{ClipAsset, LeafDrawingAsset, LeafScene, LoadError, MusicAnalysisAsset, SceneAsset};
+pub use clock::{ClockError, ClockMode, Music, MusicClock};
+pub use messages::{LeafAccent, LeafDespawned, LeafLanded, LeafSpawned, OnBeat, OnDownbeat};
+pub use wind::{Wind, WindChange, WindHistory};
 
 /// The order the plugin's systems run in, each frame, in `Update`.
 #[derive(SystemSet, Debug, Clone, PartialEq, Eq, Hash)]
 pub enum LeafSongSet {
-    /// Advance the music clock (frame counter, seek, pause, rate).
+    /// Advance the music clock (virtual time, audio position or frame; seek, pause, speed) and note the wind.
     Clock,
     /// Spawn the leaves whose time has come.
     Spawn,
     /// Pose every leaf for the clock's time.
     Animate,
-    /// Land, fade and despawn leaves whose trend has ended; send the messages.
+    /// Land, fade and despawn leaves whose trend has ended; send the accents, beats and downbeats.
     Lifecycle,
 }
 
-/// The music clock's marker for `Time<Music>`: scene time, seconds.
-#[derive(Debug, Default, Clone, Copy)]
-pub struct Music;
-
-/// Drives `Time<Music>`. Headless, scene time is always `frame / fps` (never a sum of frame durations), so a
-/// run poses every leaf exactly as the offline renderer does; a windowed app can set `position` from its audio
-/// sink each frame instead.
-#[derive(Resource, Debug, Clone)]
-pub struct MusicClock {
-    /// Frames advanced since the start (or the last seek).
-    pub frame: u64,
-    /// Frames per second of the clock.
-    pub fps: f64,
-    /// Scene time of frame 0 (a seek moves it).
-    pub origin: f64,
-    /// Playback position from an audio sink, seconds; overrides the frame counter when set.
-    pub position: Option<f64>,
-    /// Seconds added to the audio position: the output latency of the audio device.
-    pub latency: f64,
-    /// While paused the clock stands still.
-    pub paused: bool,
-    /// Whether the current frame 0 has been shown (a seek clears it).
-    started: bool,
-    /// Seeks so far.
-    seeks: u64,
-}
-
-impl Default for MusicClock {
-    fn default() -> Self {
-        Self::new(30.0)
-    }
-}
-
-impl MusicClock {
-    /// A clock at `fps`, at time zero.
-    pub fn new(fps: f64) -> Self {
-        Self {
-            frame: 0,
-            fps,
-            origin: 0.0,
-            position: None,
-            latency: 0.0,
-            paused: false,
-            started: false,
-            seeks: 0,
-        }
-    }
-
-    /// Scene time now, seconds.
-    pub fn now(&self) -> f64 {
-        match self.position {
-            Some(p) => p + self.latency,
-            None => self.origin + self.frame as f64 / self.fps,
-        }
-    }
-
-    /// Jump to scene time `t`.
-    pub fn seek(&mut self, t: f64) {
-        self.origin = t;
-        self.frame = 0;
-        self.started = false;
-        self.seeks += 1;
-    }
-
-    /// How many seeks there have been (a windowed runtime seeks its music when this changes).
-    pub fn seek_count(&self) -> u64 {
-        self.seeks
-    }
-}
-
-/// The scene's leaves, shared with the plugin.
-#[derive(Resource, Clone)]
+/// The scene's leaves, shared with the plugin. Only its numbers are reflected: the leaves are core data.
+#[derive(Resource, Clone, Reflect)]
+#[reflect(Resource)]
 pub struct SceneHandle {
-    /// Every leaf of the scene.
+    /// Every leaf of the scene, and its music's beats.
+    #[reflect(ignore)]
     pub leaves: Arc<SceneLeaves>,
+    /// Each leaf's accents ([`crate::frame::accents`]), by scene index.
+    #[reflect(ignore)]
+    pub accents: Arc<[Vec<f64>]>,
     /// Frames per second of the scene.
     pub fps: f64,
     /// Scene length, seconds.
     pub duration: f64,
     /// What the camera sees (the windowed runtime frames it).
+    #[reflect(ignore)]
     pub canvas: Canvas,
-    /// The scene's music (played by the windowed runtime), path relative to the asset root.
+    /// The scene's music (played by an audio backend), path relative to the asset root.
+    #[reflect(ignore)]
     pub music: Option<SceneMusic>,
 }
 
@@ -145,6 +92,7 @@ impl SceneHandle {
     /// The handle of a scene whose leaves are already built.
     pub fn new(scene: &Scene, leaves: SceneLeaves) -> Self {
         Self {
+            accents: leaves.leaves.iter().map(|l| accents(&l.animation)).collect(),
             leaves: Arc::new(leaves),
             fps: scene.fps,
             duration: scene.duration,
@@ -154,12 +102,9 @@ impl SceneHandle {
     }
 }
 
-/// A sideways wind the game controls: scene units per second, added to every leaf's drift each frame.
-#[derive(Resource, Debug, Clone, Copy, Default)]
-pub struct Wind(pub DVec2);
-
 /// A leaf entity: which leaf of the scene it is.
-#[derive(Component, Debug, Clone, Copy)]
+#[derive(Component, Debug, Clone, Copy, Reflect)]
+#[reflect(Component)]
 pub struct Leaf {
     /// Index into [`SceneHandle::leaves`].
     pub index: usize,
@@ -168,9 +113,11 @@ pub struct Leaf {
 }
 
 /// One scene group's emitter: its leaves in spawn order and how far along the schedule it is. The plugin spawns
-/// one per group whenever the [`SceneHandle`] changes; a leaf spawns when the clock reaches its start, unless its
-/// trend has already ended by then (after a seek forward).
-#[derive(Component, Debug, Clone)]
+/// one per group whenever the [`SceneHandle`] changes; a leaf spawns when the clock reaches its start, unless it is
+/// already gone by then (the clock jumped past its end, or past its fade); a clock that goes back starts the
+/// schedule over.
+#[derive(Component, Debug, Clone, Reflect)]
+#[reflect(Component)]
 pub struct Emitter {
     /// The scene group.
     pub group: usize,
@@ -184,7 +131,8 @@ pub struct Emitter {
 
 /// How a leaf is shaded now: its side, from [`LeafPose::flipped`], and the colour that side shows (paler on the
 /// back, as the offline renderer draws it).
-#[derive(Component, Debug, Clone, Copy, PartialEq)]
+#[derive(Component, Debug, Clone, Copy, PartialEq, Reflect)]
+#[reflect(Component)]
 pub struct LeafShade {
     /// The side facing the camera.
     pub side: LeafSide,
@@ -203,7 +151,8 @@ impl LeafShade {
 }
 
 /// How much of each leaf's pose the Animate step computes every frame.
-#[derive(Resource, Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Resource, Debug, Clone, Copy, PartialEq, Eq, Default, Reflect)]
+#[reflect(Resource)]
 pub enum PoseDetail {
     /// Every point of the drawn leaf (what a CPU renderer draws, and the window feature's mesh).
     #[default]
@@ -215,18 +164,22 @@ pub enum PoseDetail {
 }
 
 /// A leaf's current drawn pose (scene units) and how visible it is, as the core's frame layer ([`crate::frame`])
-/// computes it.
-#[derive(Component, Debug, Clone)]
+/// computes it. The pose, blend and cursor are core data, not reflected.
+#[derive(Component, Debug, Clone, Reflect)]
+#[reflect(Component, from_reflect = false)]
 pub struct LeafState {
     /// The pose from `Animation::pose_at`, moved by the wind.
+    #[reflect(ignore)]
     pub pose: LeafPose,
     /// Eq. 7's inputs behind the pose (for renderers that blend the keys themselves).
+    #[reflect(ignore)]
     pub blend: KeyBlend,
     /// 1 while falling, down to 0 while fading after landing.
     pub opacity: f64,
-    /// Displacement from the wind so far.
+    /// Displacement from the wind: its integral from the leaf's spawn time to now (to its end once ended).
     pub drift: DVec2,
     /// The unit the leaf is in and whether it has landed.
+    #[reflect(ignore)]
     pub cursor: LeafCursor,
 }
 
@@ -237,37 +190,24 @@ impl LeafState {
     }
 }
 
-/// Sent when a leaf's trend ends and it lands (it then fades).
-#[derive(Message, Debug, Clone, Copy, PartialEq)]
-pub struct LeafLanded {
-    /// The leaf entity.
-    pub entity: Entity,
-    /// Its scene index.
-    pub index: usize,
-    /// Where it landed.
-    pub at: DVec2,
-}
-
-/// Sent when a leaf leaves the scene (despawned at its end, or after fading).
-#[derive(Message, Debug, Clone, Copy, PartialEq)]
-pub struct LeafDespawned {
-    /// The leaf entity.
-    pub entity: Entity,
-    /// Its scene index.
-    pub index: usize,
-}
-
 /// The plugin: add it, insert a [`SceneHandle`], and the leaves fall.
 pub struct LeafSongPlugin;
 
 impl Plugin for LeafSongPlugin {
     fn build(&self, app: &mut App) {
         app.init_resource::<Wind>()
+            .init_resource::<WindHistory>()
             .init_resource::<PoseDetail>()
             .init_resource::<MusicClock>()
             .init_resource::<Time<Music>>()
+            // Bevy registers reflected types itself (`reflect_auto_register`, in `default_app`), except generic ones.
+            .register_type::<Time<Music>>()
+            .add_message::<LeafSpawned>()
+            .add_message::<LeafAccent>()
             .add_message::<LeafLanded>()
             .add_message::<LeafDespawned>()
+            .add_message::<OnBeat>()
+            .add_message::<OnDownbeat>()
             .configure_sets(
                 Update,
                 (
@@ -281,10 +221,14 @@ impl Plugin for LeafSongPlugin {
             .add_systems(
                 Update,
                 (
-                    advance_clock.in_set(LeafSongSet::Clock),
+                    (clock::advance_clock, wind::record_wind)
+                        .chain()
+                        .in_set(LeafSongSet::Clock),
                     (start_emitters, emit_leaves).chain().in_set(LeafSongSet::Spawn),
                     animate_leaves.in_set(LeafSongSet::Animate),
-                    end_leaves.in_set(LeafSongSet::Lifecycle),
+                    (end_leaves, messages::send_beats)
+                        .chain()
+                        .in_set(LeafSongSet::Lifecycle),
                 )
                     .run_if(resource_exists::<SceneHandle>),
             );
@@ -301,27 +245,6 @@ impl Plugin for LeafSongPlugin {
             assets::register(app);
         }
     }
-}
-
-fn advance_clock(scene: Res<SceneHandle>, mut clock: ResMut<MusicClock>, mut time: ResMut<Time<Music>>) {
-    // The first update after a start or a seek poses its frame 0; every later one advances a frame.
-    if !clock.started {
-        clock.started = true;
-        clock.fps = scene.fps;
-    } else if scene.is_changed() && clock.fps != scene.fps {
-        // A reloaded scene with another frame rate: keep the time, count frames at the new rate from here.
-        clock.origin = clock.now();
-        clock.frame = 0;
-        clock.fps = scene.fps;
-    } else if !clock.paused {
-        clock.frame += 1;
-    }
-    let now = Duration::from_secs_f64(clock.now().max(0.0));
-    if now < time.elapsed() {
-        // A seek backwards: the clock starts over at the new time.
-        *time = Time::default();
-    }
-    time.advance_to(now);
 }
 
 /// Entities a new scene replaces.
@@ -356,6 +279,7 @@ fn emit_leaves(
     detail: Res<PoseDetail>,
     mut emitters: Query<&mut Emitter>,
     alive: Query<(Entity, &Leaf)>,
+    mut spawned: MessageWriter<LeafSpawned>,
     mut commands: Commands,
 ) {
     let now = clock.now();
@@ -380,7 +304,9 @@ fn emit_leaves(
                 break;
             }
             emitter.next += 1;
-            if now >= leaf.animation.end() {
+            if Visibility::at(&leaf.animation, &leaf.at_end, now) == Visibility::Gone {
+                // Already gone by now (the clock jumped past its end): a landed leaf still fading does spawn, so
+                // the leaves shown are the scene's at any time, however the clock got there.
                 continue;
             }
             let mut state = LeafState {
@@ -401,15 +327,18 @@ fn emit_leaves(
                 .cursor
                 .pose(&leaf.animation, now, &mut state.pose, &mut state.blend, points);
             let at = state.pose.origin;
-            commands.spawn((
-                Leaf {
-                    index,
-                    group: emitter.group,
-                },
-                LeafShade::of(leaf.color, &state.pose),
-                state,
-                Transform::from_xyz(at.x as f32, at.y as f32, index as f32 * 1e-3),
-            ));
+            let entity = commands
+                .spawn((
+                    Leaf {
+                        index,
+                        group: emitter.group,
+                    },
+                    LeafShade::of(leaf.color, &state.pose),
+                    state,
+                    Transform::from_xyz(at.x as f32, at.y as f32, index as f32 * 1e-3),
+                ))
+                .id();
+            spawned.write(LeafSpawned { entity, index });
         }
     }
 }
@@ -417,14 +346,12 @@ fn emit_leaves(
 fn animate_leaves(
     scene: Res<SceneHandle>,
     clock: Res<MusicClock>,
-    wind: Res<Wind>,
+    wind: Res<WindHistory>,
     detail: Res<PoseDetail>,
     mut leaves: Query<(&Leaf, &mut LeafState, &mut LeafShade, &mut Transform)>,
 ) {
     let points = *detail == PoseDetail::Points;
     let now = clock.now();
-    let dt = if clock.paused { 0.0 } else { 1.0 / clock.fps };
-    let wind = wind.0;
     let instances = &scene.leaves.leaves;
     // Leaves are independent: posed in parallel batches, each into its own buffer (no allocation per frame).
     leaves
@@ -435,9 +362,8 @@ fn animate_leaves(
             };
             let anim = &instance.animation;
             let state = &mut *state;
-            if now < anim.end() {
-                state.drift += wind * dt;
-            }
+            // A function of scene time alone: the same drift at t however many updates led there.
+            state.drift = wind.displacement(anim.start, now.min(anim.end()));
             state.cursor.pose(anim, now, &mut state.pose, &mut state.blend, points);
             let drift = state.drift;
             if drift != DVec2::ZERO {
@@ -456,15 +382,25 @@ fn end_leaves(
     scene: Res<SceneHandle>,
     clock: Res<MusicClock>,
     mut leaves: Query<(Entity, &Leaf, &mut LeafState)>,
+    mut accents: MessageWriter<LeafAccent>,
     mut landed: MessageWriter<LeafLanded>,
     mut gone: MessageWriter<LeafDespawned>,
     mut commands: Commands,
 ) {
     let now = clock.now();
+    let mut crossed = Vec::new();
     for (entity, leaf, mut state) in &mut leaves {
         let Some(instance) = scene.leaves.leaves.get(leaf.index) else {
             continue;
         };
+        if let Some(times) = scene.accents.get(leaf.index) {
+            crossed.extend(messages::crossed_range(&clock, times, |&t| t).map(|accent| LeafAccent {
+                entity,
+                index: leaf.index,
+                accent,
+                time: times[accent],
+            }));
+        }
         let step = state.cursor.step(instance, now);
         if step.landed {
             landed.write(LeafLanded {
@@ -485,4 +421,12 @@ fn end_leaves(
             }
         }
     }
+    // In time order (an update may cross several leaves' accents), ties in scene order: the same at any frame rate.
+    crossed.sort_by(|a, b| {
+        a.time
+            .total_cmp(&b.time)
+            .then(a.index.cmp(&b.index))
+            .then(a.accent.cmp(&b.accent))
+    });
+    accents.write_batch(crossed);
 }

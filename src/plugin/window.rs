@@ -1,7 +1,8 @@
 //! The windowed runtime (feature `window`): every leaf drawn into one dynamic `Mesh2d` (one draw call for the whole
 //! scene: a triangle fan per leaf outline, vertex colours for the side's shade and the fade), the scene's music
-//! played with bevy_audio, and the music clock driven by the playback position. Without an audio device bevy_audio
-//! only warns; the clock then follows real time.
+//! played with bevy_audio, and the music clock driven by the playback position
+//! ([`MusicClock::set_audio_position`]). Without an audio device bevy_audio only warns; the clock then follows
+//! virtual time (its [`ClockMode`](super::ClockMode)).
 //!
 //! Add it after `DefaultPlugins` and [`LeafSongPlugin`](super::LeafSongPlugin); with `camera: true` it spawns a
 //! 2D camera that frames the scene's canvas (a game with its own camera passes `false` and maps scene units itself:
@@ -43,10 +44,9 @@ pub struct LeafMesh;
 #[derive(Component, Debug, Clone)]
 pub struct LeafMusic(pub SceneMusic);
 
-/// Where the windowed clock stands: seconds of real time played since the last start or seek.
+/// The clock's seeks the music has followed.
 #[derive(Resource, Debug, Default)]
 struct Playback {
-    played: f64,
     seeks: u64,
 }
 
@@ -135,7 +135,6 @@ fn play_music(
     scene: Res<SceneHandle>,
     playing: Query<(Entity, &LeafMusic)>,
     server: Res<AssetServer>,
-    mut playback: ResMut<Playback>,
     mut commands: Commands,
 ) {
     let wanted = scene.music.clone();
@@ -146,7 +145,6 @@ fn play_music(
     for (entity, _) in &playing {
         commands.entity(entity).despawn();
     }
-    playback.played = 0.0;
     if let Some(music) = wanted {
         let settings = PlaybackSettings {
             start_position: Some(Duration::from_secs_f64(music.offset.max(0.0))),
@@ -160,39 +158,32 @@ fn play_music(
     }
 }
 
-/// The clock follows the music's playback position while it plays, and real time otherwise (no music, no audio
+/// The clock follows the music's playback position while it plays, and its own mode otherwise (no music, no audio
 /// device, or the music has ended); pause and seek act on the music too.
-fn drive_clock(
-    mut clock: ResMut<MusicClock>,
-    sinks: Query<(&AudioSink, &LeafMusic)>,
-    time: Res<Time<Real>>,
-    mut playback: ResMut<Playback>,
-) {
+fn drive_clock(mut clock: ResMut<MusicClock>, sinks: Query<(&AudioSink, &LeafMusic)>, mut playback: ResMut<Playback>) {
     let sink = sinks.iter().next();
     if clock.seek_count() != playback.seeks {
         playback.seeks = clock.seek_count();
-        playback.played = 0.0;
         if let Some((sink, music)) = sink {
-            let at = Duration::from_secs_f64((clock.origin + music.0.offset).max(0.0));
+            let at = Duration::from_secs_f64((clock.seek_target() + music.0.offset).max(0.0));
             if let Err(e) = sink.try_seek(at) {
                 warn!("leafsong: cannot seek the music: {e}");
             }
         }
     }
-    if let Some((sink, _)) = sink {
-        match (clock.paused, sink.is_paused()) {
-            (true, false) => sink.pause(),
-            (false, true) => sink.play(),
-            _ => {}
+    match sink {
+        Some((sink, music)) if !sink.empty() => {
+            match (clock.paused, sink.is_paused()) {
+                (true, false) => sink.pause(),
+                (false, true) => sink.play(),
+                _ => {}
+            }
+            if let Err(e) = clock.set_audio_position(sink.position().as_secs_f64() - music.0.offset) {
+                warn!("leafsong: {e}");
+            }
         }
+        _ => clock.clear_audio_position(),
     }
-    if !clock.paused {
-        playback.played += time.delta_secs_f64();
-    }
-    clock.position = match sink {
-        Some((sink, music)) if !sink.empty() => Some(sink.position().as_secs_f64() - music.0.offset),
-        _ => Some(clock.origin + playback.played),
-    };
 }
 
 /// Rebuilds the leaf mesh: far (small) leaves first, as the offline renderer orders them.

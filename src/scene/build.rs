@@ -60,11 +60,43 @@ pub struct LeafInstance {
     pub drawing: Arc<LeafDrawing>,
 }
 
-/// Every leaf of a scene.
-#[derive(Debug, Clone)]
+/// Every leaf of a scene, and the beats of its music.
+#[derive(Debug, Clone, Default)]
 pub struct SceneLeaves {
     /// The leaves, in group then spawn order.
     pub leaves: Vec<LeafInstance>,
+    /// Every beat of the scene's music (the beats sync planned on), in scene time; empty without music.
+    pub beats: Vec<Beat>,
+}
+
+/// One beat of a scene's music.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Beat {
+    /// Scene time (music time less the scene's music offset; negative before the scene starts), seconds.
+    pub time: f64,
+    /// For a downbeat, the index of the bar it starts among the music's downbeats (from the analysis, or the
+    /// scene's `bar` override); `None` for other beats and when the downbeats are unknown.
+    pub bar: Option<usize>,
+}
+
+impl Beat {
+    /// Whether the beat starts a bar.
+    pub fn downbeat(&self) -> bool {
+        self.bar.is_some()
+    }
+}
+
+/// The beats of `rhythm` in scene time, for music that starts `offset` seconds into its file.
+fn scene_beats(rhythm: &Rhythm, offset: f64) -> Vec<Beat> {
+    rhythm
+        .beats
+        .iter()
+        .enumerate()
+        .map(|(i, &t)| Beat {
+            time: t - offset,
+            bar: rhythm.downbeats.binary_search(&i).ok(),
+        })
+        .collect()
 }
 
 /// A leaf's seeded choices, before planning.
@@ -172,7 +204,8 @@ impl SceneLeaves {
                 })
             })
             .collect();
-        Ok(Self { leaves: leaves? })
+        let beats = music.as_ref().map_or_else(Vec::new, |m| scene_beats(&m.rhythm, offset));
+        Ok(Self { leaves: leaves?, beats })
     }
 }
 

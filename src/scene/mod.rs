@@ -4,7 +4,7 @@
 
 mod build;
 
-pub use build::{LeafInstance, SceneError, SceneLeaves, load_music};
+pub use build::{Beat, LeafInstance, SceneError, SceneLeaves, load_music};
 
 use std::path::Path;
 
