@@ -51,6 +51,7 @@ pub mod filterbank;
 pub mod onset;
 pub mod params;
 pub mod peaks;
+pub mod sections;
 pub mod stft;
 pub mod tempo;
 pub mod testsong;

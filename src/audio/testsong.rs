@@ -307,6 +307,8 @@ pub struct GeneratedSong {
     pub onsets: Vec<f64>,
     /// The breaks, (start, end) in seconds.
     pub breaks: Vec<(f64, f64)>,
+    /// Where each section of the plan starts (its first downbeat), seconds.
+    pub section_starts: Vec<f64>,
 }
 
 /// splitmix64: a tiny seeded generator, so the songs are the same on every machine.
@@ -344,9 +346,11 @@ pub fn render(plan: &SongPlan, rate: u32) -> GeneratedSong {
     }
     let mut bars: Vec<Bar> = Vec::new();
     let mut breaks = Vec::new();
+    let mut section_starts = Vec::new();
     let mut t = 0.5;
     for s in &plan.sections {
         let start = t;
+        section_starts.push(start);
         let beats_total = (s.bars * s.meter.beats_per_bar()).max(1);
         // Tempo linear in the section's beat index (a ramp), times the rubato.
         for bar in 0..s.bars {
@@ -587,6 +591,7 @@ pub fn render(plan: &SongPlan, rate: u32) -> GeneratedSong {
         downbeats,
         onsets: merged,
         breaks,
+        section_starts,
     }
 }
 
@@ -669,6 +674,36 @@ pub fn soft_plan(seed: u64, bpm: f64) -> SongPlan {
         seed,
         noise: 0.015,
         soft: true,
+    }
+}
+
+/// A song in sections of different loudness, for the section finder: an intro of pads (4 bars), a verse without
+/// drums (6), a chorus with them (6), a 3 s break, a verse (4), a chorus (6) and an outro of pads (4), in 4/4 at
+/// `bpm`, steady, accented. Its true boundaries are `section_starts` after the first, and each break's start.
+pub fn sections_plan(seed: u64, bpm: f64) -> SongPlan {
+    let sec = |bars, texture, break_after| Section {
+        bars,
+        bpm_start: bpm,
+        bpm_end: bpm,
+        rubato: 0.0,
+        meter: Meter::FourFour,
+        texture,
+        break_after,
+    };
+    SongPlan {
+        sections: vec![
+            sec(4, Texture::PadsOnly, 0.0),
+            sec(6, Texture::NoDrums, 0.0),
+            sec(6, Texture::Full, 3.0),
+            sec(4, Texture::NoDrums, 0.0),
+            sec(6, Texture::Full, 0.0),
+            sec(4, Texture::PadsOnly, 0.0),
+        ],
+        accented: true,
+        anticipated: false,
+        seed,
+        noise: 0.005,
+        soft: false,
     }
 }
 
