@@ -396,3 +396,26 @@ fn image_size(path: &Path) -> (u32, u32) {
     let be = |i: usize| u32::from_be_bytes([bytes[i], bytes[i + 1], bytes[i + 2], bytes[i + 3]]);
     (be(16), be(20))
 }
+
+#[test]
+fn analyze_reads_aac_in_m4a_and_lists_sections() {
+    let dir = tempfile::tempdir().unwrap();
+    let Some(song) = common::test_song(dir.path(), "song.m4a", 4.0) else {
+        return;
+    };
+    let out = common::leafsong(&["analyze", song.to_str().unwrap(), "--json", "--no-cache"], dir.path());
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let duration = v["duration_s"].as_f64().unwrap();
+    // AAC adds a frame or two of priming and padding.
+    assert!((duration - 4.0).abs() < 0.2, "{duration}");
+    assert!(v["beats_s"].as_array().unwrap().len() >= 3, "{}", v["beats_s"]);
+    let sections = v["sections"].as_array().unwrap();
+    assert!(!sections.is_empty());
+    for s in sections {
+        assert!(
+            s["start_s"].is_f64() && s["end_s"].is_f64() && s["label"].is_string() && s["energy"].is_f64(),
+            "{s}"
+        );
+    }
+}

@@ -6,7 +6,7 @@
 
 mod common;
 
-use common::{leafsong_with_path as leafsong, require_tools};
+use common::{leafsong_with_path as leafsong, require_tools, test_song};
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -363,4 +363,220 @@ fn motion_blur_averages_subframes_deterministically() {
         .count();
     // Moving leaves smear, the background stays: some pixels change, most do not.
     assert!(differing > 20 && differing < 160 * 90 / 4, "{differing}");
+}
+
+/// The streams of a file by type: (codec_name, duration) of each.
+fn streams(probe: &serde_json::Value, kind: &str) -> Vec<String> {
+    probe["streams"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|s| s["codec_type"] == kind)
+        .map(|s| s["codec_name"].as_str().unwrap_or("").to_string())
+        .collect()
+}
+
+fn ok(out: &std::process::Output) -> String {
+    assert!(
+        out.status.success(),
+        "exit {:?}\n{}\n{}",
+        out.status.code(),
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+/// The bytes of frames `range` in `dir`.
+fn frame_bytes(dir: &Path, range: std::ops::Range<usize>) -> Vec<Vec<u8>> {
+    range
+        .map(|k| std::fs::read(dir.join(render::frame_name(k))).unwrap())
+        .collect()
+}
+
+#[test]
+fn music_alone_renders_the_whole_song_and_its_scene_renders_the_same_frames() {
+    if skip_without_ffmpeg("music_alone_renders_the_whole_song") {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let Some(song) = test_song(d, "song.ogg", 4.0) else {
+        return;
+    };
+    let out = leafsong(
+        &[
+            "render",
+            "--music",
+            "song.ogg",
+            "-o",
+            "v.mp4",
+            "--size",
+            "480x270",
+            "--scene-out",
+            "v.ron",
+            "--quiet",
+        ],
+        d,
+        None,
+    );
+    ok(&out);
+    let probe = ffprobe(&d.join("v.mp4"));
+    assert_eq!(streams(&probe, "video"), ["h264"]);
+    assert_eq!(streams(&probe, "audio"), ["aac"]);
+    let song_len = num(&ffprobe(&song)["format"]["duration"]);
+    let video_len = num(&probe["format"]["duration"]);
+    assert!(
+        (video_len - song_len).abs() < 0.5,
+        "video {video_len} s, song {song_len} s"
+    );
+    // The scene checks clean from any folder (its music path is absolute) and renders the same frames.
+    let scene = std::fs::read_to_string(d.join("v.ron")).unwrap();
+    let check = leafsong(&["check", "v.ron"], d, None);
+    ok(&check);
+    assert!(
+        scene.contains(&std::fs::canonicalize(&song).unwrap().display().to_string()),
+        "{scene}"
+    );
+    ok(&leafsong(
+        &[
+            "render", "--music", "song.ogg", "--size", "480x270", "--frames", "90..93", "-o", "a", "--quiet",
+        ],
+        d,
+        None,
+    ));
+    ok(&leafsong(
+        &["render", "v.ron", "--frames", "90..93", "-o", "b", "--quiet"],
+        d,
+        None,
+    ));
+    let (a, b) = (frame_bytes(&d.join("a"), 90..93), frame_bytes(&d.join("b"), 90..93));
+    assert!(a == b, "the --music run and its written scene give the same frames");
+    // Leaves are on screen by then.
+    let first = image::load(&d.join("a").join(render::frame_name(90)));
+    assert!(
+        first.iter().collect::<std::collections::HashSet<_>>().len() > 20,
+        "frame 90 shows leaves"
+    );
+}
+
+/// The pixels of a PNG as RGBA words.
+mod image {
+    pub fn load(path: &std::path::Path) -> Vec<u32> {
+        let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));
+        let mut reader = decoder.read_info().unwrap();
+        let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+        let info = reader.next_frame(&mut buf).unwrap();
+        buf[..info.buffer_size()]
+            .chunks(info.color_type.samples())
+            .map(|p| p.iter().fold(0u32, |w, b| (w << 8) | *b as u32))
+            .collect()
+    }
+}
+
+#[test]
+fn webm_and_gif_outputs_probe_as_vp9_with_opus_and_a_soundless_gif() {
+    if skip_without_ffmpeg("webm_and_gif_outputs") {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let Some(_) = test_song(d, "song.wav", 2.0) else { return };
+    let args = |o: &'static str| {
+        [
+            "render",
+            "--music",
+            "song.wav",
+            "-o",
+            o,
+            "--size",
+            "160x90",
+            "--quality",
+            "low",
+            "--quiet",
+        ]
+    };
+    ok(&leafsong(&args("v.webm"), d, None));
+    let webm = ffprobe(&d.join("v.webm"));
+    assert_eq!(streams(&webm, "video"), ["vp9"]);
+    assert_eq!(streams(&webm, "audio"), ["opus"]);
+    let said = ok(&leafsong(&args("v.gif"), d, None));
+    assert!(said.contains("a GIF has no sound"), "{said}");
+    let gif = ffprobe(&d.join("v.gif"));
+    assert_eq!(streams(&gif, "video"), ["gif"]);
+    assert!(streams(&gif, "audio").is_empty());
+    // --format names the kind when the name does not.
+    ok(&leafsong(
+        &[
+            "render", "--music", "song.wav", "--format", "webm", "-o", "out", "--size", "160x90", "--quiet",
+        ],
+        d,
+        None,
+    ));
+    assert!(d.join("out/song.webm").is_file());
+}
+
+#[test]
+fn a_bad_song_exits_2_and_writes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("song.mp3"), b"this is not audio at all, just text").unwrap();
+    let out = leafsong(
+        &[
+            "render",
+            "--music",
+            "song.mp3",
+            "-o",
+            "v.mp4",
+            "--scene-out",
+            "v.ron",
+            "--quiet",
+        ],
+        d,
+        None,
+    );
+    assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("song.mp3"), "{err}");
+    assert_eq!(names(d), ["song.mp3"]);
+    let missing = leafsong(&["render", "--music", "nothing.ogg", "-o", "v.mp4"], d, None);
+    assert_eq!(missing.status.code(), Some(2));
+    assert_eq!(names(d), ["song.mp3"]);
+    // Flags that make a scene need --music.
+    assert_eq!(leafsong(&["render", "--style", "calm"], d, None).status.code(), Some(2));
+}
+
+#[test]
+fn a_scene_with_another_song_keeps_its_groups_and_lasts_the_song() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let Some(song) = test_song(d, "song.wav", 3.0) else {
+        return;
+    };
+    let scene = small_scene(d, 1.0, &music(), 2.0);
+    ok(&leafsong(
+        &[
+            "render",
+            scene.to_str().unwrap(),
+            "--music",
+            "song.wav",
+            "--scene-out",
+            "s2.ron",
+            "--frames",
+            "0..2",
+            "-o",
+            "f",
+            "--quiet",
+        ],
+        d,
+        None,
+    ));
+    let before = Scene::load(&scene).unwrap();
+    let after = Scene::load(&d.join("s2.ron")).unwrap();
+    assert_eq!(after.groups, before.groups);
+    let m = after.music.unwrap();
+    assert_eq!(Path::new(&m.path), std::fs::canonicalize(&song).unwrap());
+    assert_eq!(m.offset, 0.0);
+    assert!((after.duration - 3.0).abs() < 0.6, "{}", after.duration);
+    assert_eq!(names(&d.join("f")).len(), 2);
 }

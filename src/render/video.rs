@@ -1,6 +1,6 @@
 //! Video output: frames rendered in parallel, in chunks, and piped in order as raw RGBA to an `ffmpeg` process that
-//! encodes them (H.264 in MP4, or ProRes 4444 with alpha in MOV) with the scene's music as AAC; and, for machines
-//! without ffmpeg, an animated PNG preview.
+//! encodes them (H.264 in MP4 with the music as AAC, VP9 in WebM with it as Opus, a GIF without it, or ProRes 4444
+//! with alpha in MOV), at a [`Quality`] preset; and, for machines without ffmpeg, an animated PNG preview.
 //!
 //! Every output is first written under a temporary name in its own folder ([`Pending`]) and renamed when complete,
 //! so a failure or an interrupted run (the `cancel` flag, set by the CLI's Ctrl-C handler) leaves no partial file.
@@ -113,8 +113,13 @@ impl Drop for Pending {
 /// Video codecs leafsong asks ffmpeg for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Codec {
-    /// H.264 (libx264, preset veryfast, yuv420p) in MP4: plays everywhere.
+    /// H.264 (libx264, yuv420p) in MP4: plays everywhere.
     H264,
+    /// VP9 (libvpx-vp9, yuv420p) in WebM, the music as Opus: for the web. Slower to encode than H.264.
+    Vp9,
+    /// An animated GIF (palettegen/paletteuse), no sound: for chats and previews; reduced in size and frame rate
+    /// ([`Codec::gif_limits`]).
+    Gif,
     /// ProRes 4444 with alpha (yuva444p10le) in QuickTime MOV: for compositing.
     ProRes4444,
 }
@@ -124,9 +129,49 @@ impl Codec {
     pub fn extension(self) -> &'static str {
         match self {
             Codec::H264 => "mp4",
+            Codec::Vp9 => "webm",
+            Codec::Gif => "gif",
             Codec::ProRes4444 => "mov",
         }
     }
+
+    /// Whether its container carries the music.
+    pub fn has_audio(self) -> bool {
+        !matches!(self, Codec::Gif)
+    }
+
+    /// A GIF's largest width, pixels, and frame rate at `quality`: a GIF stores 256 colours a frame with LZW only,
+    /// so full-size, full-rate GIFs are tens of megabytes.
+    pub fn gif_limits(quality: Quality) -> (u32, f64) {
+        match quality {
+            Quality::Low => (320, 10.0),
+            Quality::Medium => (480, 12.5),
+            Quality::High => (640, 15.0),
+        }
+    }
+
+    /// What it is, for messages.
+    pub fn describe(self) -> &'static str {
+        match self {
+            Codec::H264 => "H.264 MP4",
+            Codec::Vp9 => "VP9 WebM",
+            Codec::Gif => "GIF, no sound",
+            Codec::ProRes4444 => "ProRes 4444 MOV with alpha",
+        }
+    }
+}
+
+/// Encoder presets: size against fidelity and encoding time. ProRes 4444 has one quality.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
+pub enum Quality {
+    /// Small files, fast: H.264 CRF 28, VP9 CRF 40, GIF 320 px at 10 fps.
+    Low,
+    /// The default: H.264 CRF 20 (veryfast), VP9 CRF 33 (realtime), GIF 480 px at 12.5 fps.
+    #[default]
+    Medium,
+    /// Near-transparent: H.264 CRF 16 (preset medium), VP9 CRF 24 (good, cpu-used 4), GIF 640 px at 15 fps.
+    High,
 }
 
 /// Music to mux under the frames.
@@ -149,6 +194,8 @@ pub struct VideoSpec {
     pub frames: usize,
     /// The codec.
     pub codec: Codec,
+    /// The encoder preset.
+    pub quality: Quality,
     /// Music, cut to the video: from `offset`, as long as the video, padded with silence if it ends sooner.
     pub audio: Option<AudioTrack>,
 }
@@ -180,47 +227,96 @@ pub fn ffmpeg_args(spec: &VideoSpec, out: &Path) -> Vec<OsString> {
     push(&["-hide_banner", "-loglevel", "error", "-nostdin", "-y"]);
     push(&["-f", "rawvideo", "-pix_fmt", "rgba", "-s", &format!("{w}x{h}")]);
     push(&["-framerate", &format!("{}", spec.fps), "-i", "pipe:0"]);
-    if let Some(audio) = &spec.audio {
+    if let Some(audio) = spec.audio.as_ref().filter(|_| spec.codec.has_audio()) {
         push(&["-ss", &format!("{:.6}", audio.offset.max(0.0)), "-t", &duration, "-i"]);
         a.push(audio.path.clone().into_os_string());
     }
     let mut push = |items: &[&str]| a.extend(items.iter().map(OsString::from));
     push(&["-map", "0:v"]);
+    // yuv420p needs even sides: an odd size gets one padding row or column rather than an error. The frames are
+    // sRGB; converting with the BT.709 matrix and saying so lets players show the colours as rendered (untagged HD
+    // video is often decoded as BT.709 while ffmpeg converts as BT.601).
+    let yuv = || {
+        let pad = if w % 2 == 1 || h % 2 == 1 {
+            "pad=ceil(iw/2)*2:ceil(ih/2)*2,"
+        } else {
+            ""
+        };
+        format!("{pad}scale=out_color_matrix=bt709:out_range=tv")
+    };
+    let tags = [
+        "-colorspace",
+        "bt709",
+        "-color_primaries",
+        "bt709",
+        "-color_trc",
+        "bt709",
+    ];
+    let q = spec.quality;
     match spec.codec {
         Codec::H264 => {
-            // yuv420p needs even sides: an odd size gets one padding row or column rather than an error. The
-            // frames are sRGB; converting with the BT.709 matrix and saying so lets players show the colours
-            // as rendered (untagged HD video is often decoded as BT.709 while ffmpeg converts as BT.601).
-            let pad = if w % 2 == 1 || h % 2 == 1 {
-                "pad=ceil(iw/2)*2:ceil(ih/2)*2,"
-            } else {
-                ""
+            push(&["-vf", &yuv()]);
+            push(&tags);
+            // CRF: x264's constant quality, 18-28 the usual range (lower is better); presets trade time for size.
+            let (crf, preset) = match q {
+                Quality::Low => ("28", "veryfast"),
+                Quality::Medium => ("20", "veryfast"),
+                Quality::High => ("16", "medium"),
             };
-            push(&["-vf", &format!("{pad}scale=out_color_matrix=bt709:out_range=tv")]);
+            push(&["-c:v", "libx264", "-preset", preset, "-crf", crf, "-pix_fmt", "yuv420p"]);
+        }
+        Codec::Vp9 => {
+            push(&["-vf", &yuv()]);
+            push(&tags);
+            // Constant quality (`-b:v 0 -crf`, the libvpx-vp9 mode ffmpeg's wiki recommends); realtime deadline
+            // and cpu-used 8 keep it usable on a laptop, `high` takes the slower good-quality path.
+            let (crf, deadline, cpu) = match q {
+                Quality::Low => ("40", "realtime", "8"),
+                Quality::Medium => ("33", "realtime", "8"),
+                Quality::High => ("24", "good", "4"),
+            };
             push(&[
-                "-colorspace",
-                "bt709",
-                "-color_primaries",
-                "bt709",
-                "-color_trc",
-                "bt709",
+                "-c:v",
+                "libvpx-vp9",
+                "-b:v",
+                "0",
+                "-crf",
+                crf,
+                "-deadline",
+                deadline,
+                "-cpu-used",
+                cpu,
             ]);
+            push(&["-row-mt", "1", "-pix_fmt", "yuv420p"]);
+        }
+        Codec::Gif => {
+            // One palette for the whole clip from the frames' changing parts (stats_mode=diff), then ordered
+            // dithering, which does not shimmer between frames (ffmpeg's palettegen and paletteuse filters).
             push(&[
-                "-c:v", "libx264", "-preset", "veryfast", "-crf", "20", "-pix_fmt", "yuv420p",
+                "-vf",
+                "split[a][b];[a]palettegen=stats_mode=diff[p];[b][p]paletteuse=dither=bayer:bayer_scale=4",
             ]);
+            push(&["-c:v", "gif", "-loop", "0"]);
         }
         Codec::ProRes4444 => push(&["-c:v", "prores_ks", "-profile:v", "4", "-pix_fmt", "yuva444p10le"]),
     }
-    if spec.audio.is_some() {
+    if spec.audio.is_some() && spec.codec.has_audio() {
         // Pad with silence, then cut at the video's end: the audio track is exactly as long as the video. The
         // last second (a quarter of a short video) fades out, since a scene rarely ends where its music does.
         let fade = (spec.duration() / 4.0).min(1.0);
         let filter = format!("apad,afade=t=out:st={:.6}:d={fade:.6}", spec.duration() - fade);
-        push(&["-map", "1:a", "-c:a", "aac", "-b:a", "192k", "-af", &filter]);
+        // WebM takes Opus (or Vorbis), not AAC.
+        let (codec, rate) = match spec.codec {
+            Codec::Vp9 => ("libopus", "128k"),
+            _ => ("aac", "192k"),
+        };
+        push(&["-map", "1:a", "-c:a", codec, "-b:a", rate, "-af", &filter]);
     }
     push(&["-t", &duration]);
     match spec.codec {
         Codec::H264 => push(&["-movflags", "+faststart", "-f", "mp4"]),
+        Codec::Vp9 => push(&["-f", "webm"]),
+        Codec::Gif => push(&["-f", "gif"]),
         Codec::ProRes4444 => push(&["-f", "mov"]),
     }
     a.push(out.as_os_str().to_owned());
@@ -396,6 +492,7 @@ mod tests {
             fps: 30.0,
             frames: 90,
             codec: Codec::H264,
+            quality: Quality::Medium,
             audio: Some(AudioTrack {
                 path: "song.ogg".into(),
                 offset: 12.5,
@@ -429,10 +526,40 @@ mod tests {
         );
         let mov = args(&VideoSpec {
             codec: Codec::ProRes4444,
-            ..spec
+            ..spec.clone()
         })
         .join(" ");
         assert!(mov.contains("prores_ks") && mov.contains("yuva444p10le") && mov.ends_with("-f mov out.part"));
+        let webm = args(&VideoSpec {
+            codec: Codec::Vp9,
+            ..spec.clone()
+        })
+        .join(" ");
+        assert!(
+            webm.contains("-c:v libvpx-vp9 -b:v 0 -crf 33 -deadline realtime -cpu-used 8")
+                && webm.contains("-c:a libopus")
+                && webm.ends_with("-f webm out.part"),
+            "{webm}"
+        );
+        let gif = args(&VideoSpec {
+            codec: Codec::Gif,
+            quality: Quality::Low,
+            ..spec.clone()
+        })
+        .join(" ");
+        assert!(
+            gif.contains("palettegen")
+                && gif.contains("paletteuse")
+                && !gif.contains("song.ogg")
+                && !gif.contains("1:a"),
+            "a GIF has no sound: {gif}"
+        );
+        let high = args(&VideoSpec {
+            quality: Quality::High,
+            ..spec
+        })
+        .join(" ");
+        assert!(high.contains("-preset medium -crf 16"), "{high}");
     }
 
     #[test]

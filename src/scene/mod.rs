@@ -3,6 +3,7 @@
 //! semantic problem by its field. `docs/scene-format.md` documents every field.
 
 mod build;
+pub mod music_video;
 
 pub use build::{LeafInstance, SceneError, SceneLeaves, load_music};
 
@@ -215,6 +216,13 @@ pub struct Group {
     /// Squash-and-stretch along the motion, 1 to 2 (e.g. 1.3), overriding the example clip's own; off by default.
     #[serde(default)]
     pub stretch: Option<f64>,
+}
+
+impl Default for Group {
+    /// The group `()` reads as: every field at its default.
+    fn default() -> Self {
+        groups().remove(0)
+    }
 }
 
 /// One pinned unit: example unit `unit` (mirrored or not) at step `step` of a leaf's unit sequence.

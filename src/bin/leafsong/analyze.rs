@@ -38,7 +38,7 @@ use crate::{Failure, fail};
 /// Arguments of `leafsong analyze`.
 #[derive(Args)]
 pub(crate) struct AnalyzeArgs {
-    /// Audio file: WAV, FLAC, MP3 or Ogg Vorbis, 8-192 kHz, any number of channels.
+    /// Audio file: WAV, FLAC, MP3, Ogg Vorbis or AAC (M4A/MP4), 8-192 kHz, any number of channels.
     audio: PathBuf,
     /// Print one JSON object: {"duration_s", "tempo_bpm" (median over the song; null without music), "onsets_s",
     /// "beats_s", "downbeats_s", "meter" ("4/4", "3/4", "6/8", ...; null), "tempo_curve" ([[t, bpm], ...] at every
@@ -149,6 +149,7 @@ fn contract_json(a: &MusicAnalysis, fps: f64) -> serde_json::Value {
         "loudness": f.loudness(),
         "bands": bands,
         "onset_strength": f.onset_strength(),
+        "sections": audio::sections::find(a, &audio::sections::SectionParams::default()),
     })
 }
 
@@ -316,6 +317,12 @@ fn print_summary(path: &std::path::Path, a: &MusicAnalysis, outcome: &CacheOutco
         }
         None => println!("beats: {}; no tempo (no music found)", a.beats.len()),
     }
+    let sections = audio::sections::find(a, &audio::sections::SectionParams::default());
+    let list: Vec<String> = sections
+        .iter()
+        .map(|s| format!("{} {:.1}-{:.1} s", s.label.name(), s.start_s, s.end_s))
+        .collect();
+    println!("sections: {}", list.join(", "));
     match outcome {
         CacheOutcome::Off => println!("cache: off"),
         CacheOutcome::Hit(p) => println!("cache: hit, {}", p.display()),

@@ -2,8 +2,10 @@
 
 use std::path::{Path, PathBuf};
 
+use leafsong::audio::{self, AnalyzeOptions, sections};
 use leafsong::render::video::Pending;
 use leafsong::scene::Scene;
+use leafsong::scene::music_video::{self, MusicVideo};
 
 use super::{Failure, fail};
 
@@ -101,4 +103,68 @@ pub fn frame_range(frames: Option<&str>, scene: &Scene, fps: f64) -> Result<std:
         ));
     }
     Ok(s..e)
+}
+
+/// A music video's scene: made from the song's analysis (`scene` None, as `video` says), or the scene at `scene`
+/// with its music replaced by the song. Written as RON and read back, so the frames rendered from it are those of
+/// the file `scene_out` receives (when given); its music path is the song's absolute path, so the file works from
+/// any folder.
+pub fn load_music_video(
+    scene: Option<&Path>,
+    song: &Path,
+    video: &MusicVideo,
+    scene_out: Option<&Path>,
+) -> Result<Loaded, Failure> {
+    let song_abs = std::fs::canonicalize(song).map_err(|e| fail(2, format!("{}: cannot read: {e}", song.display())))?;
+    // Every analysis error is about the song (unreadable, not audio, damaged): exit code 2, as `analyze`.
+    let (analysis, _) = audio::analyze_cached(&song_abs, &AnalyzeOptions::default())
+        .map_err(|e| fail(2, format!("{}: {e}", song.display())))?;
+    if !(analysis.duration.is_finite() && analysis.duration > 0.0) {
+        return Err(fail(2, format!("{}: the song has no samples", song.display())));
+    }
+    let music_path = song_abs.to_string_lossy().into_owned();
+    let (made, base, name) = match scene {
+        None => {
+            let found = sections::find(&analysis, &sections::SectionParams::default());
+            let scene = music_video::scene(&music_path, &analysis, &found, video);
+            let name = format!(
+                "the {} music video of {}",
+                video.style.name(),
+                file_name_of(&music_path)
+            );
+            (scene, PathBuf::from("."), name)
+        }
+        Some(path) => {
+            let scene = Scene::load(path)?;
+            let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
+            let name = format!("{} with {}", path.display(), file_name_of(&music_path));
+            (
+                music_video::with_music(scene, &music_path, analysis.duration),
+                base,
+                name,
+            )
+        }
+    };
+    let text = format!(
+        "// Made by `leafsong render --music {}`; edit it and render it again with `leafsong render THIS_FILE`.\n{}\n",
+        song.display(),
+        leafsong::files::to_ron(&made)
+    );
+    let scene = Scene::parse(&text, Path::new("generated scene"))?;
+    if let Some(out) = scene_out {
+        leafsong::files::write_atomic(out, text.as_bytes())
+            .map_err(|e| fail(1, format!("{}: cannot write: {e}", out.display())))?;
+    }
+    let stem = song
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "video".into());
+    Ok(Loaded {
+        music_name: Some(file_name_of(&music_path)),
+        scene,
+        base,
+        name,
+        stem,
+        _music: None,
+    })
 }

@@ -18,7 +18,23 @@ use leafsong::files::FileError;
 
 /// Example-based, music-driven falling-leaf animation.
 #[derive(Parser)]
-#[command(name = "leafsong", version, about)]
+#[command(
+    name = "leafsong",
+    version,
+    about = "Music videos of falling leaves that dance to your song: `leafsong render --music SONG`",
+    long_about = "Music videos of falling leaves that dance to your song.\n\n\
+        The main job: `leafsong render --music my_song.mp3` analyses the song (beats, downbeats, loudness, \
+        sections), makes a scene for it and renders the whole song to my_song.mp4 in out/render (H.264 with the \
+        song as AAC; needs ffmpeg on the PATH). Add -o video.webm or -o clip.gif for other formats, --style \
+        calm|dance|storm for the look, --scene-out scene.ron to keep the scene and edit it.\n\n\
+        With no subcommand, leafsong renders its embedded demo scene to out/render/music_dance.mp4.",
+    after_help = "Get started:\n  \
+        cargo install --path .          # from a checkout; needs ffmpeg for video (apt-get install ffmpeg)\n  \
+        leafsong render --music my_song.mp3 -o my_video.mp4\n  \
+        leafsong render --music my_song.mp3 --style storm --leaves oak,maple --scene-out my_scene.ron\n  \
+        leafsong render my_scene.ron    # after editing the scene\n\n\
+        Docs: docs/music-video.md (styles), docs/scene-format.md (scenes), docs/audio.md (analysis)."
+)]
 struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
@@ -26,10 +42,11 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Analyse music: onsets, beats and the tempo curve of an audio file (WAV, FLAC, MP3, Ogg Vorbis).
-    Analyze(analyze::AnalyzeArgs),
-    /// Render a scene to a video with its music (ffmpeg), or PNG frames (default: the embedded music_dance scene).
+    /// Render a music video: `--music SONG` (a scene made from the song), or a scene with its music (ffmpeg), or PNG
+    /// frames (default: the embedded music_dance scene).
     Render(render::RenderArgs),
+    /// Analyse music: onsets, beats, downbeats, tempo, loudness, sections (WAV, FLAC, MP3, Ogg Vorbis, AAC/M4A).
+    Analyze(analyze::AnalyzeArgs),
     /// Write every leaf's pose per frame as JSON, for other tools.
     Export(export::ExportArgs),
     /// Validate a scene file and name every problem (exit 0 or 2).

@@ -1,5 +1,6 @@
-//! `leafsong render`: a scene to a video with its music (through ffmpeg), or to PNG frames and an animated preview;
-//! with no scene, the main job on the embedded default scene.
+//! `leafsong render`: a scene to a video with its music (through ffmpeg: MP4, WebM, GIF or MOV), or to PNG frames
+//! and an animated preview; with `--music SONG`, the song's music video (a scene made from its analysis, or the
+//! given scene synced to it); with neither, the main job on the embedded default scene.
 
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -8,11 +9,12 @@ use std::time::Instant;
 
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
-use leafsong::render::video::{self, AudioTrack, Codec, Pending, VideoError, VideoSpec};
+use leafsong::render::video::{self, AudioTrack, Codec, Pending, Quality, VideoError, VideoSpec};
 use leafsong::render::{self, Shot};
 use leafsong::scene::SceneLeaves;
+use leafsong::scene::music_video::{MusicVideo, Style};
 
-use super::input::{frame_range, load_scene};
+use super::input::{frame_range, load_music_video, load_scene};
 use super::{Failure, fail, positive_fps};
 
 /// Set by the Ctrl-C handler; every render loop checks it and stops, removing its temporary files.
@@ -26,6 +28,10 @@ pub enum Format {
     Auto,
     /// H.264 MP4 with the music as AAC (needs ffmpeg).
     Mp4,
+    /// VP9 WebM with the music as Opus (needs ffmpeg; encodes about 2-3 times slower than MP4 on 2 cores).
+    Webm,
+    /// Animated GIF, no sound, at a reduced size and frame rate (needs ffmpeg).
+    Gif,
     /// ProRes 4444 MOV with alpha and the music (needs ffmpeg; for compositing).
     Mov,
     /// PNG frames, plus an animated preview (`preview.png`, APNG) for a full run.
@@ -35,15 +41,38 @@ pub enum Format {
 /// Options of `render`.
 #[derive(Args, Clone, Default)]
 pub struct RenderArgs {
-    /// Scene file (default: the embedded music_dance scene).
+    /// Scene file (default: the embedded music_dance scene; with --music, a scene made from the song).
     pub scene: Option<PathBuf>,
-    /// Output folder (frames; a video is named after the scene), or a video file ending in .mp4 or .mov.
+    /// A song (WAV, FLAC, MP3, Ogg Vorbis, AAC/M4A): render its music video, as long as the song. Alone, the scene
+    /// is made from the song's analysis (sections, loudness, downbeats, hits) in a --style; with SCENE, the scene's
+    /// music is replaced by the song and its leaves synced to it.
+    #[arg(long, value_name = "SONG")]
+    pub music: Option<PathBuf>,
+    /// The look of a video made from --music alone: calm, dance (the default) or storm (docs/music-video.md).
+    #[arg(long, value_enum, requires = "music")]
+    pub style: Option<Style>,
+    /// Leaves of a video made from --music alone, comma-separated: maple, oak, ginkgo, birch, willow, elm or
+    /// drawing files (default: the style's).
+    #[arg(long, value_delimiter = ',', requires = "music", value_name = "LEAF,...")]
+    pub leaves: Vec<String>,
+    /// Seed of a scene made from --music alone (default 0).
+    #[arg(long, requires = "music")]
+    pub seed: Option<u64>,
+    /// Write the scene made with --music here (RON; its music path absolute), to edit and render again.
+    #[arg(long, value_name = "SCENE.ron", requires = "music")]
+    pub scene_out: Option<PathBuf>,
+    /// Output folder (frames; a video is named after the scene or song), or a video file ending in .mp4, .webm,
+    /// .gif or .mov.
     #[arg(short, long, default_value = "out/render")]
     pub output: PathBuf,
-    /// Output kind: auto (a video with ffmpeg, else PNG frames and a preview), mp4, mov or png. `--frames` always
-    /// writes PNG frames.
+    /// Output kind: auto (by the -o extension; else a video with ffmpeg, MP4, or PNG frames and a preview without),
+    /// mp4, webm (slower: VP9 takes 2-3 times H.264's time on 2 cores), gif (no sound), mov or png. `--frames`
+    /// always writes PNG frames.
     #[arg(long, value_enum, default_value_t = Format::Auto)]
     pub format: Format,
+    /// Encoder preset: low (small, fast), medium (the default) or high (larger; slower for H.264 and VP9).
+    #[arg(long, value_enum, default_value_t = Quality::Medium)]
+    pub quality: Quality,
     /// Motion blur: average N sub-frame samples over a half-frame shutter (0 or 1: off; up to 64; N times slower).
     #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(u32).range(0..=64))]
     pub motion_blur: u32,
@@ -98,6 +127,8 @@ fn output(a: &RenderArgs, stem: &str) -> Result<Output, Failure> {
         .map(str::to_ascii_lowercase);
     let named = match ext.as_deref() {
         Some("mp4") => Some(Format::Mp4),
+        Some("webm") => Some(Format::Webm),
+        Some("gif") => Some(Format::Gif),
         Some("mov") => Some(Format::Mov),
         _ => None,
     };
@@ -113,7 +144,7 @@ fn output(a: &RenderArgs, stem: &str) -> Result<Output, Failure> {
     };
     if a.frames.is_some() {
         // The render-farm contract: a range is always its PNG frames, to be joined later (docs/render-farm.md).
-        if matches!(format, Format::Mp4 | Format::Mov) {
+        if !matches!(format, Format::Auto | Format::Png) {
             return Err(fail(
                 2,
                 "--frames writes PNG frames (join them with ffmpeg afterwards, see docs/render-farm.md); drop --format or -o FILE.mp4",
@@ -131,13 +162,17 @@ fn output(a: &RenderArgs, stem: &str) -> Result<Output, Failure> {
     }
     let codec = match format {
         Format::Png | Format::Auto => return Ok(Output::Frames { preview: !have_ffmpeg }),
-        Format::Mp4 if a.transparent => {
+        Format::Mp4 | Format::Webm | Format::Gif if a.transparent => {
             return Err(fail(
                 2,
-                "--transparent: H.264 MP4 has no alpha; use --format mov (ProRes 4444) or --format png",
+                format!(
+                    "--transparent: {format:?} output has no alpha here; use --format mov (ProRes 4444) or --format png"
+                ),
             ));
         }
         Format::Mp4 => Codec::H264,
+        Format::Webm => Codec::Vp9,
+        Format::Gif => Codec::Gif,
         Format::Mov => Codec::ProRes4444,
     };
     if !have_ffmpeg {
@@ -190,22 +225,47 @@ pub fn run(a: RenderArgs) -> Result<(), Failure> {
     // Ctrl-C (and SIGTERM or SIGHUP, as a farm manager or a closed terminal sends) only sets the flag: the loops
     // stop and temporary files are removed on the way out.
     let _ = ctrlc::set_handler(|| CANCEL.store(true, Ordering::Relaxed));
-    let loaded = load_scene(a.scene.as_deref())?;
-    let (scene, base, name) = (&loaded.scene, &loaded.base, &loaded.name);
-    let fps = positive_fps(a.fps, scene.fps)?;
-    let mut size = scene.canvas.size;
-    if let Some(s) = &a.size {
-        let (w, h) = parse_size(s)?;
-        if w == 0 || h == 0 || w > 16384 || h > 16384 {
-            return Err(fail(2, format!("--size: 1 to 16384 pixels each way, got {s}")));
-        }
-        size = (w as u32, h as u32);
+    let given_size = a.size.as_deref().map(parse_size).transpose()?;
+    if let Some((w, h)) = given_size
+        && (w == 0 || h == 0 || w > 16384 || h > 16384)
+    {
+        return Err(fail(2, format!("--size: 1 to 16384 pixels each way, got {w}x{h}")));
     }
+    let loaded = match &a.music {
+        Some(song) => {
+            if a.scene.is_some() && (a.style.is_some() || !a.leaves.is_empty() || a.seed.is_some()) {
+                return Err(fail(
+                    2,
+                    "--style, --leaves and --seed make a scene from the song: give them without SCENE",
+                ));
+            }
+            let video = MusicVideo {
+                style: a.style.unwrap_or_default(),
+                leaves: a.leaves.clone(),
+                size: given_size.map_or((1280, 720), |(w, h)| (w as u32, h as u32)),
+                fps: positive_fps(a.fps, 30.0)?,
+                seed: a.seed.unwrap_or(0),
+            };
+            load_music_video(a.scene.as_deref(), song, &video, a.scene_out.as_deref())?
+        }
+        None => load_scene(a.scene.as_deref())?,
+    };
+    let (scene, base, name) = (&loaded.scene, &loaded.base, &loaded.name);
+    let mut fps = positive_fps(a.fps, scene.fps)?;
+    let mut size = given_size.map_or(scene.canvas.size, |(w, h)| (w as u32, h as u32));
     if a.preview {
         size = ((size.0 / 2).max(1), (size.1 / 2).max(1));
     }
-    let range = frame_range(a.frames.as_deref(), scene, fps)?;
     let plan = output(&a, &loaded.stem)?;
+    if let Output::Video(Codec::Gif, _) = plan {
+        // A GIF is rendered at its own smaller size and rate, not scaled down from full frames.
+        let (width, rate) = Codec::gif_limits(a.quality);
+        if size.0 > width {
+            size = (width, ((size.1 as u64 * width as u64 / size.0 as u64) as u32).max(1));
+        }
+        fps = fps.min(rate);
+    }
+    let range = frame_range(a.frames.as_deref(), scene, fps)?;
     match &plan {
         Output::Video(_, dest) if !a.force && dest.exists() => {
             return Err(fail(
@@ -265,6 +325,7 @@ pub fn run(a: RenderArgs) -> Result<(), Failure> {
                 fps,
                 frames: count,
                 codec,
+                quality: a.quality,
                 audio: audio.clone(),
             };
             let dest = video::encode(
@@ -279,13 +340,10 @@ pub fn run(a: RenderArgs) -> Result<(), Failure> {
             bar.finish_and_clear();
             let secs = start.elapsed().as_secs_f64();
             let music = match (&audio, &loaded.music_name) {
-                (Some(t), Some(n)) => format!("music {n} from {} s", t.offset),
+                (Some(t), Some(n)) if codec.has_audio() => format!("music {n} from {} s", t.offset),
                 _ => "no music".into(),
             };
-            let kind = match codec {
-                Codec::H264 => "H.264 MP4",
-                Codec::ProRes4444 => "ProRes 4444 MOV with alpha",
-            };
+            let kind = codec.describe();
             println!(
                 "rendered {what} -> {} ({kind}, {:.1} s, {music}; {}) in {secs:.1} s ({:.1} frames/s)",
                 dest.display(),
@@ -293,6 +351,12 @@ pub fn run(a: RenderArgs) -> Result<(), Failure> {
                 size_text(&dest),
                 count as f64 / secs.max(1e-9)
             );
+            if codec == Codec::Gif && audio.is_some() {
+                println!(
+                    "note: a GIF has no sound; for a video with the music use -o {}.mp4 (or .webm)",
+                    loaded.stem
+                );
+            }
         }
         Output::Frames { preview } => {
             // Frames go to a staging folder first and move in only when all are done, so an interrupted or failed
