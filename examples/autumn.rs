@@ -27,9 +27,11 @@ struct Smoke {
 
 fn main() {
     let name = std::env::args().nth(1).unwrap_or_else(|| "calm_drift.ron".into());
-    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes");
+    // The asset folder is the crate's, so a scene in scenes/ reaches the music in assets/ (scene paths are relative
+    // to the scene file, and confined to the asset folder).
+    let root = env!("CARGO_MANIFEST_DIR");
     // The window starts at the scene's canvas size (read here once; the plugin refits the camera on every load).
-    let size = leafsong::scene::Scene::load(&PathBuf::from(root).join(&name))
+    let size = leafsong::scene::Scene::load(&PathBuf::from(root).join("scenes").join(&name))
         .map(|s| s.canvas.size)
         .unwrap_or((1280, 720));
     let mut app = App::new();
@@ -52,7 +54,7 @@ fn main() {
         LeafSongPlugin,
         LeafSongWindowPlugin::default(),
     ));
-    let scene: Handle<SceneAsset> = app.world().resource::<AssetServer>().load(name);
+    let scene: Handle<SceneAsset> = app.world().resource::<AssetServer>().load(format!("scenes/{name}"));
     app.insert_resource(LeafScene(scene));
     if let Some(path) = std::env::var_os("LEAFSONG_SMOKE") {
         let at = std::env::var("LEAFSONG_SMOKE_AT")

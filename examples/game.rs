@@ -22,7 +22,7 @@ struct Score {
 }
 
 fn setup(mut commands: Commands, server: Res<AssetServer>) {
-    let scene: Handle<SceneAsset> = server.load("calm_drift.ron");
+    let scene: Handle<SceneAsset> = server.load("scenes/calm_drift.ron");
     commands.insert_resource(LeafScene(scene));
     commands.spawn((Basket { reach: 2.0 }, Transform::from_xyz(0.0, -12.0, 1.0)));
 }
@@ -66,7 +66,8 @@ fn catch(mut landed: MessageReader<LeafLanded>, baskets: Query<(&Transform, &Bas
 fn main() {
     let mut app = App::new();
     let assets = AssetPlugin {
-        file_path: concat!(env!("CARGO_MANIFEST_DIR"), "/scenes").into(),
+        // The crate's folder: the scene in scenes/ names its music in assets/ (paths relative to the scene file).
+        file_path: env!("CARGO_MANIFEST_DIR").into(),
         ..default()
     };
     add_platform(&mut app, assets);

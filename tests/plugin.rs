@@ -11,6 +11,8 @@ use std::hash::{Hash, Hasher};
 use std::path::Path;
 use std::time::{Duration, Instant};
 
+mod common;
+
 use bevy::asset::LoadState;
 use bevy::ecs::schedule::{LogLevel, ScheduleBuildSettings};
 use bevy::prelude::*;
@@ -419,7 +421,7 @@ const ASSET_SCENE: &str = r#"(
     duration: 8.0,
     seed: 5,
     groups: [
-        (example: "clips/drift.ron", leaf: "leaves/mine.ron", count: 3, spawn: Rate(2.0),
+        (example: "../clips/drift.ron", leaf: "../leaves/mine.ron", count: 3, spawn: Rate(2.0),
          trend: (kind: Polyline, points: [(0.0, 0.0), (0.5, -5.0)])),
     ],
 )"#;
@@ -452,8 +454,9 @@ fn loading_a_scene_asset_spawns_its_leaves() {
         app.world_mut().query::<&Leaf>().iter(app.world()).count() > 0
     });
     assert!(appeared, "no leaves a minute after loading");
-    // The leaves are the scene's, built with paths relative to the asset root, posed by the core.
-    let direct = SceneHandle::build(&Scene::parse(ASSET_SCENE, Path::new("x")).unwrap(), dir.path()).unwrap();
+    // The leaves are the scene's, built with paths relative to the scene file (as the CLI does), posed by the core.
+    let scenes = dir.path().join("scenes");
+    let direct = SceneHandle::build(&Scene::parse(ASSET_SCENE, Path::new("x")).unwrap(), &scenes).unwrap();
     let loaded = app.world().resource::<SceneHandle>().clone();
     assert_eq!(loaded.leaves.leaves.len(), 3);
     let t = app.world().resource::<MusicClock>().now();
@@ -552,6 +555,131 @@ fn a_bad_file_a_scene_names_is_located_in_that_file() {
     assert!(
         text.contains("scenes/zero.ron") && text.contains("field `fps`"),
         "{text}"
+    );
+}
+
+#[test]
+fn a_scene_names_its_files_relative_to_itself_and_only_inside_the_asset_folder() {
+    let dir = asset_folder();
+    std::fs::create_dir_all(dir.path().join("music")).unwrap();
+    common::test_song(&dir.path().join("music"), "song.wav", 4.0).unwrap();
+    let with_music = |music: &str, example: &str| {
+        ASSET_SCENE
+            .replace("seed: 5,", &format!("seed: 5,\n    music: Some((path: \"{music}\")),"))
+            .replace("../clips/drift.ron", example)
+    };
+    std::fs::write(
+        dir.path().join("scenes/music.ron"),
+        with_music("../music/song.wav", "../clips/drift.ron"),
+    )
+    .unwrap();
+    std::fs::create_dir_all(dir.path().join("scenes/deeper")).unwrap();
+    // The same files from one folder further down, through `.` and `..`.
+    std::fs::write(
+        dir.path().join("scenes/deeper/music.ron"),
+        with_music("./../../music/song.wav", "../../clips/./drift.ron").replace("../leaves", "../../leaves"),
+    )
+    .unwrap();
+    let mut app = asset_app(dir.path());
+    let server = app.world().resource::<AssetServer>().clone();
+    for name in ["scenes/music.ron", "scenes/deeper/music.ron"] {
+        let handle: Handle<SceneAsset> = server.load(name);
+        let loaded = step_until(&mut app, |app| {
+            app.world().resource::<AssetServer>().is_loaded(handle.id())
+                || matches!(
+                    app.world().resource::<AssetServer>().load_state(handle.id()),
+                    LoadState::Failed(_)
+                )
+        });
+        assert!(loaded, "{name}: not loaded in a minute");
+        let scenes = app.world().resource::<Assets<SceneAsset>>();
+        let asset = scenes
+            .get(&handle)
+            .unwrap_or_else(|| panic!("{name}: {:?}", server.load_state(handle.id())));
+        // The music as the asset server names it, for an audio backend to load; the leaves synced to it.
+        assert_eq!(
+            asset.handle.music.as_ref().map(|m| m.path.as_str()),
+            Some("music/song.wav")
+        );
+        assert!(!asset.handle.leaves.beats.is_empty(), "{name}: synced to its music");
+    }
+    // Out of the asset folder: refused, naming the scene and the field.
+    for (file, scene, field) in [
+        (
+            "scenes/out1.ron",
+            with_music("../../song.wav", "../clips/drift.ron"),
+            "music.path",
+        ),
+        (
+            "scenes/out2.ron",
+            with_music("../music/song.wav", "../../drift.ron"),
+            "groups[0].example",
+        ),
+        (
+            "scenes/out3.ron",
+            with_music("/etc/song.wav", "../clips/drift.ron"),
+            "music.path",
+        ),
+    ] {
+        std::fs::write(dir.path().join(file), scene).unwrap();
+        let handle: Handle<SceneAsset> = server.load(file);
+        let text = load_error(&mut app, handle.id());
+        assert!(
+            text.contains(file)
+                && text.contains(&format!("field `{field}`"))
+                && text.contains("outside the asset folder"),
+            "{text}"
+        );
+    }
+}
+
+/// The window plays a scene's music through bevy_audio: every bundled scene that names music must get it to
+/// `LoadState::Loaded` from the crate's asset folder (the path rule of `plugin::assets`), with Bevy's unapproved-path
+/// protection on.
+#[cfg(feature = "window")]
+#[test]
+fn every_bundled_scenes_music_loads_as_an_audio_asset() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut app = asset_app(root);
+    app.add_plugins(bevy::audio::AudioPlugin::default());
+    let server = app.world().resource::<AssetServer>().clone();
+    let mut names: Vec<String> = std::fs::read_dir(root.join("scenes"))
+        .unwrap()
+        .filter_map(|e| e.ok()?.file_name().into_string().ok())
+        .filter(|n| n.ends_with(".ron"))
+        .collect();
+    names.sort();
+    let mut with_music = 0;
+    for name in &names {
+        let scene: Handle<SceneAsset> = server.load(format!("scenes/{name}"));
+        let done = step_until(&mut app, |app| {
+            let s = app.world().resource::<AssetServer>();
+            s.is_loaded(scene.id()) || matches!(s.load_state(scene.id()), LoadState::Failed(_))
+        });
+        assert!(done, "{name}: not loaded in a minute");
+        let Some(asset) = app.world().resource::<Assets<SceneAsset>>().get(&scene) else {
+            panic!("{name}: {:?}", server.load_state(scene.id()));
+        };
+        let Some(music) = asset.handle.music.clone() else {
+            continue;
+        };
+        with_music += 1;
+        let audio: Handle<bevy::audio::AudioSource> = server.load(music.path.clone());
+        let loaded = step_until(&mut app, |app| {
+            let s = app.world().resource::<AssetServer>();
+            s.is_loaded(audio.id()) || matches!(s.load_state(audio.id()), LoadState::Failed(_))
+        });
+        assert!(
+            loaded && server.is_loaded(audio.id()),
+            "{name}: music {}: {:?}",
+            music.path,
+            server.load_state(audio.id())
+        );
+    }
+    assert!(
+        with_music >= 2,
+        "the bundled scenes with music: {with_music} of {}",
+        names.len()
     );
 }
 

@@ -1,13 +1,19 @@
 //! Asset loaders: scenes (RON), example clips (RON), leaf drawings (RON) and cached music analyses (the JSON the
-//! analysis cache writes, `src/audio/cache.rs`). Paths are relative to the asset root. Every error names the file,
-//! and the line and column where the parser knows them (`scenes/calm.ron:3:9: ...`).
+//! analysis cache writes, `src/audio/cache.rs`). Every error names the file, and the line and column where the
+//! parser knows them (`scenes/calm.ron:3:9: ...`).
+//!
+//! One path rule with the CLI: the files a scene names are relative to the scene file
+//! (`scenes/calm.ron` naming `../assets/music/song.ogg` means `assets/music/song.ogg` of the asset folder). A scene
+//! reaches only files inside the asset folder: a path that leaves it (or an absolute one) is the scene's load error,
+//! naming the field, so a scene from a game's mod folder cannot read what the game does not allow, and Bevy's own
+//! unapproved-path protection stays on for everything else.
 //!
 //! The loaders share the `ron` extension; Bevy picks the one of the asset type asked for
 //! (`asset_server.load::<SceneAsset>("scenes/calm.ron")`). A scene's clip and leaf files are read through the asset
-//! server too (so editing one reloads the scene), then the leaves are built from the asset folder on disk.
+//! server too (so editing one reloads the scene), then the leaves are built from the scene's folder on disk.
 
 use std::marker::PhantomData;
-use std::path::{Path, PathBuf};
+use std::path::{Component, Path, PathBuf};
 
 use bevy::asset::io::Reader;
 use bevy::asset::io::file::FileAssetReader;
@@ -35,6 +41,16 @@ pub enum LoadError {
     /// The file does not parse, or its content is invalid (`file:line:column: message` where known).
     #[error(transparent)]
     File(#[from] FileError),
+    /// The scene names a file outside the asset folder.
+    #[error("{path}: field `{field}`: `{name}` lies outside the asset folder (a scene reaches only files inside it)")]
+    Outside {
+        /// The scene's asset path.
+        path: PathBuf,
+        /// The field naming the file.
+        field: String,
+        /// The name as written.
+        name: String,
+    },
     /// The scene parses but its leaves cannot be built (every problem, by field).
     #[error("{path}: {source}")]
     Scene {
@@ -155,11 +171,30 @@ pub fn parse_analysis(bytes: &[u8], path: &Path) -> Result<MusicAnalysis, FileEr
     Ok(analysis)
 }
 
+/// The asset path of `name`, a file named by a scene in asset folder `dir`: `dir/name` with `.` and `..` resolved;
+/// none for an absolute name or one that leaves the asset folder.
+pub fn asset_path(dir: &Path, name: &str) -> Option<PathBuf> {
+    let mut out = PathBuf::new();
+    for c in dir.join(name).components() {
+        match c {
+            Component::Normal(part) => out.push(part),
+            Component::CurDir => {}
+            Component::ParentDir => {
+                if !out.pop() {
+                    return None;
+                }
+            }
+            Component::RootDir | Component::Prefix(_) => return None,
+        }
+    }
+    Some(out)
+}
+
 impl SceneLoader {
     /// Reads a file the scene names (a clip or a drawing), through the asset server so it is a dependency.
-    async fn read_named(&self, ctx: &mut LoadContext<'_>, field: &str, name: &str) -> Result<Vec<u8>, LoadError> {
+    async fn read_named(&self, ctx: &mut LoadContext<'_>, field: &str, path: &Path) -> Result<Vec<u8>, LoadError> {
         Ok(ctx
-            .read_asset_bytes(name.to_owned())
+            .read_asset_bytes(path.to_path_buf())
             .await
             .map_err(|e| FileError::new(ctx.path().path(), format!("field `{field}`: {e}")))?)
     }
@@ -179,23 +214,34 @@ impl AssetLoader for SceneLoader {
         let path = ctx.path().path().to_path_buf();
         let bytes = read_bytes(reader, &path).await?;
         let scene = Scene::parse(utf8(&bytes, &path)?, &path)?;
-        // Check the files the scene names here, so their errors carry their own line and column.
-        for (i, g) in scene.groups.iter().enumerate() {
-            if crate::files::names_a_file(&g.example) {
-                let bytes = self
-                    .read_named(ctx, &format!("groups[{i}].example"), &g.example)
-                    .await?;
-                ClipAsset::parse(&bytes, Path::new(&g.example))?;
-            }
-            if g.drawing.is_none() && crate::files::names_a_file(&g.leaf) {
-                let bytes = self.read_named(ctx, &format!("groups[{i}].leaf"), &g.leaf).await?;
-                LeafDrawingAsset::parse(&bytes, Path::new(&g.leaf))?;
+        let dir = path.parent().unwrap_or(Path::new("")).to_path_buf();
+        let mut resolved = Vec::new();
+        for (field, name) in scene.named_files() {
+            let Some(at) = asset_path(&dir, name) else {
+                return Err(LoadError::Outside {
+                    path,
+                    field,
+                    name: name.to_owned(),
+                });
+            };
+            resolved.push((field, at));
+        }
+        // Check the clips and drawings here, so their errors carry their own line and column.
+        for (field, at) in &resolved {
+            if field.ends_with(".example") {
+                ClipAsset::parse(&self.read_named(ctx, field, at).await?, at)?;
+            } else if field.ends_with(".leaf") {
+                LeafDrawingAsset::parse(&self.read_named(ctx, field, at).await?, at)?;
             }
         }
-        let handle = SceneHandle::build(&scene, &self.root).map_err(|source| LoadError::Scene {
+        let mut handle = SceneHandle::build(&scene, &self.root.join(&dir)).map_err(|source| LoadError::Scene {
             path: path.clone(),
             source,
         })?;
+        // The music as the asset server names it, for the audio backend to load.
+        if let (Some(music), Some((_, at))) = (&mut handle.music, resolved.iter().find(|(f, _)| f == "music.path")) {
+            music.path = at.to_string_lossy().replace('\\', "/");
+        }
         Ok(SceneAsset { scene, handle })
     }
 

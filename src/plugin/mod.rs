@@ -78,7 +78,8 @@ pub struct SceneHandle {
     /// What the camera sees (the windowed runtime frames it).
     #[reflect(ignore)]
     pub canvas: Canvas,
-    /// The scene's music (played by an audio backend), path relative to the asset root.
+    /// The scene's music (played by an audio backend). Loaded as an asset, its path is the asset server's (relative
+    /// to the asset root, [`assets`]' path rule); built with [`SceneHandle::build`], it is as the scene wrote it.
     #[reflect(ignore)]
     pub music: Option<SceneMusic>,
 }

@@ -539,6 +539,35 @@ impl Scene {
     }
 }
 
+impl Scene {
+    /// Every file the scene names, with the field that names it, paths as written (relative to the scene file):
+    /// clips and drawings named as files ([`files::named`]'s rule), trend files, the music and its beat and marker
+    /// files. A runtime that confines scenes to a folder checks these.
+    pub fn named_files(&self) -> Vec<(String, &str)> {
+        let mut out = Vec::new();
+        for (i, g) in self.groups.iter().enumerate() {
+            if files::names_a_file(&g.example) {
+                out.push((format!("groups[{i}].example"), g.example.as_str()));
+            }
+            if g.drawing.is_none() && files::names_a_file(&g.leaf) {
+                out.push((format!("groups[{i}].leaf"), g.leaf.as_str()));
+            }
+            if let Some(f) = &g.trend_file {
+                out.push((format!("groups[{i}].trend_file"), f.as_str()));
+            }
+        }
+        if let Some(m) = &self.music {
+            out.push(("music.path".into(), m.path.as_str()));
+            for (field, file) in [("music.beats", &m.beats), ("music.markers", &m.markers)] {
+                if let Some(f) = file {
+                    out.push((field.into(), f.as_str()));
+                }
+            }
+        }
+        out
+    }
+}
+
 impl Group {
     /// The group's pins and exclusions, as the matcher takes them.
     pub fn edits(&self) -> Edits {
