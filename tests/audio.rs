@@ -667,10 +667,20 @@ fn analyze_command_prints_the_json_contract_and_plots() {
             "meter",
             "onset_strength",
             "onsets_s",
+            "sections",
             "tempo_bpm",
             "tempo_curve"
         ]
     );
+    // The sections cover the song in order, each labelled.
+    let sections = v["sections"].as_array().unwrap();
+    assert!(!sections.is_empty());
+    assert_eq!(sections[0]["start_s"].as_f64(), Some(0.0));
+    assert!(sections.windows(2).all(|w| w[0]["end_s"] == w[1]["start_s"]));
+    assert!(sections.iter().all(|s| matches!(
+        s["label"].as_str(),
+        Some("intro" | "verse" | "chorus" | "break" | "outro")
+    )));
     // 30 frames a second of curves, for 8 s.
     assert_eq!(v["fps"].as_f64(), Some(30.0));
     assert_eq!(v["loudness"].as_array().unwrap().len(), 240);

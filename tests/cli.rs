@@ -319,17 +319,7 @@ fn synth_with_music_adds_accents_and_rates_and_plots_the_beat_grid() {
     let dir = tempfile::tempdir().expect("temp dir");
     let song = leafsong::audio::testsong::song(22_050, 20.0, 118.0, 118.0);
     let wav = dir.path().join("song.wav");
-    let spec = hound::WavSpec {
-        channels: 1,
-        sample_rate: song.rate,
-        bits_per_sample: 16,
-        sample_format: hound::SampleFormat::Int,
-    };
-    let mut w = hound::WavWriter::create(&wav, spec).expect("wav");
-    for s in song.mono() {
-        w.write_sample((s.clamp(-1.0, 1.0) * 32767.0) as i16).expect("sample");
-    }
-    w.finalize().expect("wav");
+    common::write_wav(&wav, &song.mono(), song.rate);
     let out = leafsong(
         &[
             "synth", "--trend", "straight", "--music", "song.wav", "--fps", "30", "--json",

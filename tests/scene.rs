@@ -114,17 +114,7 @@ fn same_scene_same_leaves_on_any_thread_count() {
 /// Writes a synthesized song (known tempo) as a 16-bit WAV.
 fn write_song(path: &Path, seconds: f64, bpm: f64) {
     let song = leafsong::audio::testsong::song(22_050, seconds, bpm, bpm);
-    let spec = hound::WavSpec {
-        channels: 1,
-        sample_rate: song.rate,
-        bits_per_sample: 16,
-        sample_format: hound::SampleFormat::Int,
-    };
-    let mut w = hound::WavWriter::create(path, spec).unwrap();
-    for s in song.mono() {
-        w.write_sample((s.clamp(-1.0, 1.0) * 32767.0) as i16).unwrap();
-    }
-    w.finalize().unwrap();
+    common::write_wav(path, &song.mono(), song.rate);
 }
 
 #[test]

@@ -34,7 +34,7 @@ use glam::DVec2;
 use crate::anim::{KeyBlend, LeafPose};
 pub use crate::frame::LeafSide;
 use crate::frame::{LeafCursor, Visibility, accents, side_color};
-use crate::scene::{Canvas, Rgb, Scene, SceneError, SceneLeaves, SceneMusic};
+use crate::scene::{Canvas, FallPlane, Rgb, Scene, SceneError, SceneLeaves, SceneMusic};
 
 pub mod assets;
 pub mod clock;
@@ -42,6 +42,8 @@ pub mod messages;
 pub mod wind;
 #[cfg(feature = "window")]
 pub mod window;
+#[cfg(feature = "window")]
+pub mod world3d;
 
 pub use assets::{ClipAsset, LeafDrawingAsset, LeafScene, LoadError, MusicAnalysisAsset, SceneAsset};
 pub use clock::{ClockError, ClockMode, Music, MusicClock};
@@ -82,6 +84,9 @@ pub struct SceneHandle {
     /// to the asset root, [`assets`]' path rule); built with [`SceneHandle::build`], it is as the scene wrote it.
     #[reflect(ignore)]
     pub music: Option<SceneMusic>,
+    /// Each group's fall plane in a 3D world, by group index (the 3D runtime places leaves with it).
+    #[reflect(ignore)]
+    pub planes: Vec<FallPlane>,
 }
 
 impl SceneHandle {
@@ -99,6 +104,7 @@ impl SceneHandle {
             duration: scene.duration,
             canvas: scene.canvas.clone(),
             music: scene.music.clone(),
+            planes: scene.groups.iter().map(|g| g.plane).collect(),
         }
     }
 }

@@ -9,6 +9,7 @@ pub use build::{Beat, LeafInstance, SceneError, SceneLeaves, load_music};
 
 use std::path::Path;
 
+use glam::DVec2;
 use serde::{Deserialize, Serialize};
 
 use crate::files::{self, FileError};
@@ -216,6 +217,42 @@ pub struct Group {
     /// Squash-and-stretch along the motion, 1 to 2 (e.g. 1.3), overriding the example clip's own; off by default.
     #[serde(default)]
     pub stretch: Option<f64>,
+    /// Where the group's leaves fall in a 3D world (the 3D runtime); the 2D renderers ignore it.
+    #[serde(default)]
+    pub plane: FallPlane,
+}
+
+/// A group's fall plane in a 3D world (y up): the scene's x axis turned `heading` degrees about the world's up axis,
+/// the scene's y axis up, the scene point (0, 0) at `origin`. One scene unit is one world unit.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FallPlane {
+    /// World position of the scene's (0, 0), world units.
+    #[serde(default)]
+    pub origin: (f64, f64, f64),
+    /// Degrees about the world's up axis, counter-clockwise seen from above; 0 lays the scene's x along world x
+    /// (the plane faces +z).
+    #[serde(default)]
+    pub heading: f64,
+}
+
+impl FallPlane {
+    /// The world point (x, y, z) of scene point `p`: origin + x (cos h, 0, -sin h) + y (0, 1, 0), h the heading
+    /// (a rotation about y by h applied to (x, y, 0)).
+    pub fn world(&self, p: DVec2) -> (f64, f64, f64) {
+        let (sin, cos) = self.heading.to_radians().sin_cos();
+        (
+            self.origin.0 + p.x * cos,
+            self.origin.1 + p.y,
+            self.origin.2 - p.x * sin,
+        )
+    }
+
+    /// The plane's normal in the world (its front side): (sin h, 0, cos h).
+    pub fn normal(&self) -> (f64, f64, f64) {
+        let (sin, cos) = self.heading.to_radians().sin_cos();
+        (sin, 0.0, cos)
+    }
 }
 
 impl Default for Group {
@@ -467,6 +504,19 @@ impl Scene {
                     format!("spread and jitter must be 0 to {MAX_COORD} scene units"),
                 );
             }
+            let o = g.plane.origin;
+            if ![o.0, o.1, o.2].iter().all(|v| v.is_finite() && v.abs() <= MAX_COORD) {
+                bad(
+                    field("plane.origin"),
+                    format!("must be finite, within +-{MAX_COORD} world units, got {o:?}"),
+                );
+            }
+            if !(g.plane.heading.is_finite() && g.plane.heading.abs() <= 360.0) {
+                bad(
+                    field("plane.heading"),
+                    format!("must be -360 to 360 degrees, got {}", g.plane.heading),
+                );
+            }
             match &g.spawn {
                 Spawn::Rate(r) if !(r.is_finite() && *r > 0.0 && *r <= MAX_RATE) => bad(
                     field("spawn"),
@@ -605,5 +655,39 @@ fn unknown_name(name: &str, base: &Path, what: &str, builtins: &[&str]) -> Optio
                 builtins.join(", ")
             )
         }),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_fall_plane_turns_the_scene_about_the_up_axis_and_is_validated() {
+        let plane = FallPlane {
+            origin: (1.0, 2.0, 3.0),
+            heading: 90.0,
+        };
+        // Turned a quarter about +y: the scene's x runs along world -z, its y stays up, the front faces +x.
+        let (x, y, z) = plane.world(DVec2::new(2.0, 5.0));
+        assert!((x - 1.0).abs() < 1e-12 && (y - 7.0).abs() < 1e-12 && (z - 1.0).abs() < 1e-12);
+        let (nx, ny, nz) = plane.normal();
+        assert!((nx - 1.0).abs() < 1e-12 && ny == 0.0 && nz.abs() < 1e-12);
+        assert_eq!(FallPlane::default().world(DVec2::new(4.0, -1.0)), (4.0, -1.0, 0.0));
+        let scene = Scene::parse(
+            "(groups: [(plane: (origin: (0.0, 1.0, 2e6), heading: 400.0))])",
+            Path::new("s.ron"),
+        )
+        .unwrap();
+        let fields: Vec<String> = scene.problems(Path::new(".")).iter().map(|p| p.field.clone()).collect();
+        assert!(fields.contains(&"groups[0].plane.origin".to_string()), "{fields:?}");
+        assert!(fields.contains(&"groups[0].plane.heading".to_string()), "{fields:?}");
+        let fine = Scene::parse(
+            "(groups: [(plane: (origin: (0.0, 1.0, -4.0), heading: 30.0))])",
+            Path::new("s.ron"),
+        )
+        .unwrap();
+        assert_eq!(fine.groups[0].plane.heading, 30.0);
+        assert!(!fine.problems(Path::new(".")).iter().any(|p| p.field.contains("plane")));
     }
 }

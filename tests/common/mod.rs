@@ -75,24 +75,29 @@ pub fn shared_data(sub: &str) -> Option<PathBuf> {
     None
 }
 
+/// Writes mono samples as a 16-bit WAV.
+pub fn write_wav(path: &Path, samples: &[f32], rate: u32) {
+    let spec = hound::WavSpec {
+        channels: 1,
+        sample_rate: rate,
+        bits_per_sample: 16,
+        sample_format: hound::SampleFormat::Int,
+    };
+    let mut w = hound::WavWriter::create(path, spec).expect("the test song's WAV is writable");
+    for x in samples {
+        w.write_sample((x.clamp(-1.0, 1.0) * 32767.0) as i16)
+            .expect("WAV sample written");
+    }
+    w.finalize().expect("WAV finalized");
+}
+
 /// A generated test song of `seconds` (120 BPM, drums, bass and pad; `leafsong::audio::testsong::song`) written to
 /// `dir/name`: a WAV, or for another extension the WAV encoded by ffmpeg (`.ogg` Vorbis, `.m4a` AAC, `.mp3`).
 /// `None`, through [`require_tools`], where ffmpeg is needed and missing.
 pub fn test_song(dir: &Path, name: &str, seconds: f64) -> Option<PathBuf> {
     let song = leafsong::audio::testsong::song(22_050, seconds, 120.0, 120.0);
     let wav = dir.join(format!("{name}.source.wav"));
-    let spec = hound::WavSpec {
-        channels: 1,
-        sample_rate: song.rate,
-        bits_per_sample: 16,
-        sample_format: hound::SampleFormat::Int,
-    };
-    let mut w = hound::WavWriter::create(&wav, spec).expect("the test song's WAV is writable");
-    for x in song.mono() {
-        w.write_sample((x.clamp(-1.0, 1.0) * 32767.0) as i16)
-            .expect("WAV sample written");
-    }
-    w.finalize().expect("WAV finalized");
+    write_wav(&wav, &song.mono(), song.rate);
     let out = dir.join(name);
     if name.ends_with(".wav") {
         std::fs::rename(&wav, &out).expect("WAV renamed");
