@@ -53,13 +53,18 @@ pub enum DrawingError {
 
 /// The closed outline of a point list in topology order: base, one margin side, tip, the other side.
 pub fn outline(parts: &Parts, points: &[DVec2]) -> Vec<DVec2> {
-    let mid = &points[parts.midrib.0..parts.midrib.1];
-    let margin = &points[parts.margin.0..parts.margin.1];
+    outline_indices(parts).into_iter().map(|i| points[i]).collect()
+}
+
+/// The indices into a point list of its closed outline ([`outline`]): the midrib's first point, the first half of
+/// the margin, the midrib's last point, the rest of the margin. A GPU mesh built once per drawing uses them.
+pub fn outline_indices(parts: &Parts) -> Vec<usize> {
+    let margin = parts.margin.0..parts.margin.1;
     let half = margin.len() / 2;
-    let mut o = vec![mid[0]];
-    o.extend_from_slice(&margin[..half]);
-    o.push(mid[mid.len() - 1]);
-    o.extend_from_slice(&margin[half..]);
+    let mut o = vec![parts.midrib.0];
+    o.extend(margin.clone().take(half));
+    o.push(parts.midrib.1 - 1);
+    o.extend(margin.skip(half));
     o
 }
 

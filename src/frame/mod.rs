@@ -7,9 +7,13 @@
 //! [`frame_at`] is a function of time alone (a render farm evaluates any frame in any order). A runtime stepping
 //! forward keeps a [`LeafCursor`] per leaf instead: it starts each lookup from the unit the leaf was in and
 //! remembers that the leaf has landed, and gives the same poses, bit for bit.
+//!
+//! [`look`] says how a frame is drawn (sky, leaf colours, line widths), for every renderer alike.
 
 use crate::anim::{Animation, KeyBlend, LeafPose};
 use crate::leaf::LeafDrawing;
+
+pub mod look;
 use crate::scene::{AtEnd, LeafInstance, Rgb, SceneLeaves};
 
 /// Which side of a leaf faces the camera.

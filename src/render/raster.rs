@@ -1,6 +1,7 @@
 //! The offline rasterizer (tiny-skia): a scene frame as a stylized picture. Leaves are filled with a gradient from
 //! base to tip, edged, with stalk, midrib and veins drawn; a leaf showing its back is paler; smaller (farther) leaves
-//! are drawn first and hazed toward the background; fading leaves lose opacity.
+//! are drawn first and hazed toward the background; fading leaves lose opacity. The colours and line widths are
+//! [`crate::frame::look`]'s, shared with the windowed runtime's shader.
 
 use glam::DVec2;
 use tiny_skia::{
@@ -8,8 +9,9 @@ use tiny_skia::{
     Transform,
 };
 
+use crate::frame::look::{LeafLines, LeafLook, Sky, nearness};
 pub use crate::frame::side_color;
-use crate::frame::{LeafFrame, by_depth, frame_at, mix};
+use crate::frame::{LeafFrame, by_depth, frame_at};
 use crate::scene::{Canvas, Rgb, SceneLeaves};
 
 /// One leaf to draw: what the frame layer says it shows.
@@ -54,11 +56,6 @@ pub fn sprites_at(leaves: &SceneLeaves, t: f64) -> Vec<Sprite<'_>> {
     out
 }
 
-fn shade(c: Rgb, k: f64) -> Rgb {
-    let s = |x: u8| (x as f64 * k).round().clamp(0.0, 255.0) as u8;
-    (s(c.0), s(c.1), s(c.2))
-}
-
 fn color(c: Rgb, alpha: f64) -> Color {
     Color::from_rgba8(c.0, c.1, c.2, (alpha.clamp(0.0, 1.0) * 255.0).round() as u8)
 }
@@ -74,8 +71,7 @@ fn solid(c: Rgb, alpha: f64) -> Paint<'static> {
 pub fn draw_frame(pixmap: &mut Pixmap, canvas: &Canvas, sprites: &[Sprite], transparent: bool) {
     let (w, h) = (pixmap.width(), pixmap.height());
     let view = View::new(canvas, w, h);
-    let top = canvas.background;
-    let bottom = mix(top, (120, 86, 60), 0.35);
+    let Sky { top, bottom } = Sky::new(canvas.background);
     let sky = LinearGradient::new(
         Point::from_xy(0.0, 0.0),
         Point::from_xy(0.0, h as f32),
@@ -103,7 +99,7 @@ pub fn draw_frame(pixmap: &mut Pixmap, canvas: &Canvas, sprites: &[Sprite], tran
     }
     let max_scale = sprites.iter().map(|s| s.scale).fold(1e-9, f64::max);
     for s in sprites {
-        draw_leaf(pixmap, &view, s, bottom, s.scale / max_scale);
+        draw_leaf(pixmap, &view, s, bottom, nearness(s.scale, max_scale));
     }
 }
 
@@ -111,8 +107,9 @@ fn draw_leaf(pixmap: &mut Pixmap, view: &View, s: &Sprite, haze: Rgb, nearness: 
     let d = s.drawing;
     let p = d.parts;
     let pts = &s.pose.points;
-    // Undersides are paler; far leaves fade into the haze.
-    let base = mix(s.shade, haze, 0.45 * (1.0 - nearness));
+    // Undersides are paler (the frame layer's shade); far leaves fade into the haze.
+    let look = LeafLook::new(s.shade, haze, nearness);
+    let base = look.base;
     let alpha = s.opacity;
     let outline = d.outline_of(pts);
     let mut pb = PathBuilder::new();
@@ -132,8 +129,8 @@ fn draw_leaf(pixmap: &mut Pixmap, view: &View, s: &Sprite, haze: Rgb, nearness: 
         Point::from_xy(bx, by),
         Point::from_xy(tx, ty),
         vec![
-            GradientStop::new(0.0, color(shade(base, 0.8), alpha)),
-            GradientStop::new(1.0, color(mix(base, (255, 235, 170), 0.25), alpha)),
+            GradientStop::new(0.0, color(look.gradient_base, alpha)),
+            GradientStop::new(1.0, color(look.gradient_tip, alpha)),
         ],
         SpreadMode::Pad,
         Transform::identity(),
@@ -144,8 +141,7 @@ fn draw_leaf(pixmap: &mut Pixmap, view: &View, s: &Sprite, haze: Rgb, nearness: 
         fill = solid(base, alpha);
     }
     pixmap.fill_path(&blade, &fill, FillRule::Winding, Transform::identity(), None);
-    let px = (view.scale() * s.scale).max(1.0) as f32;
-    let ink = shade(base, 0.5);
+    let widths = LeafLines::new(view.scale(), s.scale);
     let line = |pixmap: &mut Pixmap, points: &[DVec2], width: f32, c: Rgb| {
         let mut pb = PathBuilder::new();
         for (k, q) in points.iter().enumerate() {
@@ -163,21 +159,16 @@ fn draw_leaf(pixmap: &mut Pixmap, view: &View, s: &Sprite, haze: Rgb, nearness: 
         }
     };
     let stroke = Stroke {
-        width: (0.012 * px).max(0.8),
+        width: widths.edge,
         line_join: tiny_skia::LineJoin::Round,
         ..Stroke::default()
     };
-    pixmap.stroke_path(&blade, &solid(ink, alpha), &stroke, Transform::identity(), None);
+    pixmap.stroke_path(&blade, &solid(look.edge, alpha), &stroke, Transform::identity(), None);
     let mut stalk = pts[p.stalk.0..p.stalk.1].to_vec();
     stalk.push(mb);
-    line(pixmap, &stalk, (0.03 * px).max(1.0), shade(base, 0.45));
-    line(
-        pixmap,
-        &pts[p.midrib.0..p.midrib.1],
-        (0.018 * px).max(0.8),
-        shade(base, 0.6),
-    );
+    line(pixmap, &stalk, widths.stalk, look.stalk);
+    line(pixmap, &pts[p.midrib.0..p.midrib.1], widths.midrib, look.midrib);
     for v in &d.veins {
-        line(pixmap, &pts[v.0..v.1], (0.009 * px).max(0.5), shade(base, 0.68));
+        line(pixmap, &pts[v.0..v.1], widths.vein, look.vein);
     }
 }
