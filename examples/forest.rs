@@ -19,9 +19,10 @@ use leafsong::plugin::window::LeafSongWindowPlugin;
 use leafsong::plugin::world3d::{LeafSong3dPlugin, plane_of, world_point};
 use leafsong::plugin::{Leaf, LeafScene, LeafShade, LeafSongPlugin, LeafState, MusicClock, SceneAsset, SceneHandle};
 
-/// Where the camera looks, and its orbit: radius, height, radians per second of scene time.
+/// Where the camera looks, and its orbit inside the ring of trees: radius, height, radians per second of scene time,
+/// and the angle at t = 0 (where the scene's fall planes face the camera, within 55 degrees).
 const TARGET: Vec3 = Vec3::new(0.0, 5.0, 0.0);
-const ORBIT: (f32, f32, f32) = (22.0, 7.0, 0.04);
+const ORBIT: (f32, f32, f32, f32) = (13.0, 5.0, 0.04, 1.2);
 /// The sky.
 const SKY: (u8, u8, u8) = (150, 180, 206);
 
@@ -37,7 +38,7 @@ struct Smoke {
 #[derive(Component)]
 struct Orbit;
 
-fn main() {
+fn main() -> AppExit {
     let root = env!("CARGO_MANIFEST_DIR");
     let mut app = App::new();
     app.add_plugins((
@@ -81,7 +82,8 @@ fn main() {
         })
         .add_systems(Last, smoke_shot.run_if(resource_exists::<SceneHandle>));
     }
-    app.run();
+    // The smoke check's verdict is the exit code.
+    app.run()
 }
 
 /// Ground, trees (a trunk and a canopy each), the sun and the camera.
@@ -110,7 +112,7 @@ fn build_world(
     // A ring of trees around the falling leaves, round and pointed in turn.
     for k in 0..9 {
         let a = k as f32 * std::f32::consts::TAU / 9.0 + 0.3;
-        let r = 11.0 + 3.0 * ((k * 7) % 5) as f32 / 4.0;
+        let r = 17.0 + 3.0 * ((k * 7) % 5) as f32 / 4.0;
         let (x, z) = (r * a.cos(), r * a.sin());
         commands.spawn((
             Mesh3d(trunk.clone()),
@@ -137,15 +139,20 @@ fn build_world(
         Camera3d::default(),
         // No tonemapping LUTs are built in (the window feature keeps Bevy small): a tonemapper without one.
         Tonemapping::ReinhardLuminance,
-        Transform::from_xyz(ORBIT.0, ORBIT.1, 0.0).looking_at(TARGET, Vec3::Y),
+        orbit_at(0.0),
     ));
+}
+
+/// The camera's place at scene time `t`.
+fn orbit_at(t: f64) -> Transform {
+    let a = ORBIT.3 + t as f32 * ORBIT.2;
+    Transform::from_xyz(ORBIT.0 * a.cos(), ORBIT.1, ORBIT.0 * a.sin()).looking_at(TARGET, Vec3::Y)
 }
 
 /// The camera circles the leaves on scene time, so it stops with the clock (and the smoke picture is steady).
 fn orbit(clock: Res<MusicClock>, mut cameras: Query<&mut Transform, With<Orbit>>) {
-    let a = clock.now() as f32 * ORBIT.2;
     for mut t in &mut cameras {
-        *t = Transform::from_xyz(ORBIT.0 * a.cos(), ORBIT.1, ORBIT.0 * a.sin()).looking_at(TARGET, Vec3::Y);
+        *t = orbit_at(clock.now());
     }
 }
 
