@@ -1,7 +1,8 @@
 //! Music analysis speed and memory (`cargo bench --bench audio`).
 //!
-//! Workload: a 180 s, 44.1 kHz, 16-bit mono WAV made by looping the shared songs (`../shared/data/songs`, or the
-//! synthetic test song where they are absent), written to a temporary folder.
+//! Workload: a 180 s, 44.1 kHz, 16-bit mono WAV made by looping the annotated test songs `steady_118.wav` and
+//! `ramp_hard_96_128.wav` from the folder `LEAFSONG_BENCH_SONGS` names (or the synthetic test song without it),
+//! written to a temporary folder.
 //!
 //! - criterion: the whole analysis of the file (decode + STFT + onsets + tempo + beats, no cache), in process, on
 //!   one core (the analysis is single-threaded), and the analysis of the decoded samples alone;
@@ -19,12 +20,15 @@ use leafsong::audio::{self, AnalysisParams, testsong};
 
 const RATE: u32 = 44_100;
 
-/// Mono 16-bit samples of the shared songs (or the test song), looped to `seconds`.
+/// Mono 16-bit samples of the annotated test songs (or the synthetic test song), looped to `seconds`.
 fn looped_songs(seconds: f64) -> (Vec<i16>, &'static str) {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/songs");
+    let dir = std::env::var_os("LEAFSONG_BENCH_SONGS").map(PathBuf::from);
     let mut source: Vec<i16> = Vec::new();
-    for name in ["steady_118.wav", "ramp_hard_96_128.wav"] {
-        if let Ok(mut r) = hound::WavReader::open(dir.join(name)) {
+    for path in dir
+        .iter()
+        .flat_map(|d| ["steady_118.wav", "ramp_hard_96_128.wav"].map(|n| d.join(n)))
+    {
+        if let Ok(mut r) = hound::WavReader::open(&path) {
             let spec = r.spec();
             if spec.sample_rate == RATE && spec.channels == 1 && spec.bits_per_sample == 16 {
                 source.extend(r.samples::<i16>().map_while(Result::ok));
@@ -36,7 +40,7 @@ fn looped_songs(seconds: f64) -> (Vec<i16>, &'static str) {
         source = song.mono().iter().map(|x| (x * 32767.0).round() as i16).collect();
         "the synthetic test song, looped"
     } else {
-        "the shared songs steady_118 + ramp_hard_96_128, looped"
+        "the test songs steady_118 + ramp_hard_96_128, looped"
     };
     let n = (seconds * RATE as f64) as usize;
     (source.iter().cycle().take(n).copied().collect(), what)

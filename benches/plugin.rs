@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
 use leafsong::anim::LeafPose;
-use leafsong::plugin::{Leaf, LeafShade, LeafSongPlugin, LeafState, PoseDetail, SceneHandle};
+use leafsong::plugin::{ActiveScene, Leaf, LeafShade, LeafSongPlugin, LeafState, PoseDetail};
 use leafsong::scene::{Scene, SceneLeaves};
 
 const SCENE: &str = include_str!("../tests/common/dense_500.ron");
@@ -97,7 +97,7 @@ fn step(scene: &Scene, leaves: &SceneLeaves, detail: PoseDetail, min_end: f64, s
     app.add_plugins((MinimalPlugins.set(pools), LeafSongPlugin))
         .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(1.0 / 60.0)))
         .insert_resource(detail)
-        .insert_resource(SceneHandle::new(scene, leaves.clone()));
+        .insert_resource(ActiveScene::new(scene, leaves.clone()));
     let before = rss();
     // The first frame spawns every leaf.
     let t0 = Instant::now();

@@ -1,5 +1,5 @@
-//! Scores the music analysis on every annotated song in `../shared/data` (or the folder given) and prints the
-//! F-measures: onsets +-50 ms and beats +-70 ms, one-to-one matching as mir_eval, no beats trimmed.
+//! Scores the music analysis on every annotated song in the folder given (songs with onset and beat annotations)
+//! and prints the F-measures: onsets +-50 ms and beats +-70 ms, one-to-one matching as mir_eval, no beats trimmed.
 //!
 //! ```sh
 //! cargo run --release --example audio_eval [-- DIR] [--json]
@@ -25,11 +25,10 @@ fn main() -> ExitCode {
         let seeds: Vec<u64> = args[at + 1..].iter().filter_map(|s| s.parse().ok()).collect();
         return generated(&seeds);
     }
-    let dir = args
-        .iter()
-        .find(|a| !a.starts_with("--"))
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data"));
+    let Some(dir) = args.iter().find(|a| !a.starts_with("--")).map(PathBuf::from) else {
+        eprintln!("usage: audio_eval DATA_DIR [--json] | --generated SEED...");
+        return ExitCode::from(2);
+    };
     let songs = eval::find_annotated(&dir);
     if songs.is_empty() {
         eprintln!("audio_eval: no annotated songs under {} (skipped)", dir.display());

@@ -3,7 +3,8 @@
 //! the vertex shader, shaded as `render::raster` shades it), its music played with bevy_audio. Edit the scene file
 //! while it runs and the leaves follow (hot reload).
 //!
-//! `cargo run --release --features window --example autumn [SCENE_NAME]`
+//! `cargo run --release --features window --example autumn [SCENE_NAME | PATH]` (a name in `scenes/`, or a path
+//! from the crate's folder)
 //!
 //! Smoke test: `LEAFSONG_SMOKE=shot.png` takes a screenshot with Bevy's Screenshot API, saves it and exits (code 0
 //! on success, 1 not). When:
@@ -30,7 +31,7 @@ use bevy::window::WindowResolution;
 use leafsong::frame::look::{LeafLook, Sky, nearness};
 use leafsong::frame::mix;
 use leafsong::plugin::window::LeafSongWindowPlugin;
-use leafsong::plugin::{Leaf, LeafScene, LeafShade, LeafSongPlugin, LeafState, MusicClock, SceneAsset, SceneHandle};
+use leafsong::plugin::{ActiveScene, Leaf, LeafScene, LeafShade, LeafSongPlugin, LeafState, MusicClock, SceneAsset};
 use leafsong::scene::Rgb;
 
 /// A pixel shows a leaf where a channel differs from its row's sky by more than this (the window's sky and the
@@ -67,11 +68,18 @@ struct Smoke {
 
 fn main() -> AppExit {
     let name = std::env::args().nth(1).unwrap_or_else(|| "calm_drift.ron".into());
+    // A bare name is a scene in scenes/; a path is relative to the asset folder (the crate's), as
+    // `tests/common/dense_500.ron`, the 500-leaf scene CI draws in many chunks.
+    let asset = if name.contains('/') {
+        name.clone()
+    } else {
+        format!("scenes/{name}")
+    };
     // The asset folder is the crate's, so a scene in scenes/ reaches the music in assets/ (scene paths are relative
     // to the scene file, and confined to the asset folder).
     let root = env!("CARGO_MANIFEST_DIR");
     // The window starts at the scene's canvas size (read here once; the plugin refits the camera on every load).
-    let size = leafsong::scene::Scene::load(&PathBuf::from(root).join("scenes").join(&name))
+    let size = leafsong::scene::Scene::load(&PathBuf::from(root).join(&asset))
         .map(|s| s.canvas.size)
         .unwrap_or((1280, 720));
     let mut app = App::new();
@@ -94,7 +102,7 @@ fn main() -> AppExit {
         LeafSongPlugin,
         LeafSongWindowPlugin::default(),
     ));
-    let scene: Handle<SceneAsset> = app.world().resource::<AssetServer>().load(format!("scenes/{name}"));
+    let scene: Handle<SceneAsset> = app.world().resource::<AssetServer>().load(asset);
     app.insert_resource(LeafScene(scene));
     if let Some(path) = std::env::var_os("LEAFSONG_SMOKE") {
         let number = |key: &str| std::env::var(key).ok().map(|v| (v.parse::<f64>().ok(), v));
@@ -125,14 +133,14 @@ fn main() -> AppExit {
             first_frame: None,
             per_frame_ms: None,
         })
-        .add_systems(Last, smoke_shot.run_if(resource_exists::<SceneHandle>));
+        .add_systems(Last, smoke_shot.run_if(resource_exists::<ActiveScene>));
     }
     // The smoke check's verdict is the process's exit code.
     app.run()
 }
 
 /// Scene point to window pixel (y down), for a window of `w` x `h` showing the canvas.
-fn to_px(scene: &SceneHandle, w: f32, h: f32, x: f64, y: f64) -> (f32, f32) {
+fn to_px(scene: &ActiveScene, w: f32, h: f32, x: f64, y: f64) -> (f32, f32) {
     let c = &scene.canvas;
     let k = h as f64 / c.view_height;
     (
@@ -144,7 +152,7 @@ fn to_px(scene: &SceneHandle, w: f32, h: f32, x: f64, y: f64) -> (f32, f32) {
 fn smoke_shot(
     mut smoke: ResMut<Smoke>,
     mut clock: ResMut<MusicClock>,
-    scene: Res<SceneHandle>,
+    scene: Res<ActiveScene>,
     leaves: Query<(&Leaf, &LeafState, &LeafShade)>,
     windows: Query<&Window>,
     mut commands: Commands,

@@ -21,7 +21,7 @@ use std::time::{Duration, Instant};
 
 use bevy::app::ScheduleRunnerPlugin;
 use bevy::prelude::*;
-use leafsong::plugin::{LeafAccent, LeafSongPlugin, LeafSongSet, LeafSpawned, MusicClock, OnBeat, SceneHandle};
+use leafsong::plugin::{ActiveScene, LeafAccent, LeafSongPlugin, LeafSongSet, LeafSpawned, MusicClock, OnBeat};
 use leafsong::scene::Scene;
 
 /// Frames per second of the stand-in device.
@@ -118,7 +118,7 @@ impl Drop for Device {
 }
 
 /// The backend: the device's position drives the clock; the clock's seeks and pause drive the device.
-fn drive_clock(device: Res<Device>, scene: Res<SceneHandle>, mut clock: ResMut<MusicClock>, mut seeks: Local<u64>) {
+fn drive_clock(device: Res<Device>, scene: Res<ActiveScene>, mut clock: ResMut<MusicClock>, mut seeks: Local<u64>) {
     let offset = scene.music.as_ref().map_or(0.0, |m| m.offset);
     if clock.seek_count() != *seeks {
         *seeks = clock.seek_count();
@@ -210,7 +210,7 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    let handle = match SceneHandle::build(&scene, path.parent().unwrap_or(Path::new("."))) {
+    let handle = match ActiveScene::build(&scene, path.parent().unwrap_or(Path::new("."))) {
         Ok(h) => h,
         Err(e) => {
             eprintln!("{}: {e}", path.display());
@@ -238,7 +238,7 @@ fn main() -> ExitCode {
                 drive_clock.before(LeafSongSet::Clock),
                 play.after(LeafSongSet::Lifecycle),
             )
-                .run_if(resource_exists::<SceneHandle>),
+                .run_if(resource_exists::<ActiveScene>),
         );
     match app.run() {
         AppExit::Success => ExitCode::SUCCESS,

@@ -17,7 +17,7 @@ use bevy::render::view::screenshot::{Screenshot, ScreenshotCaptured};
 use bevy::window::WindowResolution;
 use leafsong::plugin::window::LeafSongWindowPlugin;
 use leafsong::plugin::world3d::{LeafSong3dPlugin, plane_of, world_point};
-use leafsong::plugin::{Leaf, LeafScene, LeafShade, LeafSongPlugin, LeafState, MusicClock, SceneAsset, SceneHandle};
+use leafsong::plugin::{ActiveScene, Leaf, LeafScene, LeafShade, LeafSongPlugin, LeafState, MusicClock, SceneAsset};
 
 /// Where the camera looks, and its orbit inside the ring of trees: radius, height, radians per second of scene time,
 /// and the angle at t = 0 (where the scene's fall planes face the camera, within 55 degrees).
@@ -80,7 +80,7 @@ fn main() -> AppExit {
             asked: false,
             expected: Vec::new(),
         })
-        .add_systems(Last, smoke_shot.run_if(resource_exists::<SceneHandle>));
+        .add_systems(Last, smoke_shot.run_if(resource_exists::<ActiveScene>));
     }
     // The smoke check's verdict is the exit code.
     app.run()
@@ -159,7 +159,7 @@ fn orbit(clock: Res<MusicClock>, mut cameras: Query<&mut Transform, With<Orbit>>
 fn smoke_shot(
     mut smoke: ResMut<Smoke>,
     mut clock: ResMut<MusicClock>,
-    scene: Res<SceneHandle>,
+    scene: Res<ActiveScene>,
     leaves: Query<(&Leaf, &LeafState, &LeafShade)>,
     cameras: Query<(&Camera, &GlobalTransform), With<Orbit>>,
     windows: Query<&Window>,

@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 
 use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
-use leafsong::plugin::{Leaf, LeafDespawned, LeafLanded, LeafShade, LeafSide, LeafSongPlugin, MusicClock, SceneHandle};
+use leafsong::plugin::{ActiveScene, Leaf, LeafDespawned, LeafLanded, LeafShade, LeafSide, LeafSongPlugin, MusicClock};
 use leafsong::scene::Scene;
 
 /// What the run saw.
@@ -50,7 +50,7 @@ fn main() -> ExitCode {
     };
     let base = path.parent().unwrap_or(Path::new("."));
     let t = Instant::now();
-    let handle = match SceneHandle::build(&scene, base) {
+    let handle = match ActiveScene::build(&scene, base) {
         Ok(h) => h,
         Err(e) => {
             eprintln!("{}: {e}", path.display());

@@ -1,4 +1,4 @@
-//! Music sync against the same leaves without it, on every song in `../shared/data/songs` (or the folder given):
+//! Music sync against the same leaves without it, on every song in the folder given:
 //! share of output accents within one frame (30 fps) of a detected beat, playback rates, and the style statistics.
 //!
 //! ```sh
@@ -26,8 +26,11 @@ fn main() -> ExitCode {
         .iter()
         .enumerate()
         .find(|(i, a)| !a.starts_with("--") && (*i == 0 || !args[i - 1].starts_with("--")))
-        .map(|(_, a)| PathBuf::from(a))
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/songs"));
+        .map(|(_, a)| PathBuf::from(a));
+    let Some(dir) = dir else {
+        eprintln!("usage: sync_eval SONGS_DIR [--json] [--clips A,B] [--trend NAME] ...");
+        return ExitCode::from(2);
+    };
     let clips = value("--clips").unwrap_or_else(|| "flutter_gentle,flutter_sketch,flutter_swoop".into());
     let trend_name = value("--trend").unwrap_or_else(|| "straight".into());
     let Some(trend) = curve::builtin(&trend_name) else {

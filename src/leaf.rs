@@ -115,15 +115,21 @@ impl LeafDrawing {
     /// (optional), `midrib` (from the base to the tip), `margin` (base to tip on one side, back on the other) and
     /// any number of `vein...`, turned y-up.
     pub fn load(path: &Path) -> Result<Self, FileError> {
+        let text = std::fs::read_to_string(path).map_err(|e| FileError::new(path, format!("cannot read: {e}")))?;
+        Self::parse(&text, path)
+    }
+
+    /// [`load`](Self::load) of a file already read: SVG by its extension, RON otherwise (`path` names it in errors).
+    pub fn parse(text: &str, path: &Path) -> Result<Self, FileError> {
         if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("svg")) {
-            files::checked(Self::from_svg(path)?, path)
+            files::checked(Self::from_svg(text, path)?, path)
         } else {
-            files::read_validated(path)
+            files::parse_validated(text, path)
         }
     }
 
-    fn from_svg(path: &Path) -> Result<Self, FileError> {
-        let paths = crate::svg::read_paths(path, crate::svg::Curves::Vertices)?;
+    fn from_svg(text: &str, path: &Path) -> Result<Self, FileError> {
+        let paths = crate::svg::parse_paths(text, path, crate::svg::Curves::Vertices)?;
         let named = |name: &str| {
             paths
                 .iter()

@@ -18,9 +18,9 @@ use bevy::ecs::schedule::{LogLevel, ScheduleBuildSettings};
 use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
 use leafsong::plugin::{
-    ClipAsset, Emitter, Leaf, LeafAccent, LeafDespawned, LeafDrawingAsset, LeafLanded, LeafScene, LeafShade, LeafSide,
-    LeafSongPlugin, LeafSpawned, LeafState, Music, MusicAnalysisAsset, MusicClock, OnBeat, OnDownbeat, PoseDetail,
-    SceneAsset, SceneHandle, Wind, WindHistory,
+    ActiveScene, ClipAsset, Emitter, Leaf, LeafAccent, LeafDespawned, LeafDrawingAsset, LeafLanded, LeafScene,
+    LeafShade, LeafSide, LeafSongPlugin, LeafSpawned, LeafState, Music, MusicAnalysisAsset, MusicClock, OnBeat,
+    OnDownbeat, PoseDetail, SceneAsset, Wind, WindHistory,
 };
 use leafsong::render::raster::side_color;
 use leafsong::scene::Scene;
@@ -45,7 +45,7 @@ fn app(scene_text: &str) -> App {
     app.add_plugins((MinimalPlugins, LeafSongPlugin))
         .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(1.0 / 24.0)))
         .insert_resource(MusicClock::stepped())
-        .insert_resource(SceneHandle::build(&scene, Path::new(".")).unwrap())
+        .insert_resource(ActiveScene::build(&scene, Path::new(".")).unwrap())
         .init_resource::<Counts>()
         .add_systems(PostUpdate, count);
     app
@@ -66,7 +66,7 @@ const SCENE: &str = r#"(
 #[test]
 fn leaves_are_posed_from_the_core_at_frame_over_fps() {
     let mut app = app(SCENE);
-    let handle = app.world().resource::<SceneHandle>().clone();
+    let handle = app.world().resource::<ActiveScene>().clone();
     let mut max_alive = 0;
     // Poses seen on the front and on the back.
     let mut flips = [0usize; 2];
@@ -215,7 +215,7 @@ fn leaves_spawn_when_the_scene_says() {
         ],
     )"#;
     let mut app = app(scene);
-    let handle = app.world().resource::<SceneHandle>().clone();
+    let handle = app.world().resource::<ActiveScene>().clone();
     let got = first_frames(&mut app, 24 * 3);
     let expected: Vec<(usize, usize)> = handle
         .leaves
@@ -262,7 +262,7 @@ fn a_seek_back_restarts_the_emitters() {
     let mut q = app.world_mut().query::<&Leaf>();
     let mut indices: Vec<usize> = q.iter(app.world()).map(|l| l.index).collect();
     indices.sort();
-    let handle = app.world().resource::<SceneHandle>().clone();
+    let handle = app.world().resource::<ActiveScene>().clone();
     let expected: Vec<usize> = (0..handle.leaves.leaves.len())
         .filter(|&i| handle.leaves.leaves[i].animation.start <= 0.25)
         .collect();
@@ -344,7 +344,7 @@ fn the_plugin_has_no_ambiguous_system_order() {
     // With the asset systems as well (AssetPlugin), in every schedule the plugin adds systems to.
     let dir = tempfile::tempdir().unwrap();
     let mut app = asset_app(dir.path());
-    app.insert_resource(SceneHandle::build(&Scene::parse(SCENE, Path::new("t.ron")).unwrap(), Path::new(".")).unwrap());
+    app.insert_resource(ActiveScene::build(&Scene::parse(SCENE, Path::new("t.ron")).unwrap(), Path::new(".")).unwrap());
     detect_ambiguities(&mut app, Update);
     for _ in 0..3 {
         app.update();
@@ -456,8 +456,8 @@ fn loading_a_scene_asset_spawns_its_leaves() {
     assert!(appeared, "no leaves a minute after loading");
     // The leaves are the scene's, built with paths relative to the scene file (as the CLI does), posed by the core.
     let scenes = dir.path().join("scenes");
-    let direct = SceneHandle::build(&Scene::parse(ASSET_SCENE, Path::new("x")).unwrap(), &scenes).unwrap();
-    let loaded = app.world().resource::<SceneHandle>().clone();
+    let direct = ActiveScene::build(&Scene::parse(ASSET_SCENE, Path::new("x")).unwrap(), &scenes).unwrap();
+    let loaded = app.world().resource::<ActiveScene>().clone();
     assert_eq!(loaded.leaves.leaves.len(), 3);
     let t = app.world().resource::<MusicClock>().now();
     for (a, b) in loaded.leaves.leaves.iter().zip(&direct.leaves.leaves) {
@@ -471,6 +471,53 @@ fn loading_a_scene_asset_spawns_its_leaves() {
         assert_eq!(
             bits(&state.pose.points),
             bits(&loaded.leaves.leaves[leaf.index].animation.pose_at(t).points)
+        );
+    }
+}
+
+/// A leaf drawn in SVG (as a vector editor writes it, y down) reaches the leaves through the scene asset, read once
+/// through the asset reader, and the leaves are those the CLI builds from the same files.
+#[test]
+fn a_scene_asset_reads_an_svg_leaf_as_the_cli_does() {
+    let dir = asset_folder();
+    let oak = leafsong::leaf::builtin("oak").unwrap();
+    let path = |id: &str, range: (usize, usize)| {
+        let d: Vec<String> = oak.points[range.0..range.1]
+            .iter()
+            .enumerate()
+            .map(|(k, p)| format!("{} {} {}", if k == 0 { "M" } else { "L" }, p.x * 40.0, -p.y * 40.0))
+            .collect();
+        format!("  <path id=\"{id}\" d=\"{}\"/>\n", d.join(" "))
+    };
+    let mut svg = String::from("<svg xmlns=\"http://www.w3.org/2000/svg\">\n");
+    if oak.parts.stalk.1 > oak.parts.stalk.0 {
+        svg += &path("stalk", oak.parts.stalk);
+    }
+    svg += &path("midrib", oak.parts.midrib);
+    svg += &path("margin", oak.parts.margin);
+    svg += "</svg>\n";
+    std::fs::write(dir.path().join("leaves/drawn.svg"), svg).unwrap();
+    let text = ASSET_SCENE.replace("../leaves/mine.ron", "../leaves/drawn.svg");
+    std::fs::write(dir.path().join("scenes/svg.ron"), &text).unwrap();
+    let mut app = asset_app(dir.path());
+    let handle: Handle<SceneAsset> = app.world().resource::<AssetServer>().load("scenes/svg.ron");
+    app.insert_resource(LeafScene(handle.clone()));
+    let loaded = step_until(&mut app, |app| app.world().contains_resource::<ActiveScene>());
+    assert!(loaded, "the scene with an SVG leaf did not load in a minute");
+    let scenes = dir.path().join("scenes");
+    let direct = ActiveScene::build(&Scene::parse(&text, Path::new("x")).unwrap(), &scenes).unwrap();
+    let loaded = app.world().resource::<ActiveScene>().clone();
+    assert_eq!(loaded.leaves.leaves.len(), 3);
+    let drawing = &loaded.leaves.leaves[0].drawing;
+    assert_eq!(
+        drawing.parts.margin.1 - drawing.parts.margin.0,
+        oak.parts.margin.1 - oak.parts.margin.0
+    );
+    for (a, b) in loaded.leaves.leaves.iter().zip(&direct.leaves.leaves) {
+        assert_eq!(a.drawing, b.drawing);
+        assert_eq!(
+            bits(&a.animation.pose_at(2.5).points),
+            bits(&b.animation.pose_at(2.5).points)
         );
     }
 }
@@ -528,7 +575,7 @@ fn a_bad_scene_asset_names_its_file_line_and_column() {
     // Nothing was spawned from it.
     app.insert_resource(LeafScene(handle));
     app.update();
-    assert!(!app.world().contains_resource::<SceneHandle>());
+    assert!(!app.world().contains_resource::<ActiveScene>());
 }
 
 #[test]
@@ -700,7 +747,7 @@ fn editing_a_scene_file_reloads_its_leaves() {
     ));
     let handle: Handle<SceneAsset> = app.world().resource::<AssetServer>().load("scenes/falling.ron");
     app.insert_resource(LeafScene(handle));
-    let count = |app: &App| app.world().get_resource::<SceneHandle>().map(|h| h.leaves.leaves.len());
+    let count = |app: &App| app.world().get_resource::<ActiveScene>().map(|h| h.leaves.leaves.len());
     assert!(step_until(&mut app, |app| count(app) == Some(3)), "first load");
     std::fs::write(
         dir.path().join("scenes/falling.ron"),
@@ -723,7 +770,7 @@ fn the_video_and_the_runtime_show_the_same_leaves_frame_by_frame() {
     // despawning), both must show the same leaves with the same bits, sides and opacities at every frame.
     let base = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
     let scene = Scene::load(&base.join("music_dance.ron")).unwrap();
-    let handle = SceneHandle::build(&scene, &base).unwrap();
+    let handle = ActiveScene::build(&scene, &base).unwrap();
     let leaves = handle.leaves.clone();
     let mut app = App::new();
     app.add_plugins((MinimalPlugins, LeafSongPlugin))
@@ -840,7 +887,7 @@ fn hear(
 fn game_app(scene: &Scene, base: &Path) -> App {
     let mut app = App::new();
     app.add_plugins((MinimalPlugins, LeafSongPlugin))
-        .insert_resource(SceneHandle::build(scene, base).unwrap())
+        .insert_resource(ActiveScene::build(scene, base).unwrap())
         .init_resource::<Heard>()
         .add_systems(PostUpdate, hear);
     app
@@ -898,7 +945,7 @@ fn the_scene_keeps_its_pace_at_any_frame_rate_with_the_wind_from_scene_time() {
     // 9.6 s (10 leaves out here and there at 30 Hz: 3), and the wind was a sum of one frame's push per update (one
     // frame too many at every rate, and 4.8 times too fast at 144 Hz). Both checks below fail on that.
     let scene = Scene::parse(PACE_SCENE, Path::new("pace.ron")).unwrap();
-    let leaves = SceneHandle::build(&scene, Path::new(".")).unwrap().leaves;
+    let leaves = ActiveScene::build(&scene, Path::new(".")).unwrap().leaves;
     let mut out_at_two_seconds = Vec::new();
     for pace in [
         Pace::Hz(30.0),
@@ -1026,7 +1073,7 @@ fn virtual_time_pause_and_speed_move_the_scene_and_an_audio_position_drives_it()
     app.world_mut().resource_mut::<MusicClock>().clear_audio_position();
     update_by(&mut app, step);
     assert!((now(&app) - 2.15).abs() < 1e-9, "{}", now(&app));
-    let leaves = app.world().resource::<SceneHandle>().leaves.clone();
+    let leaves = app.world().resource::<ActiveScene>().leaves.clone();
     check_against_the_core(&mut app, &leaves, "after the audio");
 }
 
@@ -1050,7 +1097,7 @@ const BEAT_SCENE: &str = r#"(
 fn beats_downbeats_and_accents_arrive_once_in_order_at_any_frame_rate() {
     let base = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
     let scene = Scene::parse(BEAT_SCENE, &base.join("beats.ron")).unwrap();
-    let handle = SceneHandle::build(&scene, &base).unwrap();
+    let handle = ActiveScene::build(&scene, &base).unwrap();
     let beats = &handle.leaves.beats;
     assert!(beats.len() > 20 && beats.iter().filter(|b| b.downbeat()).count() > 5);
     // Runs to 6 s; with `seek`, seeks from the first update at or past `.0` to `.1`, and tells how many beats
@@ -1152,5 +1199,5 @@ fn components_and_resources_are_registered_for_reflection() {
     has(TypeId::of::<Wind>(), "Wind", false);
     has(TypeId::of::<WindHistory>(), "WindHistory", false);
     has(TypeId::of::<PoseDetail>(), "PoseDetail", false);
-    has(TypeId::of::<SceneHandle>(), "SceneHandle", false);
+    has(TypeId::of::<ActiveScene>(), "ActiveScene", false);
 }

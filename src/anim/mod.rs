@@ -42,6 +42,19 @@ pub struct KeyBlend {
     pub mirrored: bool,
     /// The squash-and-stretch matrix ([`Stretch`]), applied last, about the origin; `None` for none.
     pub squash: Option<DMat2>,
+    /// Where in the posture fit's frames the weights and affines were taken: frame `floor` blended toward the next
+    /// by the fraction (a renderer holding every frame's products w_m A_m interpolates them itself).
+    #[serde(default)]
+    pub frame: f64,
+}
+
+impl KeyBlend {
+    /// M in `origin + M sum_m w_m A_m KL*_m`: the squash times the scale times the mirror. The CPU's own path
+    /// applies the same factors one after another (see [`Animation::pose_into`]); the products agree to rounding.
+    pub fn placement(&self, scale: f64) -> DMat2 {
+        let mirror = if self.mirrored { -1.0 } else { 1.0 };
+        self.squash.unwrap_or(DMat2::IDENTITY) * DMat2::from_diagonal(DVec2::new(mirror * scale, scale))
+    }
 }
 
 /// Everything one leaf's motion needs. The library, posture fit and retarget are shared by every leaf of the same
@@ -129,7 +142,7 @@ impl Animation {
         self.pose_with(t, out, points, Some(blend));
     }
 
-    fn pose_with(&self, t: f64, out: &mut LeafPose, points: bool, blend: Option<&mut KeyBlend>) {
+    fn pose_with(&self, t: f64, out: &mut LeafPose, points: bool, mut blend: Option<&mut KeyBlend>) {
         const STACK_KEYS: usize = crate::posture::fit::MAX_KEYS;
         let local = t - self.start;
         let (i, f, origin) = self.plan.place_near(&self.library, local, out.unit);
@@ -141,6 +154,9 @@ impl Animation {
         let f = f.clamp(0.0, last as f64);
         let k = (f.floor() as usize).min(last.saturating_sub(1));
         let u = f - k as f64;
+        if let Some(b) = blend.as_deref_mut() {
+            b.frame = f;
+        }
         let (a, b) = (&frames[k], &frames[(k + 1).min(last)]);
         let m = a
             .weights

@@ -20,12 +20,12 @@ use bevy::asset::io::file::FileAssetReader;
 use bevy::asset::{AssetLoader, LoadContext};
 use bevy::prelude::*;
 
-use super::SceneHandle;
+use super::ActiveScene;
 use crate::audio::{ANALYSER_VERSION, MusicAnalysis};
 use crate::example::ExampleClip;
 use crate::files::{self, FileError};
 use crate::leaf::LeafDrawing;
-use crate::scene::{Scene, SceneError};
+use crate::scene::{ReadFiles, Scene, SceneError, SceneLeaves};
 
 /// Why an asset did not load. Every variant names the file.
 #[derive(Debug, thiserror::Error)]
@@ -67,7 +67,7 @@ pub struct SceneAsset {
     /// The scene as written.
     pub scene: Scene,
     /// Its leaves, ready for the plugin.
-    pub handle: SceneHandle,
+    pub handle: ActiveScene,
 }
 
 /// An example clip.
@@ -126,9 +126,9 @@ impl FileAsset for ClipAsset {
 }
 
 impl FileAsset for LeafDrawingAsset {
-    const EXTENSIONS: &'static [&'static str] = &["leaf.ron", "ron"];
+    const EXTENSIONS: &'static [&'static str] = &["leaf.ron", "svg", "ron"];
     fn parse(bytes: &[u8], path: &Path) -> Result<Self, FileError> {
-        Ok(Self(files::parse_validated(utf8(bytes, path)?, path)?))
+        Ok(Self(LeafDrawing::parse(utf8(bytes, path)?, path)?))
     }
 }
 
@@ -224,22 +224,30 @@ impl AssetLoader for SceneLoader {
                     name: name.to_owned(),
                 });
             };
-            resolved.push((field, at));
+            resolved.push((field, name.to_owned(), at));
         }
-        // Check the clips and drawings here, so their errors carry their own line and column.
-        for (field, at) in &resolved {
+        // The clips and drawings are read here, through the asset reader, once: their errors carry their own line
+        // and column, and the build takes them as read.
+        let mut read = ReadFiles::default();
+        for (field, name, at) in &resolved {
             if field.ends_with(".example") {
-                ClipAsset::parse(&self.read_named(ctx, field, at).await?, at)?;
+                let clip = ClipAsset::parse(&self.read_named(ctx, field, at).await?, at)?;
+                read.clips.insert(name.clone(), clip.0);
             } else if field.ends_with(".leaf") {
-                LeafDrawingAsset::parse(&self.read_named(ctx, field, at).await?, at)?;
+                let drawing = LeafDrawingAsset::parse(&self.read_named(ctx, field, at).await?, at)?;
+                read.drawings.insert(name.clone(), drawing.0);
             }
         }
-        let mut handle = SceneHandle::build(&scene, &self.root.join(&dir)).map_err(|source| LoadError::Scene {
-            path: path.clone(),
-            source,
-        })?;
+        let leaves =
+            SceneLeaves::build_with(&scene, &self.root.join(&dir), &read).map_err(|source| LoadError::Scene {
+                path: path.clone(),
+                source,
+            })?;
+        let mut handle = ActiveScene::new(&scene, leaves);
         // The music as the asset server names it, for the audio backend to load.
-        if let (Some(music), Some((_, at))) = (&mut handle.music, resolved.iter().find(|(f, _)| f == "music.path")) {
+        if let (Some(music), Some((_, _, at))) =
+            (&mut handle.music, resolved.iter().find(|(f, _, _)| f == "music.path"))
+        {
             music.path = at.to_string_lossy().replace('\\', "/");
         }
         Ok(SceneAsset { scene, handle })

@@ -279,7 +279,7 @@ pub(crate) fn as_duration(t: f64) -> Duration {
 
 /// Advances the clock and `Time<Music>` once per update.
 pub(crate) fn advance_clock(
-    scene: Res<super::SceneHandle>,
+    scene: Res<super::ActiveScene>,
     virt: Option<Res<Time<Virtual>>>,
     mut clock: ResMut<MusicClock>,
     mut time: ResMut<Time<Music>>,

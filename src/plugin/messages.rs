@@ -9,7 +9,7 @@
 use bevy::prelude::*;
 use glam::DVec2;
 
-use super::{MusicClock, SceneHandle};
+use super::{ActiveScene, MusicClock};
 
 /// Sent when the emitter spawns a leaf.
 #[derive(Message, Debug, Clone, Copy, PartialEq, Reflect)]
@@ -86,7 +86,7 @@ pub(crate) fn crossed_range<T>(clock: &MusicClock, items: &[T], time: impl Fn(&T
 
 /// Sends the beats and downbeats the clock crossed in this update.
 pub(crate) fn send_beats(
-    scene: Res<SceneHandle>,
+    scene: Res<ActiveScene>,
     clock: Res<MusicClock>,
     mut beats: MessageWriter<OnBeat>,
     mut downbeats: MessageWriter<OnDownbeat>,

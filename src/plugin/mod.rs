@@ -7,12 +7,12 @@
 //!
 //! ```no_run
 //! use bevy::prelude::*;
-//! use leafsong::plugin::{LeafSongPlugin, SceneHandle};
+//! use leafsong::plugin::{LeafSongPlugin, ActiveScene};
 //!
 //! let scene = leafsong::scene::Scene::load("scenes/calm_drift.ron".as_ref()).unwrap();
 //! App::new()
 //!     .add_plugins((MinimalPlugins, LeafSongPlugin))
-//!     .insert_resource(SceneHandle::build(&scene, "scenes".as_ref()).unwrap())
+//!     .insert_resource(ActiveScene::build(&scene, "scenes".as_ref()).unwrap())
 //!     .run();
 //! ```
 //!
@@ -63,10 +63,11 @@ pub enum LeafSongSet {
     Lifecycle,
 }
 
-/// The scene's leaves, shared with the plugin. Only its numbers are reflected: the leaves are core data.
+/// The scene the plugin plays: its leaves, shared with the plugin, and its numbers. Only the numbers are reflected:
+/// the leaves are core data. Insert one (or a [`LeafScene`] to load) and the leaves fall.
 #[derive(Resource, Clone, Reflect)]
 #[reflect(Resource)]
-pub struct SceneHandle {
+pub struct ActiveScene {
     /// Every leaf of the scene, and its music's beats.
     #[reflect(ignore)]
     pub leaves: Arc<SceneLeaves>,
@@ -81,7 +82,7 @@ pub struct SceneHandle {
     #[reflect(ignore)]
     pub canvas: Canvas,
     /// The scene's music (played by an audio backend). Loaded as an asset, its path is the asset server's (relative
-    /// to the asset root, [`assets`]' path rule); built with [`SceneHandle::build`], it is as the scene wrote it.
+    /// to the asset root, [`assets`]' path rule); built with [`ActiveScene::build`], it is as the scene wrote it.
     #[reflect(ignore)]
     pub music: Option<SceneMusic>,
     /// Each group's fall plane in a 3D world, by group index (the 3D runtime places leaves with it).
@@ -89,7 +90,7 @@ pub struct SceneHandle {
     pub planes: Vec<FallPlane>,
 }
 
-impl SceneHandle {
+impl ActiveScene {
     /// Builds the leaves of a scene whose paths are relative to `base`.
     pub fn build(scene: &Scene, base: &Path) -> Result<Self, SceneError> {
         Ok(Self::new(scene, SceneLeaves::build(scene, base)?))
@@ -113,14 +114,14 @@ impl SceneHandle {
 #[derive(Component, Debug, Clone, Copy, Reflect)]
 #[reflect(Component)]
 pub struct Leaf {
-    /// Index into [`SceneHandle::leaves`].
+    /// Index into [`ActiveScene::leaves`].
     pub index: usize,
     /// The scene group (and so the [`Emitter`]) it came from.
     pub group: usize,
 }
 
 /// One scene group's emitter: its leaves in spawn order and how far along the schedule it is. The plugin spawns
-/// one per group whenever the [`SceneHandle`] changes; a leaf spawns when the clock reaches its start, unless it is
+/// one per group whenever the [`ActiveScene`] changes; a leaf spawns when the clock reaches its start, unless it is
 /// already gone by then (the clock jumped past its end, or past its fade); a clock that goes back starts the
 /// schedule over.
 #[derive(Component, Debug, Clone, Reflect)]
@@ -128,7 +129,7 @@ pub struct Leaf {
 pub struct Emitter {
     /// The scene group.
     pub group: usize,
-    /// Indices into [`SceneHandle::leaves`], ordered by spawn time.
+    /// Indices into [`ActiveScene::leaves`], ordered by spawn time.
     pub schedule: Vec<usize>,
     /// Next entry of `schedule` to spawn.
     pub next: usize,
@@ -197,7 +198,7 @@ impl LeafState {
     }
 }
 
-/// The plugin: add it, insert a [`SceneHandle`], and the leaves fall.
+/// The plugin: add it, insert a [`ActiveScene`], and the leaves fall.
 pub struct LeafSongPlugin;
 
 impl Plugin for LeafSongPlugin {
@@ -237,7 +238,7 @@ impl Plugin for LeafSongPlugin {
                         .chain()
                         .in_set(LeafSongSet::Lifecycle),
                 )
-                    .run_if(resource_exists::<SceneHandle>),
+                    .run_if(resource_exists::<ActiveScene>),
             );
 
         // Loaders need the AssetServer, which AssetPlugin inserts; headless apps without it still run scenes.
@@ -258,7 +259,7 @@ impl Plugin for LeafSongPlugin {
 type SceneEntities = Or<(With<Emitter>, With<Leaf>)>;
 
 /// A new (or reloaded) scene replaces every emitter and leaf.
-fn start_emitters(scene: Res<SceneHandle>, old: Query<Entity, SceneEntities>, mut commands: Commands) {
+fn start_emitters(scene: Res<ActiveScene>, old: Query<Entity, SceneEntities>, mut commands: Commands) {
     if !scene.is_changed() {
         return;
     }
@@ -281,7 +282,7 @@ fn start_emitters(scene: Res<SceneHandle>, old: Query<Entity, SceneEntities>, mu
 }
 
 fn emit_leaves(
-    scene: Res<SceneHandle>,
+    scene: Res<ActiveScene>,
     clock: Res<MusicClock>,
     detail: Res<PoseDetail>,
     mut emitters: Query<&mut Emitter>,
@@ -351,7 +352,7 @@ fn emit_leaves(
 }
 
 fn animate_leaves(
-    scene: Res<SceneHandle>,
+    scene: Res<ActiveScene>,
     clock: Res<MusicClock>,
     wind: Res<WindHistory>,
     detail: Res<PoseDetail>,
@@ -386,7 +387,7 @@ fn animate_leaves(
 }
 
 fn end_leaves(
-    scene: Res<SceneHandle>,
+    scene: Res<ActiveScene>,
     clock: Res<MusicClock>,
     mut leaves: Query<(Entity, &Leaf, &mut LeafState)>,
     mut accents: MessageWriter<LeafAccent>,

@@ -3,15 +3,21 @@
 //! ([`MusicClock::set_audio_position`]). Without an audio device bevy_audio only warns; the clock then follows
 //! virtual time (its [`ClockMode`](super::ClockMode)).
 //!
-//! Each leaf entity gets a `Mesh2d` shared by every leaf of the same drawing and keys (built once: the rest outline
-//! as a triangle fan, then a quad per segment of the edge, stalk, midrib and veins; each vertex names points of the
-//! drawing, not positions) and its own [`LeafMaterial`]. The retargeted key postures KL*_m are uploaded once per
-//! drawing into a storage buffer; each frame the CPU writes only the leaf's eq. 7 inputs (the products w_m A_m of
-//! its [`KeyBlend`](crate::anim::KeyBlend), its origin, mirror, scale and squash) and its colours, and the vertex
-//! shader (`leaf.wgsl`, embedded in the crate) blends the keys into the posed points. The fragment shader draws
-//! what `render::raster` draws: the base-to-tip gradient, the edge, stalk, midrib and veins, the back side's
-//! colour, the haze of far leaves and the fade, with the colours and widths of [`crate::frame::look`]. Leaves are
+//! The leaves are drawn instanced: a few chunk entities ([`LeafChunk`]), each [`CHUNK_LEAVES`] leaf slots of one
+//! shared mesh and one [`LeafMaterial`], batch into instanced draws whatever the number of leaves. When the scene
+//! changes, the tables every leaf shares go up once: each drawing's template (the rest outline ear-clipped, then a
+//! quad per segment of the edge, stalk, midrib and veins; each vertex names points of the drawing, not positions),
+//! the retargeted key postures KL*_m, and each posture fit's products w_m A_m for every example frame. Each frame the
+//! CPU writes only a [`GpuLeaf`] per drawn leaf (48 bytes, in drawing order): origin, opacity, its place in its
+//! clip's frames ([`KeyBlend::frame`](crate::anim::KeyBlend::frame)), the placement M (mirror, scale, squash) and
+//! which kind and side-look it is. The vertex shader (`leaf.wgsl`, embedded in the crate) interpolates the products
+//! and blends the keys into the posed points (eq. 7). The fragment shader draws what `render::raster` draws: the
+//! base-to-tip gradient, the edge, stalk, midrib and veins, the back side's colour, the haze of far leaves and the
+//! fade, with the colours and widths of [`crate::frame::look`] ([`GpuLook`], per scene leaf and side). Leaves are
 //! ordered far (small) first, as the offline renderer orders them.
+//!
+//! The GPU needs no points from the CPU: a game that reads none sets [`PoseDetail::Placement`](super::PoseDetail)
+//! and the CPU poses nothing but each leaf's placement.
 //!
 //! Add it after `DefaultPlugins` and [`LeafSongPlugin`](super::LeafSongPlugin); with `camera: true` it spawns a
 //! 2D camera that frames the scene's canvas and composites in sRGB (as tiny-skia does), and paints the sky behind
@@ -19,7 +25,6 @@
 //! `false` and maps scene units itself: one scene unit is one world unit, y up.
 
 use std::collections::HashMap;
-use std::collections::hash_map::Entry;
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -27,23 +32,27 @@ use bevy::asset::{AssetPath, RenderAssetUsages, embedded_asset, embedded_path};
 use bevy::camera::visibility::NoFrustumCulling;
 use bevy::camera::{CompositingSpace, ScalingMode};
 use bevy::core_pipeline::tonemapping::DebandDither;
-use bevy::mesh::{Indices, PrimitiveTopology};
+use bevy::mesh::{MeshTag, PrimitiveTopology};
 use bevy::prelude::*;
 use bevy::render::render_resource::{AsBindGroup, ShaderType};
 use bevy::render::storage::ShaderBuffer;
 use bevy::shader::ShaderRef;
+use bevy::utils::Parallel;
 use bevy::sprite_render::{AlphaMode2d, Material2d, Material2dPlugin};
 use bevy::window::PrimaryWindow;
-use glam::{DMat2, DVec2};
+use bytemuck::{Pod, Zeroable};
+use glam::{DAffine2, DVec2};
 
-use super::{Leaf, LeafShade, LeafSongSet, LeafState, MusicClock, SceneHandle};
+use super::{ActiveScene, Leaf, LeafShade, LeafSongSet, LeafState, MusicClock};
 use crate::frame::look::{LeafLines, LeafLook, Sky, nearness};
+use crate::frame::side_color;
 use crate::leaf::LeafDrawing;
 use crate::posture::retarget::Retarget;
 use crate::scene::{Canvas, Rgb, SceneMusic};
 
-/// The most keys a leaf's uniform holds ([`LeafUniform::blend`]); the automatic key choice picks at most 10.
-pub const MAX_GPU_KEYS: usize = 16;
+/// Leaf slots per chunk entity: every chunk draws the same mesh of this many slots, its first slot in its
+/// `MeshTag`, so all of them batch into instanced draws of one mesh with one material.
+pub const CHUNK_LEAVES: u32 = 256;
 
 /// Draws the leaves and plays the music.
 pub struct LeafSongWindowPlugin {
@@ -75,46 +84,102 @@ struct Playback {
     seeks: u64,
 }
 
-/// One leaf's data for `leaf.wgsl`, written each frame: eq. 7's inputs and the leaf's colours (sRGB, 0 to 1).
-#[derive(Debug, Clone, Copy, Default, ShaderType)]
-pub struct LeafUniform {
-    /// Per key m, two entries: the columns of w_m A_m's matrix (x_axis.x, x_axis.y, y_axis.x, y_axis.y), then its
-    /// translation (x, y, 0, 0). The products, not w_m and A_m: a key's affine is unbounded where its weight is
-    /// near zero (see `Animation::pose_at`), the product is not.
-    pub blend: [Vec4; 2 * MAX_GPU_KEYS],
-    /// The placement M after the blend, columns: squash times the scale times the unit's mirror.
-    pub place: Vec4,
-    /// The origin (x, y, scene units, with the wind's drift), scene units per pixel, opacity.
-    pub origin: Vec4,
-    /// Points per key, key count, the midrib's base point, its tip point.
-    pub counts: UVec4,
-    /// The blade's colour without a gradient; `w` unused.
-    pub base: Vec4,
-    /// The gradient's colour at the base; `w`: 1 when there is a gradient (its stops differ), 0 for a solid blade.
-    pub gradient_base: Vec4,
-    /// The gradient's colour at the tip.
-    pub gradient_tip: Vec4,
-    /// The edge's colour; `w`: its half width, scene units.
-    pub edge: Vec4,
-    /// The stalk's colour and half width.
-    pub stalk: Vec4,
-    /// The midrib's colour and half width.
-    pub midrib: Vec4,
-    /// The veins' colour and half width.
-    pub vein: Vec4,
+/// One leaf's data for `leaf.wgsl`, written every frame (48 bytes): what changes per leaf. Slots past the last
+/// leaf are zero, and a zero opacity draws nothing.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuLeaf {
+    /// The origin (x, y, scene units, with the wind's drift).
+    pub origin: [f32; 2],
+    /// 1 while falling, down to 0 while fading.
+    pub opacity: f32,
+    /// Where in its posture fit's frames the leaf is ([`KeyBlend::frame`]): the shader interpolates the products
+    /// w_m A_m of the frames either side, as `Animation::pose_at` does.
+    pub frame: f32,
+    /// M's columns ([`KeyBlend::placement`]): the squash times the scale times the unit's mirror.
+    pub place: [f32; 4],
+    /// Index into the kinds table ([`GpuKind`]: its drawing with its example's keys).
+    pub kind: u32,
+    /// Index into the looks table: its scene leaf's front (2 i) or back (2 i + 1) side.
+    pub look: u32,
+    _pad: [u32; 2],
 }
 
-/// One leaf's material: its [`LeafUniform`] and its drawing's key postures.
+/// What the leaves of one drawing with one example's keys share, as `leaf.wgsl` reads it: where its mesh template,
+/// key postures KL*_m and per-frame products w_m A_m lie in their tables.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Pod, Zeroable)]
+pub struct GpuKind {
+    /// First vertex of its template.
+    pub template_at: u32,
+    /// Vertices in its template (a triangle list).
+    pub vertices: u32,
+    /// Points per key.
+    pub points: u32,
+    /// First point of its first key.
+    pub keys_at: u32,
+    /// Keys M.
+    pub keys: u32,
+    /// The midrib's base point (the gradient's start).
+    pub base: u32,
+    /// The midrib's tip point (the gradient's end).
+    pub tip: u32,
+    /// First entry of its posture fit's products: frame after frame, key after key, two `vec4`s each.
+    pub products_at: u32,
+    /// Frames of its posture fit.
+    pub frames: u32,
+    /// Keys per frame in the products table (the fit's key count, at least `keys`).
+    pub stride: u32,
+    _pad: [u32; 2],
+}
+
+/// One side of one leaf as `leaf.wgsl` shades it (112 bytes): the colours of [`LeafLook`] (sRGB, 0 to 1) and the
+/// half widths of [`LeafLines`] in scene units.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuLook {
+    /// The blade's colour without a gradient; `w` unused.
+    pub base: [f32; 4],
+    /// The gradient's colour at the base; `w`: 1 when there is a gradient (its stops differ), 0 for a solid blade.
+    pub gradient_base: [f32; 4],
+    /// The gradient's colour at the tip.
+    pub gradient_tip: [f32; 4],
+    /// The edge's colour; `w`: its half width, scene units.
+    pub edge: [f32; 4],
+    /// The stalk's colour and half width.
+    pub stalk: [f32; 4],
+    /// The midrib's colour and half width.
+    pub midrib: [f32; 4],
+    /// The veins' colour and half width.
+    pub vein: [f32; 4],
+}
+
+/// The one material every leaf chunk draws with: the per-frame leaves, and the tables they index.
 #[derive(Asset, TypePath, AsBindGroup, Debug, Clone)]
 pub struct LeafMaterial {
-    /// Written every frame.
+    /// Scene units per pixel (`x`); the rest unused.
     #[uniform(0)]
-    pub leaf: LeafUniform,
-    /// KL*_m, key after key, each the drawing's points (`vec2<f32>`), shared by the leaves of one drawing.
+    pub view: Vec4,
+    /// [`GpuLeaf`] per slot, in drawing order, written every frame.
     #[storage(1, read_only)]
+    pub leaves: Handle<ShaderBuffer>,
+    /// [`GpuLook`] per scene leaf and side.
+    #[storage(2, read_only)]
+    pub looks: Handle<ShaderBuffer>,
+    /// [`GpuKind`] per drawing with its example's keys.
+    #[storage(3, read_only)]
+    pub kinds: Handle<ShaderBuffer>,
+    /// The templates' vertices: (point a, point b, vertex kind, quad corner), `vec4<f32>`.
+    #[storage(4, read_only)]
+    pub templates: Handle<ShaderBuffer>,
+    /// KL*_m, key after key, each the drawing's points (`vec2<f32>`).
+    #[storage(5, read_only)]
     pub keys: Handle<ShaderBuffer>,
-    /// Added to the entity's z to sort the transparent leaves: far (small) leaves first, as `render::raster`.
-    pub depth: f32,
+    /// Each posture fit's w_m A_m per frame and key: the matrix's columns, then the translation (`vec4<f32>` each).
+    /// The products, not w_m and A_m: a key's affine is unbounded where its weight is near zero (see
+    /// `Animation::pose_at`), the product is not.
+    #[storage(6, read_only)]
+    pub products: Handle<ShaderBuffer>,
 }
 
 fn shader(path: AssetPath<'static>) -> ShaderRef {
@@ -128,10 +193,6 @@ impl Material2d for LeafMaterial {
 
     fn fragment_shader() -> ShaderRef {
         shader(AssetPath::from_path_buf(embedded_path!("leaf.wgsl")))
-    }
-
-    fn depth_bias(&self) -> f32 {
-        self.depth
     }
 
     fn alpha_mode(&self) -> AlphaMode2d {
@@ -164,19 +225,40 @@ impl Material2d for SkyMaterial {
     }
 }
 
-/// The meshes and key buffers built so far, one per shared retarget (a drawing with an example's keys).
+/// The leaves' GPU data: the tables built when the scene changes, the per-frame leaf buffer, and the chunks that
+/// draw them.
 #[derive(Resource, Default)]
 struct LeafGpu {
-    drawings: HashMap<usize, GpuDrawing>,
+    /// Per scene leaf: its place in the drawing order (`render::raster`'s: far, small leaves first, ties in scene
+    /// order).
+    rank: Vec<u32>,
+    /// Per scene leaf: its kind, `None` where its keys do not fit its drawing (not drawn).
+    kind_of: Vec<Option<u32>>,
+    /// Vertices per slot: the largest template's.
+    slot_vertices: u32,
+    /// The tables (none before the first scene).
+    tables: Option<Tables>,
+    /// What the looks were last built for: units per pixel and the largest scale drawn.
+    looks_for: Option<(f64, f64)>,
+    looks: Handle<ShaderBuffer>,
+    /// The per-frame leaf buffer and its size in slots (a multiple of [`CHUNK_LEAVES`]).
+    leaves: Handle<ShaderBuffer>,
+    capacity: u32,
+    material: Handle<LeafMaterial>,
+    mesh: Handle<Mesh>,
+    chunks: Vec<Entity>,
+    /// Scratch, by rank: this frame's leaves and the frame stamp that says a rank is drawn.
+    staged: Vec<GpuLeaf>,
+    stamp: Vec<u32>,
+    frame: u32,
 }
 
-struct GpuDrawing {
-    /// Held so the pointer the map is keyed by stays this retarget's.
-    _keys_of: Arc<Retarget>,
-    mesh: Handle<Mesh>,
+/// The tables shared by every leaf of a scene, uploaded once.
+struct Tables {
+    kinds: Handle<ShaderBuffer>,
+    templates: Handle<ShaderBuffer>,
     keys: Handle<ShaderBuffer>,
-    points: u32,
-    key_count: usize,
+    products: Handle<ShaderBuffer>,
 }
 
 impl Plugin for LeafSongWindowPlugin {
@@ -192,25 +274,25 @@ impl Plugin for LeafSongWindowPlugin {
         .add_systems(
             Update,
             (
-                play_music.run_if(resource_exists_and_changed::<SceneHandle>),
+                play_music.run_if(resource_exists_and_changed::<ActiveScene>),
                 drive_clock,
             )
                 .chain()
                 .before(LeafSongSet::Clock)
-                .run_if(resource_exists::<SceneHandle>),
+                .run_if(resource_exists::<ActiveScene>),
         )
         .add_systems(
             Update,
             draw_leaves
                 .after(LeafSongSet::Lifecycle)
-                .run_if(resource_exists::<SceneHandle>),
+                .run_if(resource_exists::<ActiveScene>),
         );
         if self.camera {
             app.add_systems(
                 Update,
                 fit_camera
                     .before(LeafSongSet::Clock)
-                    .run_if(resource_exists_and_changed::<SceneHandle>),
+                    .run_if(resource_exists_and_changed::<ActiveScene>),
             );
         }
     }
@@ -223,7 +305,7 @@ fn srgb(c: Rgb, w: f32) -> Vec4 {
 
 /// Frames the canvas and paints its sky (`render::raster::draw_frame`'s gradient) on a quad behind the leaves.
 fn fit_camera(
-    scene: Res<SceneHandle>,
+    scene: Res<ActiveScene>,
     mut cameras: Query<(&mut Transform, &mut Projection), With<LeafCamera>>,
     skies: Query<Entity, With<LeafSky>>,
     mut meshes: ResMut<Assets<Mesh>>,
@@ -283,7 +365,7 @@ fn fit_camera(
 
 /// (Re)starts the scene's music when the scene changes and its music is another.
 fn play_music(
-    scene: Res<SceneHandle>,
+    scene: Res<ActiveScene>,
     playing: Query<(Entity, &LeafMusic)>,
     server: Res<AssetServer>,
     mut commands: Commands,
@@ -394,47 +476,41 @@ fn ear_clip(ring: &[DVec2]) -> Option<Vec<[usize; 3]>> {
     Some(triangles)
 }
 
-/// The mesh of a drawing, in `render::raster::draw_leaf`'s order (later triangles blend over earlier ones): the
+/// A drawing's template, in `render::raster::draw_leaf`'s order (later triangles blend over earlier ones): the
 /// blade (its rest outline triangulated by ear clipping, or where that fails a fan from the midrib's middle), then
 /// a quad per segment of the edge (closed), the stalk (its points, then the midrib's base), the midrib and each
-/// vein. Positions hold point indices and the kind, UVs the quad corner; `leaf.wgsl` poses them.
-fn leaf_mesh(drawing: &LeafDrawing) -> Mesh {
+/// vein. A triangle list; each vertex names points of the drawing, not positions: (point a, point b, vertex kind,
+/// quad corner: 2 x along + side), which `leaf.wgsl` poses.
+fn leaf_template(drawing: &LeafDrawing) -> Vec<[f32; 4]> {
     let parts = drawing.parts;
-    let mut positions: Vec<[f32; 3]> = Vec::new();
-    let mut uvs: Vec<[f32; 2]> = Vec::new();
-    let mut indices: Vec<u32> = Vec::new();
+    let mut out: Vec<[f32; 4]> = Vec::new();
     let (base, tip) = (parts.midrib.0, parts.midrib.1.saturating_sub(1));
     let outline = crate::leaf::outline_indices(&parts);
-    let n = outline.len() as u32;
-    positions.push([base as f32, tip as f32, CENTRE]);
-    uvs.push([0.0, 0.0]);
-    for &i in &outline {
-        positions.push([i as f32, i as f32, FILL]);
-        uvs.push([0.0, 0.0]);
-    }
+    let n = outline.len();
+    let fill = |i: usize| [i as f32, i as f32, FILL, 0.0];
     let rest: Vec<DVec2> = outline.iter().map(|&i| drawing.points[i]).collect();
     match ear_clip(&rest) {
         Some(triangles) => {
             for t in triangles {
-                indices.extend(t.map(|k| 1 + k as u32));
+                out.extend(t.map(|k| fill(outline[k])));
             }
         }
         None => {
             for k in 0..n {
-                indices.extend([0, 1 + k, 1 + (k + 1) % n]);
+                out.extend([
+                    [base as f32, tip as f32, CENTRE, 0.0],
+                    fill(outline[k]),
+                    fill(outline[(k + 1) % n]),
+                ]);
             }
         }
     }
     let mut segment = |a: usize, b: usize, kind: f32| {
-        let first = positions.len() as u32;
-        for (along, side) in [(0.0, -1.0), (0.0, 1.0), (1.0, -1.0), (1.0, 1.0)] {
-            positions.push([a as f32, b as f32, kind]);
-            uvs.push([along, side]);
-        }
-        indices.extend([first, first + 2, first + 1, first + 1, first + 2, first + 3]);
+        // Corners 0 (a, right), 1 (a, left), 2 (b, right), 3 (b, left): two triangles.
+        out.extend([0.0, 2.0, 1.0, 1.0, 2.0, 3.0].map(|corner| [a as f32, b as f32, kind, corner]));
     };
-    for k in 0..outline.len() {
-        segment(outline[k], outline[(k + 1) % outline.len()], EDGE);
+    for k in 0..n {
+        segment(outline[k], outline[(k + 1) % n], EDGE);
     }
     let stalk: Vec<usize> = (parts.stalk.0..parts.stalk.1).chain([base]).collect();
     for w in stalk.windows(2) {
@@ -448,58 +524,206 @@ fn leaf_mesh(drawing: &LeafDrawing) -> Mesh {
             segment(i, i + 1, VEIN);
         }
     }
-    let mut mesh = Mesh::new(PrimitiveTopology::TriangleList, RenderAssetUsages::default());
+    out
+}
+
+/// The mesh every chunk draws: [`CHUNK_LEAVES`] slots of `vertices` each, a vertex's position its (slot, vertex)
+/// and nothing else (`leaf.wgsl` pulls the rest from the tables).
+fn chunk_mesh(vertices: u32) -> Mesh {
+    let positions: Vec<[f32; 3]> = (0..CHUNK_LEAVES)
+        .flat_map(|slot| (0..vertices).map(move |j| [slot as f32, j as f32, 0.0]))
+        .collect();
+    let mut mesh = Mesh::new(PrimitiveTopology::TriangleList, RenderAssetUsages::RENDER_WORLD);
     mesh.insert_attribute(Mesh::ATTRIBUTE_POSITION, positions);
-    mesh.insert_attribute(Mesh::ATTRIBUTE_UV_0, uvs);
-    mesh.insert_indices(Indices::U32(indices));
     mesh
 }
 
-/// The key postures KL*_m as `leaf.wgsl` reads them: key after key, each point an `f32` pair.
-fn key_buffer(keys: &[Vec<DVec2>]) -> ShaderBuffer {
-    let bytes: Vec<u8> = keys
-        .iter()
-        .flatten()
-        .flat_map(|p| [p.x as f32, p.y as f32])
-        .flat_map(f32::to_le_bytes)
-        .collect();
-    ShaderBuffer::new(&bytes, RenderAssetUsages::default())
+/// A storage buffer holding `items` (at least one, zeroed: an empty binding is not valid).
+fn storage<T: Pod + Zeroable>(items: &[T], usage: RenderAssetUsages) -> ShaderBuffer {
+    let one = [T::zeroed()];
+    let items = if items.is_empty() { &one[..] } else { items };
+    ShaderBuffer::new(bytemuck::cast_slice(items), usage)
+}
+
+/// Whether `retarget`'s keys fit `drawing`: every point the template names exists in every key.
+fn keys_fit(retarget: &Retarget, drawing: &LeafDrawing) -> bool {
+    let points = retarget.keys.first().map_or(0, Vec::len);
+    let parts = drawing.parts;
+    let needed = parts.margin.1.max(drawing.veins.iter().map(|v| v.1).max().unwrap_or(0));
+    points >= needed
+        && drawing.points.len() >= needed
+        && parts.midrib.1 > parts.midrib.0
+        && !retarget.keys.is_empty()
+        && retarget.keys.iter().all(|k| k.len() == points)
+}
+
+/// The tables of a scene's leaves, as they go up to the GPU.
+#[derive(Debug, Default)]
+struct TableData {
+    kinds: Vec<GpuKind>,
+    templates: Vec<[f32; 4]>,
+    keys: Vec<[f32; 2]>,
+    products: Vec<[f32; 4]>,
+    /// Per scene leaf: its kind, `None` where its keys do not fit its drawing.
+    kind_of: Vec<Option<u32>>,
+    /// Per scene leaf: its place in the drawing order.
+    rank: Vec<u32>,
+}
+
+impl TableData {
+    /// One kind per drawing with its example's keys: each kind's template, keys and its posture fit's products,
+    /// and the drawing order (`render::raster`'s: far, small leaves first, ties in scene order).
+    fn of(scene: &ActiveScene) -> Self {
+        let leaves = &scene.leaves.leaves;
+        let mut t = TableData::default();
+        // Kinds by (retarget, posture fit), and fits by posture fit: shared by pointer, as the scene shares them.
+        let mut kind_index: HashMap<(usize, usize), Option<u32>> = HashMap::new();
+        let mut fit_at: HashMap<usize, (u32, u32, u32)> = HashMap::new();
+        for instance in leaves {
+            let animation = &instance.animation;
+            let id = (
+                Arc::as_ptr(&animation.leaf) as usize,
+                Arc::as_ptr(&animation.posture) as usize,
+            );
+            let kind = *kind_index.entry(id).or_insert_with(|| {
+                let retarget = &animation.leaf;
+                if !keys_fit(retarget, &instance.drawing) {
+                    warn_once!(
+                        "leafsong: a leaf's keys do not fit its drawing {:?}; not drawn",
+                        instance.drawing.name
+                    );
+                    return None;
+                }
+                let products = &mut t.products;
+                let (products_at, frames, stride) = *fit_at.entry(id.1).or_insert_with(|| {
+                    let at = products.len() as u32 / 2;
+                    let frames = &animation.posture.frames;
+                    // Every frame gets the fit's key count: a frame with fewer keys (none the fit makes) blends zeros.
+                    let m = frames
+                        .iter()
+                        .map(|f| f.weights.len().min(f.affines.len()))
+                        .max()
+                        .unwrap_or(0);
+                    for f in frames {
+                        for j in 0..m {
+                            let (w, a) = match (f.weights.get(j), f.affines.get(j)) {
+                                (Some(&w), Some(a)) => (w, *a),
+                                _ => (0.0, DAffine2::ZERO),
+                            };
+                            let (x, y, p) = (a.matrix2.x_axis * w, a.matrix2.y_axis * w, a.translation * w);
+                            products.push([x.x as f32, x.y as f32, y.x as f32, y.y as f32]);
+                            products.push([p.x as f32, p.y as f32, 0.0, 0.0]);
+                        }
+                    }
+                    (at, frames.len() as u32, m as u32)
+                });
+                let template = leaf_template(&instance.drawing);
+                let parts = instance.drawing.parts;
+                t.kinds.push(GpuKind {
+                    template_at: t.templates.len() as u32,
+                    vertices: template.len() as u32,
+                    points: retarget.keys[0].len() as u32,
+                    keys_at: t.keys.len() as u32,
+                    keys: (retarget.keys.len() as u32).min(stride),
+                    base: parts.midrib.0 as u32,
+                    tip: parts.midrib.1.saturating_sub(1) as u32,
+                    products_at,
+                    frames,
+                    stride,
+                    _pad: [0; 2],
+                });
+                t.templates.extend(template);
+                t.keys
+                    .extend(retarget.keys.iter().flatten().map(|p| [p.x as f32, p.y as f32]));
+                Some(t.kinds.len() as u32 - 1)
+            });
+            t.kind_of.push(kind);
+        }
+        let mut order: Vec<usize> = (0..leaves.len()).collect();
+        order.sort_by(|&a, &b| {
+            leaves[a]
+                .animation
+                .scale
+                .total_cmp(&leaves[b].animation.scale)
+                .then(a.cmp(&b))
+        });
+        t.rank = vec![0; leaves.len()];
+        for (rank, &i) in order.iter().enumerate() {
+            t.rank[i] = rank as u32;
+        }
+        t
+    }
+}
+
+/// What a leaf writes each frame: its state and side as the GPU reads them.
+fn gpu_leaf(index: usize, scale: f64, state: &LeafState, shade: &LeafShade, kind: u32) -> GpuLeaf {
+    let place = state.blend.placement(scale);
+    let origin = state.pose.origin;
+    GpuLeaf {
+        origin: [origin.x as f32, origin.y as f32],
+        opacity: state.opacity.clamp(0.0, 1.0) as f32,
+        frame: state.blend.frame as f32,
+        place: [
+            place.x_axis.x as f32,
+            place.x_axis.y as f32,
+            place.y_axis.x as f32,
+            place.y_axis.y as f32,
+        ],
+        kind,
+        look: 2 * index as u32 + u32::from(shade.side == super::LeafSide::Back),
+        _pad: [0; 2],
+    }
 }
 
 impl LeafGpu {
-    /// The mesh and keys of a leaf's drawing, built the first time it is seen.
-    fn drawing(
-        &mut self,
-        keys_of: &Arc<Retarget>,
-        drawing: &LeafDrawing,
-        meshes: &mut Assets<Mesh>,
-        buffers: &mut Assets<ShaderBuffer>,
-    ) -> Option<&GpuDrawing> {
-        let vacant = match self.drawings.entry(Arc::as_ptr(keys_of) as usize) {
-            Entry::Occupied(built) => return Some(&*built.into_mut()),
-            Entry::Vacant(vacant) => vacant,
-        };
-        let points = keys_of.keys.first().map_or(0, Vec::len);
-        let parts = drawing.parts;
-        let needed = parts.margin.1.max(drawing.veins.iter().map(|v| v.1).max().unwrap_or(0));
-        let fits = points >= needed
-            && drawing.points.len() >= needed
-            && parts.midrib.1 > parts.midrib.0
-            && keys_of.keys.iter().all(|k| k.len() == points);
-        if !fits {
-            warn_once!(
-                "leafsong: a leaf's keys do not fit its drawing {:?}; not drawn",
-                drawing.name
-            );
-            return None;
+    /// Builds and uploads the tables of a scene's leaves, and the chunks' mesh.
+    fn build(&mut self, scene: &ActiveScene, buffers: &mut Assets<ShaderBuffer>, meshes: &mut Assets<Mesh>) {
+        let t = TableData::of(scene);
+        let n = scene.leaves.leaves.len();
+        self.staged = vec![GpuLeaf::default(); n];
+        self.stamp = vec![0; n];
+        self.slot_vertices = t.kinds.iter().map(|k| k.vertices).max().unwrap_or(0);
+        let statics = RenderAssetUsages::RENDER_WORLD;
+        self.tables = Some(Tables {
+            kinds: buffers.add(storage(&t.kinds, statics)),
+            templates: buffers.add(storage(&t.templates, statics)),
+            keys: buffers.add(storage(&t.keys, statics)),
+            products: buffers.add(storage(&t.products, statics)),
+        });
+        self.kind_of = t.kind_of;
+        self.rank = t.rank;
+        self.mesh = meshes.add(chunk_mesh(self.slot_vertices));
+        self.looks_for = None;
+        self.capacity = 0;
+    }
+
+    /// Both sides' looks of every scene leaf, for `unit` scene units per pixel and the largest scale drawn.
+    fn looks(scene: &ActiveScene, unit: f64, max_scale: f64) -> Vec<GpuLook> {
+        let haze = Sky::new(scene.canvas.background).bottom;
+        let half = |px: f32| px * 0.5 * unit as f32;
+        let mut looks = Vec::with_capacity(2 * scene.leaves.leaves.len());
+        for instance in &scene.leaves.leaves {
+            let scale = instance.animation.scale;
+            let lines = LeafLines::new(1.0 / unit, scale);
+            for flipped in [false, true] {
+                let look = LeafLook::new(side_color(instance.color, flipped), haze, nearness(scale, max_scale));
+                let gradient = if look.gradient_base == look.gradient_tip {
+                    0.0
+                } else {
+                    1.0
+                };
+                looks.push(GpuLook {
+                    base: srgb(look.base, 0.0).to_array(),
+                    gradient_base: srgb(look.gradient_base, gradient).to_array(),
+                    gradient_tip: srgb(look.gradient_tip, 0.0).to_array(),
+                    edge: srgb(look.edge, half(lines.edge)).to_array(),
+                    stalk: srgb(look.stalk, half(lines.stalk)).to_array(),
+                    midrib: srgb(look.midrib, half(lines.midrib)).to_array(),
+                    vein: srgb(look.vein, half(lines.vein)).to_array(),
+                });
+            }
         }
-        Some(&*vacant.insert(GpuDrawing {
-            _keys_of: keys_of.clone(),
-            mesh: meshes.add(leaf_mesh(drawing)),
-            keys: buffers.add(key_buffer(&keys_of.keys)),
-            points: points as u32,
-            key_count: keys_of.keys.len(),
-        }))
+        looks
     }
 }
 
@@ -510,115 +734,258 @@ fn units_per_pixel(canvas: &Canvas, window: Option<&Window>) -> f64 {
 }
 
 /// What `draw_leaves` reads of a leaf entity.
-type DrawnLeaf = (
-    Entity,
-    &'static Leaf,
-    &'static LeafState,
-    &'static LeafShade,
-    &'static Transform,
-    Option<&'static MeshMaterial2d<LeafMaterial>>,
-);
+type DrawnLeaf = (&'static Leaf, &'static LeafState, &'static LeafShade);
 
-/// Writes each leaf's material: eq. 7's inputs and the look of `render::raster::draw_leaf`.
+/// A chunk of leaf slots: `MeshTag` holds its first slot.
+#[derive(Component, Debug, Clone, Copy)]
+pub struct LeafChunk;
+
+/// Writes every drawn leaf's [`GpuLeaf`], in drawing order, into the one leaf buffer, and keeps one chunk entity
+/// per [`CHUNK_LEAVES`] of them.
 #[allow(clippy::too_many_arguments)]
 fn draw_leaves(
-    scene: Res<SceneHandle>,
+    scene: Res<ActiveScene>,
     leaves: Query<DrawnLeaf>,
     windows: Query<&Window, With<PrimaryWindow>>,
     mut gpu: ResMut<LeafGpu>,
     mut meshes: ResMut<Assets<Mesh>>,
     mut buffers: ResMut<Assets<ShaderBuffer>>,
     mut materials: ResMut<Assets<LeafMaterial>>,
+    mut batches: Local<Parallel<Vec<(u32, GpuLeaf, f64)>>>,
     mut commands: Commands,
 ) {
-    if scene.is_changed() {
-        // A new scene has new drawings; the old ones' meshes go with their handles.
-        gpu.drawings.clear();
+    let gpu = &mut *gpu;
+    let mut rebuilt = false;
+    if scene.is_changed() || gpu.tables.is_none() {
+        gpu.build(&scene, &mut buffers, &mut meshes);
+        rebuilt = true;
     }
     let instances = &scene.leaves.leaves;
-    let mut order: Vec<_> = leaves
-        .iter()
-        .filter_map(|(entity, leaf, state, shade, transform, material)| {
-            let instance = instances.get(leaf.index)?;
-            Some((instance, entity, leaf.index, state, shade, transform, material))
-        })
-        .collect();
-    // render::raster: far (small) leaves first, ties in scene order; near leaves are the least hazed.
-    order.sort_by(|a, b| a.0.animation.scale.total_cmp(&b.0.animation.scale).then(a.2.cmp(&b.2)));
-    let max_scale = order.iter().map(|o| o.0.animation.scale).fold(1e-9, f64::max);
-    let haze = Sky::new(scene.canvas.background).bottom;
+    gpu.frame = gpu.frame.wrapping_add(1).max(1);
+    // Each leaf's GpuLeaf in parallel batches, then put in drawing order by rank.
+    {
+        let (kind_of, rank) = (&gpu.kind_of, &gpu.rank);
+        leaves.par_iter().for_each(|(leaf, state, shade)| {
+            let (Some(instance), Some(&Some(kind)), Some(&rank)) =
+                (instances.get(leaf.index), kind_of.get(leaf.index), rank.get(leaf.index))
+            else {
+                return;
+            };
+            let scale = instance.animation.scale;
+            let written = gpu_leaf(leaf.index, scale, state, shade, kind);
+            batches.scope(|batch| batch.push((rank, written, scale)));
+        });
+    }
+    let (frame, mut drawn, mut max_scale) = (gpu.frame, 0u32, 1e-9f64);
+    for batch in batches.iter_mut() {
+        for (rank, written, scale) in batch.drain(..) {
+            gpu.staged[rank as usize] = written;
+            gpu.stamp[rank as usize] = frame;
+            drawn += 1;
+            max_scale = max_scale.max(scale);
+        }
+    }
     let unit = units_per_pixel(&scene.canvas, windows.single().ok());
-    for (rank, (instance, entity, _, state, shade, transform, material)) in order.into_iter().enumerate() {
-        let animation = &instance.animation;
-        let Some(drawing) = gpu.drawing(&animation.leaf, &instance.drawing, &mut meshes, &mut buffers) else {
-            continue;
-        };
-        let blend = &state.blend;
-        let keys = blend.weights.len().min(blend.affines.len()).min(drawing.key_count);
-        if keys > MAX_GPU_KEYS {
-            warn_once!("leafsong: a leaf with more than {MAX_GPU_KEYS} key postures is drawn with the first ones");
+    let mut new_material = rebuilt;
+    if gpu.looks_for != Some((unit, max_scale)) {
+        gpu.looks_for = Some((unit, max_scale));
+        let looks = LeafGpu::looks(&scene, unit, max_scale);
+        gpu.looks = buffers.add(storage(&looks, RenderAssetUsages::RENDER_WORLD));
+        new_material = true;
+    }
+    // Room for every drawn leaf in whole chunks, grown by doubling: a buffer of a new size is a new binding.
+    let chunks = drawn.div_ceil(CHUNK_LEAVES);
+    if chunks * CHUNK_LEAVES > gpu.capacity {
+        gpu.capacity = (chunks * CHUNK_LEAVES).next_power_of_two().max(CHUNK_LEAVES);
+        let zeros = vec![GpuLeaf::default(); gpu.capacity as usize];
+        gpu.leaves = buffers.add(storage(&zeros, RenderAssetUsages::RENDER_WORLD));
+        new_material = true;
+    }
+    let mut data: Vec<GpuLeaf> = Vec::with_capacity(gpu.capacity as usize);
+    data.extend(
+        gpu.staged
+            .iter()
+            .zip(&gpu.stamp)
+            .filter(|(_, stamp)| **stamp == frame)
+            .map(|(leaf, _)| *leaf),
+    );
+    data.resize(gpu.capacity as usize, GpuLeaf::default());
+    if let Some(mut buffer) = buffers.get_mut(&gpu.leaves) {
+        // The same size every frame: the render world writes it into the same GPU buffer, so the material's bind
+        // group stays valid.
+        buffer.data = Some(bytemuck::cast_slice(&data).to_vec());
+    }
+    if new_material && let Some(tables) = &gpu.tables {
+        gpu.material = materials.add(LeafMaterial {
+            view: Vec4::new(unit as f32, 0.0, 0.0, 0.0),
+            leaves: gpu.leaves.clone(),
+            looks: gpu.looks.clone(),
+            kinds: tables.kinds.clone(),
+            templates: tables.templates.clone(),
+            keys: tables.keys.clone(),
+            products: tables.products.clone(),
+        });
+        for &chunk in &gpu.chunks {
+            commands
+                .entity(chunk)
+                .insert((Mesh2d(gpu.mesh.clone()), MeshMaterial2d(gpu.material.clone())));
         }
-        let mut uniform = LeafUniform::default();
-        for m in 0..keys.min(MAX_GPU_KEYS) {
-            let (w, a) = (blend.weights[m], blend.affines[m]);
-            let (x, y, t) = (a.matrix2.x_axis * w, a.matrix2.y_axis * w, a.translation * w);
-            uniform.blend[2 * m] = Vec4::new(x.x as f32, x.y as f32, y.x as f32, y.y as f32);
-            uniform.blend[2 * m + 1] = Vec4::new(t.x as f32, t.y as f32, 0.0, 0.0);
+    }
+    while gpu.chunks.len() > chunks as usize {
+        if let Some(chunk) = gpu.chunks.pop() {
+            commands.entity(chunk).despawn();
         }
-        // KeyBlend's formula: origin + squash * (scale * mirror(blend)).
-        let mirror = if blend.mirrored { -1.0 } else { 1.0 };
-        let place = blend.squash.unwrap_or(DMat2::IDENTITY)
-            * DMat2::from_diagonal(DVec2::new(mirror * animation.scale, animation.scale));
-        uniform.place = Vec4::new(
-            place.x_axis.x as f32,
-            place.x_axis.y as f32,
-            place.y_axis.x as f32,
-            place.y_axis.y as f32,
-        );
-        let origin = state.pose.origin;
-        uniform.origin = Vec4::new(
-            origin.x as f32,
-            origin.y as f32,
-            unit as f32,
-            state.opacity.clamp(0.0, 1.0) as f32,
-        );
-        let parts = instance.drawing.parts;
-        uniform.counts = UVec4::new(
-            drawing.points,
-            keys.min(MAX_GPU_KEYS) as u32,
-            parts.midrib.0 as u32,
-            parts.midrib.1.saturating_sub(1) as u32,
-        );
-        let look = LeafLook::new(shade.color, haze, nearness(animation.scale, max_scale));
-        let lines = LeafLines::new(1.0 / unit, animation.scale);
-        let half = |px: f32| px * 0.5 * unit as f32;
-        let gradient = if look.gradient_base == look.gradient_tip {
-            0.0
-        } else {
-            1.0
-        };
-        uniform.base = srgb(look.base, 0.0);
-        uniform.gradient_base = srgb(look.gradient_base, gradient);
-        uniform.gradient_tip = srgb(look.gradient_tip, 0.0);
-        uniform.edge = srgb(look.edge, half(lines.edge));
-        uniform.stalk = srgb(look.stalk, half(lines.stalk));
-        uniform.midrib = srgb(look.midrib, half(lines.midrib));
-        uniform.vein = srgb(look.vein, half(lines.vein));
-        let leaf = LeafMaterial {
-            leaf: uniform,
-            keys: drawing.keys.clone(),
-            // The sort key is z + depth: the rank alone decides the order.
-            depth: rank as f32 - transform.translation.z,
-        };
-        if let Some(mut current) = material.and_then(|m| materials.get_mut(&m.0)) {
-            *current = leaf;
-        } else {
-            commands.entity(entity).insert((
-                Mesh2d(drawing.mesh.clone()),
-                MeshMaterial2d(materials.add(leaf)),
-                // The mesh's positions are point indices; the shader places the leaf.
+    }
+    while gpu.chunks.len() < chunks as usize {
+        let k = gpu.chunks.len() as u32;
+        let chunk = commands
+            .spawn((
+                LeafChunk,
+                Mesh2d(gpu.mesh.clone()),
+                MeshMaterial2d(gpu.material.clone()),
+                MeshTag(k * CHUNK_LEAVES),
+                // Chunks in slot order; the sky is far behind.
+                Transform::from_xyz(0.0, 0.0, k as f32 * 1e-3),
+                // The mesh's positions are slot and vertex numbers; the shader places the leaves.
                 NoFrustumCulling,
-            ));
+            ))
+            .id();
+        gpu.chunks.push(chunk);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
+
+    use super::*;
+    use crate::anim::{KeyBlend, LeafPose};
+    use crate::frame::LeafCursor;
+    use crate::scene::Scene;
+
+    /// `leaf.wgsl`'s `posed`, in the same f32 arithmetic: point `i` of a slot's leaf from the tables.
+    fn shader_point(t: &TableData, leaf: &GpuLeaf, i: u32) -> Vec2 {
+        let kind = t.kinds[leaf.kind as usize];
+        let last = kind.frames.max(1) - 1;
+        let f = leaf.frame.clamp(0.0, last as f32);
+        let k = (f.floor() as u32).min(last.max(1) - 1);
+        let u = f - k as f32;
+        let k1 = (k + 1).min(last);
+        let mut s = Vec2::ZERO;
+        for m in 0..kind.keys {
+            let p = (2 * (kind.products_at + k * kind.stride + m)) as usize;
+            let q = (2 * (kind.products_at + k1 * kind.stride + m)) as usize;
+            let mix = |a: [f32; 4], b: [f32; 4]| Vec4::from(a).lerp(Vec4::from(b), u);
+            let (l, tr) = (
+                mix(t.products[p], t.products[q]),
+                mix(t.products[p + 1], t.products[q + 1]),
+            );
+            let key = Vec2::from(t.keys[(kind.keys_at + m * kind.points + i) as usize]);
+            s += Vec2::new(l.x * key.x + l.z * key.y + tr.x, l.y * key.x + l.w * key.y + tr.y);
+        }
+        let pl = leaf.place;
+        Vec2::from(leaf.origin) + Vec2::new(pl[0] * s.x + pl[2] * s.y, pl[1] * s.x + pl[3] * s.y)
+    }
+
+    fn handle(text: &str, name: &str) -> ActiveScene {
+        let scene = Scene::parse(text, Path::new(name)).expect("scene parses");
+        ActiveScene::build(&scene, Path::new("scenes")).expect("scene builds")
+    }
+
+    /// Every point a template names, posed from the tables as the shader poses it, is the core's point
+    /// (`Animation::pose_into`), for every leaf of two scenes (one with squash-and-stretch) at times between frames.
+    #[test]
+    fn the_tables_pose_every_leaf_as_the_core_does() {
+        let dense = include_str!("../../tests/common/dense_500.ron");
+        let stretched = dense.replace("scale: (0.6, 1.2)),", "scale: (0.6, 1.2), stretch: Some(1.4)),");
+        assert_ne!(dense, stretched, "the stretch reached the scene");
+        for (text, name) in [(dense.to_string(), "dense"), (stretched, "stretched")] {
+            let scene = handle(&text, name);
+            let t = TableData::of(&scene);
+            assert_eq!(t.kinds.len(), 3, "{name}: one kind per drawing with its example's keys");
+            let mut worst = 0.0f32;
+            let mut checked = 0usize;
+            for (index, instance) in scene.leaves.leaves.iter().enumerate() {
+                let kind = t.kind_of[index].expect("every built-in leaf's keys fit its drawing");
+                let k = t.kinds[kind as usize];
+                let animation = &instance.animation;
+                for time in [0.37, 2.9, 7.77, animation.end() - 0.01] {
+                    let mut state = LeafState {
+                        pose: LeafPose {
+                            t: time,
+                            origin: DVec2::ZERO,
+                            points: Vec::new(),
+                            flipped: false,
+                            unit: 0,
+                        },
+                        blend: KeyBlend::default(),
+                        opacity: 1.0,
+                        drift: DVec2::ZERO,
+                        cursor: LeafCursor::new(),
+                    };
+                    state
+                        .cursor
+                        .pose(animation, time, &mut state.pose, &mut state.blend, true);
+                    let shade = LeafShade::of(instance.color, &state.pose);
+                    let leaf = gpu_leaf(index, animation.scale, &state, &shade, kind);
+                    let size = animation.scale as f32;
+                    for v in &t.templates[k.template_at as usize..(k.template_at + k.vertices) as usize] {
+                        for i in [v[0], v[1]] {
+                            let i = i as u32;
+                            assert!(i < k.points, "{name}: a template names point {i} of {}", k.points);
+                            let core = state.pose.points[i as usize].as_vec2();
+                            let gpu = shader_point(&t, &leaf, i);
+                            worst = worst.max((gpu - core).length() / size);
+                            checked += 1;
+                        }
+                    }
+                }
+            }
+            // f32 against f64 on points a few units from the origin: far below a pixel (1/60 of a unit here).
+            assert!(
+                worst < 1e-4,
+                "{name}: the GPU's points are off the core's by {worst} leaf lengths"
+            );
+            assert!(checked > 100_000, "{name}: {checked} points checked");
+        }
+    }
+
+    /// A template is whole triangles whose blade covers the drawing's rest outline exactly once.
+    #[test]
+    fn every_template_fills_its_outline() {
+        let scene = handle(include_str!("../../tests/common/dense_500.ron"), "dense");
+        let mut seen = std::collections::HashSet::new();
+        for instance in &scene.leaves.leaves {
+            let drawing = &instance.drawing;
+            if !seen.insert(Arc::as_ptr(drawing)) {
+                continue;
+            }
+            let template = leaf_template(drawing);
+            assert_eq!(template.len() % 3, 0, "{}: whole triangles", drawing.name);
+            let point = |v: &[f32; 4]| drawing.points[v[0] as usize];
+            let fill: f64 = template
+                .chunks(3)
+                .filter(|t| t.iter().all(|v| v[2] == FILL))
+                .map(|t| {
+                    0.5 * (point(&t[1]) - point(&t[0]))
+                        .perp_dot(point(&t[2]) - point(&t[0]))
+                        .abs()
+                })
+                .sum();
+            let outline: Vec<DVec2> = crate::leaf::outline_indices(&drawing.parts)
+                .iter()
+                .map(|&i| drawing.points[i])
+                .collect();
+            let area = 0.5
+                * (0..outline.len())
+                    .map(|k| outline[k].perp_dot(outline[(k + 1) % outline.len()]))
+                    .sum::<f64>()
+                    .abs();
+            assert!(
+                (fill - area).abs() <= 1e-9 * area.max(1.0),
+                "{}: the blade's triangles cover {fill}, the outline {area}",
+                drawing.name
+            );
         }
     }
 }

@@ -13,7 +13,7 @@ use bevy::camera::visibility::NoFrustumCulling;
 use bevy::mesh::{Indices, PrimitiveTopology};
 use bevy::prelude::*;
 
-use super::{Leaf, LeafShade, LeafSongSet, LeafState, SceneHandle};
+use super::{ActiveScene, Leaf, LeafShade, LeafSongSet, LeafState};
 use crate::scene::FallPlane;
 
 /// Draws the leaves in a 3D world.
@@ -30,7 +30,7 @@ impl Plugin for LeafSong3dPlugin {
             Update,
             draw_leaves
                 .after(LeafSongSet::Lifecycle)
-                .run_if(resource_exists::<SceneHandle>),
+                .run_if(resource_exists::<ActiveScene>),
         );
     }
 }
@@ -70,13 +70,13 @@ pub fn world_point(plane: &FallPlane, p: glam::DVec2, lift: f64) -> Vec3 {
 }
 
 /// The fall plane of a leaf's group (the default plane for a group the scene does not have).
-pub fn plane_of(scene: &SceneHandle, leaf: &Leaf) -> FallPlane {
+pub fn plane_of(scene: &ActiveScene, leaf: &Leaf) -> FallPlane {
     scene.planes.get(leaf.group).copied().unwrap_or_default()
 }
 
 /// Rebuilds the leaf mesh from this frame's poses.
 fn draw_leaves(
-    scene: Res<SceneHandle>,
+    scene: Res<ActiveScene>,
     leaves: Query<(&Leaf, &LeafState, &LeafShade)>,
     target: Query<&Mesh3d, With<LeafMesh3d>>,
     mut meshes: ResMut<Assets<Mesh>>,

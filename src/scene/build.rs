@@ -13,6 +13,7 @@ use rayon::prelude::*;
 
 use super::{AtEnd, Problem, Rgb, Scene, Spawn};
 use crate::anim::{Animation, Stretch};
+use crate::example::ExampleClip;
 use crate::files::FileError;
 use crate::files::resolve;
 use crate::leaf::LeafDrawing;
@@ -110,10 +111,25 @@ struct Spec {
     seed: u64,
 }
 
+/// Clips and leaf drawings already read, by the name the scene gives them (as an asset loader reads them, through
+/// its own reader): [`SceneLeaves::build_with`] takes these instead of reading the files again.
+#[derive(Debug, Clone, Default)]
+pub struct ReadFiles {
+    /// Example clips, by a group's `example`.
+    pub clips: HashMap<String, ExampleClip>,
+    /// Leaf drawings, by a group's `leaf`.
+    pub drawings: HashMap<String, LeafDrawing>,
+}
+
 impl SceneLeaves {
     /// Builds every leaf of a scene; `base` is the folder its paths are relative to. Same scene, same leaves, on
     /// any number of threads.
     pub fn build(scene: &Scene, base: &Path) -> Result<Self, SceneError> {
+        Self::build_with(scene, base, &ReadFiles::default())
+    }
+
+    /// [`build`](Self::build), with the clips and drawings in `read` taken as read; the rest is read from `base`.
+    pub fn build_with(scene: &Scene, base: &Path, read: &ReadFiles) -> Result<Self, SceneError> {
         let problems = scene.problems(base);
         if !problems.is_empty() {
             return Err(SceneError::Problems(problems));
@@ -127,7 +143,10 @@ impl SceneLeaves {
         let mut specs = Vec::new();
         for (gi, g) in scene.groups.iter().enumerate() {
             if let Entry::Vacant(slot) = motion.entry(g.example.clone()) {
-                let clip = crate::example::load_named(&g.example, base)?;
+                let clip = match read.clips.get(&g.example) {
+                    Some(clip) => clip.clone(),
+                    None => crate::example::load_named(&g.example, base)?,
+                };
                 let posture = PostureFit::fit(&clip, &KeyChoice::default(), FitModel::Shared)
                     .map_err(|e| FileError::new(&g.example, e.to_string()))?;
                 let lib = UnitLibrary::new(clip, TrendOperator::default())
@@ -138,7 +157,10 @@ impl SceneLeaves {
             if let Entry::Vacant(slot) = drawings.entry(leaf_key.clone()) {
                 let drawing = match &g.drawing {
                     Some(d) => d.clone(),
-                    None => crate::leaf::load_named(&g.leaf, base)?,
+                    None => match read.drawings.get(&g.leaf) {
+                        Some(drawing) => drawing.clone(),
+                        None => crate::leaf::load_named(&g.leaf, base)?,
+                    },
                 };
                 slot.insert(Arc::new(drawing));
             }

@@ -5,7 +5,7 @@
 mod build;
 pub mod music_video;
 
-pub use build::{Beat, LeafInstance, SceneError, SceneLeaves, load_music};
+pub use build::{Beat, LeafInstance, ReadFiles, SceneError, SceneLeaves, load_music};
 
 use std::path::Path;
 

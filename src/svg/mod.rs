@@ -100,7 +100,12 @@ impl SvgError {
 /// nested `<svg>` above it whose attribute is bad).
 pub fn read_paths(path: &Path, curves: Curves) -> Result<Vec<SvgPath>, FileError> {
     let text = std::fs::read_to_string(path).map_err(|e| FileError::new(path, format!("cannot read: {e}")))?;
-    let doc = roxmltree::Document::parse(&text).map_err(|e| {
+    parse_paths(&text, path, curves)
+}
+
+/// [`read_paths`] of an SVG document already read (`path` names it in errors).
+pub fn parse_paths(text: &str, path: &Path, curves: Curves) -> Result<Vec<SvgPath>, FileError> {
+    let doc = roxmltree::Document::parse(text).map_err(|e| {
         let pos = e.pos();
         FileError {
             path: path.to_path_buf(),

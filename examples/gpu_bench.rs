@@ -1,0 +1,225 @@
+//! 100,000 deforming leaves drawn on the GPU (`plugin::window`'s instanced chunks): the game side's time per frame,
+//! and the whole frame's, for docs/benchmarks.md.
+//!
+//! `cargo run --release --features window --example gpu_bench` (under Xvfb here: `xvfb-run -s "-screen 0
+//! 1280x720x24" ...`). Set `LEAVES=N` for another count, `FRAMES=N` for more timed frames.
+//!
+//! The leaves are the 500 of the shared dense test scene, each used `LEAVES / 500` times (planning 100,000
+//! trajectories would take minutes; a leaf's work per frame is the same either way), stepped one 60 fps scene frame
+//! per rendered frame (`MusicClock::stepped`) with `PoseDetail::Placement`: the CPU poses only each leaf's
+//! placement and the GPU blends its keys. Two runs in one process, each timed over the same frames once every leaf
+//! is out:
+//! - `game side`: the leaves' chunks hidden, so the GPU draws no leaf. What is left is the game's work: the
+//!   simulation, writing every leaf's `GpuLeaf`, extracting and uploading the buffer, and the render world's
+//!   preparation. Lavapipe (software Vulkan) rasterizes on the CPU, on the same two cores: timing the drawn frame
+//!   alone would count its rasterization as the game's.
+//! - `whole frame`: the chunks drawn; on lavapipe this is the software rasterizer's time.
+//!
+//! Each run is a process of its own (winit allows one event loop per process). Pipelined rendering is off, so a frame's time is the main world's schedule, the extraction and the render
+//! world's schedule one after another; the main world's schedule is printed on its own too.
+
+use std::path::Path;
+use std::time::Instant;
+
+use bevy::prelude::*;
+use bevy::render::pipelined_rendering::PipelinedRenderingPlugin;
+use bevy::window::{PresentMode, WindowResolution};
+use leafsong::plugin::window::{GpuLeaf, LeafChunk, LeafSongWindowPlugin};
+use leafsong::plugin::{ActiveScene, Leaf, LeafSongPlugin, MusicClock, PoseDetail};
+use leafsong::scene::{Scene, SceneLeaves};
+
+const SCENE: &str = include_str!("../tests/common/dense_500.ron");
+
+/// Frames after the first (which spawns every leaf) before timing starts.
+const WARM_UP: usize = 20;
+
+/// What one run measures.
+#[derive(Resource)]
+struct Run {
+    hidden: bool,
+    frames: usize,
+    leaves: usize,
+    frame: usize,
+    /// When this frame's main schedule started.
+    started: Option<Instant>,
+    /// Per timed frame: the main schedule, and start to next start.
+    main_ms: Vec<f64>,
+    frame_ms: Vec<f64>,
+}
+
+fn main() -> AppExit {
+    let number = |key: &str, default: usize| std::env::var(key).ok().and_then(|v| v.parse().ok()).unwrap_or(default);
+    let n = number("LEAVES", 100_000);
+    let frames = number("FRAMES", 120);
+    let mut scene = match Scene::parse(SCENE, Path::new("dense_500.ron")) {
+        Ok(scene) => scene,
+        Err(e) => {
+            eprintln!("gpu_bench: {e}");
+            return AppExit::from_code(2);
+        }
+    };
+    // A game's update rate: the plugin steps a 60 fps scene.
+    scene.fps = 60.0;
+    let planned = match SceneLeaves::build(&scene, Path::new(".")) {
+        Ok(leaves) => leaves,
+        Err(e) => {
+            eprintln!("gpu_bench: {e}");
+            return AppExit::from_code(2);
+        }
+    };
+    let min_end = planned
+        .leaves
+        .iter()
+        .map(|l| l.animation.end())
+        .fold(f64::INFINITY, f64::min);
+    if (1 + WARM_UP + frames) as f64 / 60.0 >= min_end {
+        eprintln!("gpu_bench: leaves land before {frames} timed frames end; ask for fewer FRAMES");
+        return AppExit::from_code(2);
+    }
+    let leaves = SceneLeaves {
+        leaves: (0..n)
+            .map(|i| planned.leaves[i % planned.leaves.len()].clone())
+            .collect(),
+        beats: Vec::new(),
+    };
+    let scene_bytes: usize = leaves
+        .leaves
+        .iter()
+        .map(|l| {
+            std::mem::size_of_val(l)
+                + l.animation.plan.units.capacity() * std::mem::size_of_val(&l.animation.plan.units[0])
+        })
+        .sum();
+    if std::env::var_os("GPU_BENCH_RUN").is_none() {
+        println!(
+            "gpu_bench: {n} leaves; scene data {:.0} bytes per leaf (its LeafInstance and plan units); GPU {} bytes per \
+         leaf per frame (GpuLeaf), {} bytes per scene leaf once (both sides' GpuLook)",
+            scene_bytes as f64 / n as f64,
+            std::mem::size_of::<GpuLeaf>(),
+            2 * std::mem::size_of::<leafsong::plugin::window::GpuLook>(),
+        );
+    }
+    match std::env::var("GPU_BENCH_RUN").as_deref() {
+        Ok("hidden") => run(&scene, &leaves, true, frames),
+        Ok("drawn") => run(&scene, &leaves, false, frames),
+        // One process per run: winit makes one event loop per process.
+        _ => {
+            for mode in ["hidden", "drawn"] {
+                let status = std::env::current_exe()
+                    .and_then(|exe| std::process::Command::new(exe).env("GPU_BENCH_RUN", mode).status());
+                match status {
+                    Ok(s) if s.success() => {}
+                    Ok(s) => {
+                        eprintln!("gpu_bench: the {mode} run failed ({s})");
+                        return AppExit::from_code(1);
+                    }
+                    Err(e) => {
+                        eprintln!("gpu_bench: cannot start the {mode} run: {e}");
+                        return AppExit::from_code(1);
+                    }
+                }
+            }
+            AppExit::Success
+        }
+    }
+}
+
+/// One run (`GPU_BENCH_RUN=hidden` or `drawn`): an app with a 1280x720 window, every leaf out after the first
+/// frame, `frames` timed.
+fn run(scene: &Scene, leaves: &SceneLeaves, hidden: bool, frames: usize) -> AppExit {
+    let mut app = App::new();
+    app.add_plugins((
+        DefaultPlugins
+            .set(WindowPlugin {
+                primary_window: Some(Window {
+                    title: "leafsong: gpu_bench".into(),
+                    resolution: WindowResolution::new(1280, 720),
+                    present_mode: PresentMode::AutoNoVsync,
+                    ..default()
+                }),
+                ..default()
+            })
+            .disable::<PipelinedRenderingPlugin>(),
+        LeafSongPlugin,
+        LeafSongWindowPlugin::default(),
+    ))
+    .insert_resource(MusicClock::stepped())
+    .insert_resource(PoseDetail::Placement)
+    .insert_resource(ActiveScene::new(scene, leaves.clone()))
+    .insert_resource(Run {
+        hidden,
+        frames,
+        leaves: leaves.leaves.len(),
+        frame: 0,
+        started: None,
+        main_ms: Vec::new(),
+        frame_ms: Vec::new(),
+    })
+    .add_systems(First, start_frame)
+    .add_systems(Last, end_frame);
+    app.run()
+}
+
+fn start_frame(mut run: ResMut<Run>) {
+    let now = Instant::now();
+    if let Some(started) = run.started
+        && run.frame > WARM_UP
+    {
+        run.frame_ms.push(now.duration_since(started).as_secs_f64() * 1e3);
+    }
+    run.started = Some(now);
+    run.frame += 1;
+}
+
+fn end_frame(
+    mut run: ResMut<Run>,
+    mut chunks: Query<&mut Visibility, With<LeafChunk>>,
+    leaves: Query<(), With<Leaf>>,
+    mut exit: MessageWriter<AppExit>,
+) {
+    if run.hidden {
+        for mut visibility in &mut chunks {
+            *visibility = Visibility::Hidden;
+        }
+    }
+    if run.frame == 1 {
+        let alive = leaves.iter().count();
+        if alive != run.leaves {
+            eprintln!("gpu_bench: {alive} of {} leaves out after the first frame", run.leaves);
+            exit.write(AppExit::from_code(1));
+        }
+    }
+    if run.frame > WARM_UP
+        && let Some(started) = run.started
+    {
+        run.main_ms.push(started.elapsed().as_secs_f64() * 1e3);
+    }
+    if run.frame_ms.len() >= run.frames {
+        let what = if run.hidden {
+            "game side (leaves not drawn)"
+        } else {
+            "whole frame (leaves drawn)"
+        };
+        println!(
+            "gpu_bench: {what}: frame {}; main schedule {}",
+            summary(&mut run.frame_ms),
+            summary(&mut run.main_ms)
+        );
+        exit.write(AppExit::Success);
+    }
+}
+
+/// Mean, median and 95th percentile, milliseconds.
+fn summary(ms: &mut [f64]) -> String {
+    ms.sort_by(f64::total_cmp);
+    let mean = ms.iter().sum::<f64>() / ms.len().max(1) as f64;
+    let at = |q: f64| {
+        ms.get(((ms.len() as f64 * q) as usize).min(ms.len().saturating_sub(1)))
+            .copied()
+    };
+    format!(
+        "mean {mean:.2} ms, median {:.2} ms, p95 {:.2} ms",
+        at(0.5).unwrap_or(f64::NAN),
+        at(0.95).unwrap_or(f64::NAN)
+    )
+}
