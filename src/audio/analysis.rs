@@ -9,7 +9,7 @@ use super::onset::{self, SuperFlux};
 use super::params::AnalysisParams;
 use super::params::BeatTracker;
 use super::stft::Stft;
-use super::{ANALYSER_VERSION, beats, dbn, peaks, tempo};
+use super::{ANALYSER_VERSION, beats, dbn, peaks, phase, tempo};
 
 /// Rate of the waveform overview, in buckets per second (enough for a plot several thousand pixels wide of a
 /// long song, small enough to cache).
@@ -292,10 +292,14 @@ impl Pipeline {
                     BeatTracker::Dp => beats::track(&envelope, &curve, &params.beats),
                 };
                 let times: Vec<f64> = onsets.iter().map(|o| o.time).collect();
+                let mut tracked: Vec<f64> = frames.into_iter().map(|f| f as f64 / fps).collect();
+                // The envelope says where the beats are, the bass which of their two phases (see `phase`).
+                if params.beats.bass_phase {
+                    tracked = phase::choose(&tracked, &self.features.bass_flux, fps, params.beats.phase_switch_cost);
+                }
                 // The tracker keeps time through anything; beats are only reported where music plays.
-                let beats = frames
+                let beats = tracked
                     .into_iter()
-                    .map(|f| f as f64 / fps)
                     .filter(|&t| plays(&times, t, params.beats.edge_s, params.beats.silence_s))
                     .collect();
                 let tempo = curve

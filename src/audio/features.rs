@@ -7,6 +7,8 @@
 //! - Low-band flux: SuperFlux's positive log difference two frames back, on the bins below 120 Hz only (kick and
 //!   low bass, where a bar's first beat is often marked: Durand et al., "Robust downbeat tracking using an ensemble of
 //!   convolutional networks", IEEE/ACM TASLP 2017, use such a low-frequency feature stream).
+//! - Bass flux: the same difference on the bins from 30 to 250 Hz (kick and bass-note fundamentals), for the
+//!   beats' phase ([`super::phase`]).
 //! - Bands: log10(1 + sum |X|) over four bands (below 200 Hz, 200-800 Hz, 800 Hz-3.2 kHz, above 3.2 kHz), averaged
 //!   over each bucket (the same frames) and scaled so each band's loudest bucket is 1.
 
@@ -20,6 +22,10 @@ pub const FEATURE_RATE: f64 = 50.0;
 /// Upper edge of the low band of the downbeat accent, Hz: the kick's fundamental and the low bass, below a snare's
 /// lowest partials (about 150-200 Hz).
 pub const LOW_HZ: f64 = 120.0;
+
+/// The bass band of the beats' phase cue, Hz: the kick's fundamental and the bass notes' (E1 41 Hz to about B3
+/// 247 Hz), above rumble and below the chords' and snare's main partials.
+pub const BASS_HZ: (f64, f64) = (30.0, 250.0);
 
 /// The band edges in Hz (the last band runs to the Nyquist frequency).
 pub const BAND_EDGES_HZ: [f64; 4] = [0.0, 200.0, 800.0, 3200.0];
@@ -50,12 +56,16 @@ pub(crate) struct Features {
     chroma_log: Vec<f32>,
     band_bins: Vec<(usize, usize)>,
     lag: usize,
+    /// Bins below [`LOW_HZ`] (0..low_bins) and the bass band's (bass_bins); `low_log` holds both, to the larger.
+    low_bins: usize,
+    bass_bins: (usize, usize),
     low_history: Vec<Vec<f32>>,
     low_log: Vec<f32>,
     acc_chroma: [f32; 12],
     acc_bands: Vec<f32>,
     pub(crate) chroma: Vec<[f32; 12]>,
     pub(crate) low_flux: Vec<f32>,
+    pub(crate) bass_flux: Vec<f32>,
     bands: Vec<Vec<f32>>,
 }
 
@@ -71,6 +81,9 @@ impl Features {
             .map(|&k| (12.0 * (hz(k) / 440.0).log2()).round().rem_euclid(12.0) as u8)
             .collect();
         let low_bins = (0..bins).take_while(|k| hz(*k) < LOW_HZ).count().max(1).min(bins);
+        let bass_lo = (0..bins).find(|k| hz(*k) >= BASS_HZ.0).unwrap_or(bins);
+        let bass_hi = (0..bins).take_while(|k| hz(*k) < BASS_HZ.1).count().max(bass_lo);
+        let logged = low_bins.max(bass_hi);
         let mut band_bins = Vec::new();
         for (i, lo) in BAND_EDGES_HZ.iter().enumerate() {
             let hi = BAND_EDGES_HZ.get(i + 1).copied().unwrap_or(f64::INFINITY);
@@ -89,14 +102,17 @@ impl Features {
             chroma_log: vec![0.0; classes.len()],
             classes,
             lag: lag.max(1),
-            low_history: vec![vec![0.0; low_bins]; lag.max(1)],
-            low_log: vec![0.0; low_bins],
+            low_bins,
+            bass_bins: (bass_lo, bass_hi),
+            low_history: vec![vec![0.0; logged]; lag.max(1)],
+            low_log: vec![0.0; logged],
             acc_chroma: [0.0; 12],
             acc_bands: vec![0.0; band_bins.len()],
             bands: vec![Vec::new(); band_bins.len()],
             band_bins,
             chroma: Vec::new(),
             low_flux: Vec::new(),
+            bass_flux: Vec::new(),
         }
     }
 
@@ -123,16 +139,20 @@ impl Features {
             *l = log10(1.0 + v);
         }
         let slot = self.frame % self.lag;
-        let flux = if self.frame >= self.lag {
-            self.low_log
+        let past = &self.low_history[slot];
+        let flux = |(a, b): (usize, usize)| -> f32 {
+            if self.frame < self.lag {
+                return 0.0;
+            }
+            self.low_log[a..b]
                 .iter()
-                .zip(&self.low_history[slot])
+                .zip(&past[a..b])
                 .map(|(a, b)| (a - b).max(0.0))
                 .sum()
-        } else {
-            0.0
         };
-        self.low_flux.push(flux);
+        let (low, bass) = (flux((0, self.low_bins)), flux(self.bass_bins));
+        self.low_flux.push(low);
+        self.bass_flux.push(bass);
         self.low_history[slot].copy_from_slice(&self.low_log);
         self.frame += 1;
         if self.frame.is_multiple_of(self.frames_per_bucket) {

@@ -197,6 +197,11 @@ pub struct BeatParams {
     /// Beats more than this many seconds before the first onset or after the last are dropped: the tracker would
     /// otherwise keep time through leading noise and the reverb tail.
     pub edge_s: f64,
+    /// Choose each stretch's phase (on the beat or half a beat later) by where the bass falls ([`super::phase`]).
+    pub bass_phase: bool,
+    /// The phase choice's cost of a change of phase, in units of one beat's bass contrast (-1..1): a stretch moves
+    /// only where its contrast, summed over its beats, outweighs the two changes (a dozen beats of a clear bass).
+    pub phase_switch_cost: f64,
 }
 
 impl Default for BeatParams {
@@ -209,6 +214,8 @@ impl Default for BeatParams {
             silence_s: 3.0,
             tightness: 100.0,
             edge_s: 0.05,
+            bass_phase: true,
+            phase_switch_cost: 6.0,
         }
     }
 }
