@@ -2,7 +2,8 @@
 //! and the whole frame's, for docs/benchmarks.md.
 //!
 //! `cargo run --release --features window --example gpu_bench` (under Xvfb here: `xvfb-run -s "-screen 0
-//! 1280x720x24" ...`). Set `LEAVES=N` for another count, `FRAMES=N` for more timed frames.
+//! 1280x720x24" ...`). Set `LEAVES=N` for another count, `FRAMES=N` (default 120) and `DRAWN_FRAMES=N` (default 5)
+//! for more timed frames.
 //!
 //! The leaves are the 500 of the shared dense test scene, each used `LEAVES / 500` times (planning 100,000
 //! trajectories would take minutes; a leaf's work per frame is the same either way), stepped one 60 fps scene frame
@@ -25,19 +26,22 @@ use bevy::prelude::*;
 use bevy::render::pipelined_rendering::PipelinedRenderingPlugin;
 use bevy::window::{PresentMode, WindowResolution};
 use leafsong::plugin::window::{GpuLeaf, LeafChunk, LeafSongWindowPlugin};
-use leafsong::plugin::{ActiveScene, Leaf, LeafSongPlugin, MusicClock, PoseDetail};
+use leafsong::plugin::{ActiveScene, Leaf, LeafSongPlugin, LeafSongSet, MusicClock, PoseDetail};
 use leafsong::scene::{Scene, SceneLeaves};
 
 const SCENE: &str = include_str!("../tests/common/dense_500.ron");
 
-/// Frames after the first (which spawns every leaf) before timing starts.
+/// Frames after the first (which spawns every leaf) before timing starts: the game side's run, and the drawn run
+/// (on lavapipe a drawn frame of 100,000 leaves takes seconds).
 const WARM_UP: usize = 20;
+const DRAWN_WARM_UP: usize = 2;
 
 /// What one run measures.
 #[derive(Resource)]
 struct Run {
     hidden: bool,
     frames: usize,
+    warm_up: usize,
     leaves: usize,
     frame: usize,
     /// When this frame's main schedule started.
@@ -45,12 +49,18 @@ struct Run {
     /// Per timed frame: the main schedule, and start to next start.
     main_ms: Vec<f64>,
     frame_ms: Vec<f64>,
+    /// Per timed frame: the plugin's simulation (clock to lifecycle) and its drawing (the GPU buffer).
+    simulate_ms: Vec<f64>,
+    draw_ms: Vec<f64>,
+    /// When the simulation started and ended this frame.
+    marks: [Option<Instant>; 2],
 }
 
 fn main() -> AppExit {
     let number = |key: &str, default: usize| std::env::var(key).ok().and_then(|v| v.parse().ok()).unwrap_or(default);
     let n = number("LEAVES", 100_000);
     let frames = number("FRAMES", 120);
+    let drawn_frames = number("DRAWN_FRAMES", 5);
     let mut scene = match Scene::parse(SCENE, Path::new("dense_500.ron")) {
         Ok(scene) => scene,
         Err(e) => {
@@ -101,7 +111,7 @@ fn main() -> AppExit {
     }
     match std::env::var("GPU_BENCH_RUN").as_deref() {
         Ok("hidden") => run(&scene, &leaves, true, frames),
-        Ok("drawn") => run(&scene, &leaves, false, frames),
+        Ok("drawn") => run(&scene, &leaves, false, drawn_frames),
         // One process per run: winit makes one event loop per process.
         _ => {
             for mode in ["hidden", "drawn"] {
@@ -127,9 +137,16 @@ fn main() -> AppExit {
 /// One run (`GPU_BENCH_RUN=hidden` or `drawn`): an app with a 1280x720 window, every leaf out after the first
 /// frame, `frames` timed.
 fn run(scene: &Scene, leaves: &SceneLeaves, hidden: bool, frames: usize) -> AppExit {
+    // Every core for systems, as a game that needs them sets it: Bevy's default keeps a quarter each for IO and
+    // async tasks, which on two cores leaves one compute thread.
+    let mut options = TaskPoolOptions::default();
+    options.compute.min_threads = std::thread::available_parallelism().map_or(1, |c| c.get());
     let mut app = App::new();
     app.add_plugins((
         DefaultPlugins
+            .set(TaskPoolPlugin {
+                task_pool_options: options,
+            })
             .set(WindowPlugin {
                 primary_window: Some(Window {
                     title: "leafsong: gpu_bench".into(),
@@ -149,21 +166,49 @@ fn run(scene: &Scene, leaves: &SceneLeaves, hidden: bool, frames: usize) -> AppE
     .insert_resource(Run {
         hidden,
         frames,
+        warm_up: if hidden { WARM_UP } else { DRAWN_WARM_UP },
         leaves: leaves.leaves.len(),
         frame: 0,
         started: None,
         main_ms: Vec::new(),
         frame_ms: Vec::new(),
+        simulate_ms: Vec::new(),
+        draw_ms: Vec::new(),
+        marks: [None; 2],
     })
     .add_systems(First, start_frame)
+    .add_systems(
+        Update,
+        (
+            mark::<0>.before(LeafSongSet::Clock),
+            mark::<1>.after(LeafSongSet::Lifecycle).before(LeafSongSet::Draw),
+            mark::<2>.after(LeafSongSet::Draw),
+        ),
+    )
     .add_systems(Last, end_frame);
     app.run()
+}
+
+/// Notes the time at mark `K` (0: before the simulation, 1: after it, 2: after the drawing).
+fn mark<const K: usize>(mut run: ResMut<Run>) {
+    let now = Instant::now();
+    if K < 2 {
+        run.marks[K] = Some(now);
+    }
+    if run.frame <= run.warm_up {
+        return;
+    }
+    match (K, run.marks) {
+        (1, [Some(a), _]) => run.simulate_ms.push(now.duration_since(a).as_secs_f64() * 1e3),
+        (2, [_, Some(b)]) => run.draw_ms.push(now.duration_since(b).as_secs_f64() * 1e3),
+        _ => {}
+    }
 }
 
 fn start_frame(mut run: ResMut<Run>) {
     let now = Instant::now();
     if let Some(started) = run.started
-        && run.frame > WARM_UP
+        && run.frame > run.warm_up
     {
         run.frame_ms.push(now.duration_since(started).as_secs_f64() * 1e3);
     }
@@ -189,7 +234,7 @@ fn end_frame(
             exit.write(AppExit::from_code(1));
         }
     }
-    if run.frame > WARM_UP
+    if run.frame > run.warm_up
         && let Some(started) = run.started
     {
         run.main_ms.push(started.elapsed().as_secs_f64() * 1e3);
@@ -200,11 +245,11 @@ fn end_frame(
         } else {
             "whole frame (leaves drawn)"
         };
-        println!(
-            "gpu_bench: {what}: frame {}; main schedule {}",
-            summary(&mut run.frame_ms),
-            summary(&mut run.main_ms)
-        );
+        let run = &mut *run;
+        println!("gpu_bench: {what}: frame {}", summary(&mut run.frame_ms));
+        println!("gpu_bench:   main schedule {}", summary(&mut run.main_ms));
+        println!("gpu_bench:   of which the simulation {}", summary(&mut run.simulate_ms));
+        println!("gpu_bench:   of which the GPU buffer {}", summary(&mut run.draw_ms));
         exit.write(AppExit::Success);
     }
 }

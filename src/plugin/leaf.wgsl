@@ -158,7 +158,16 @@ fn vertex(vertex: Vertex) -> VertexOutput {
     let v = templates[kind.template_at + j];
     let what = u32(v.z + 0.5);
     let a = posed(leaf, kind, u32(v.x + 0.5));
-    let b = posed(leaf, kind, u32(v.y + 0.5));
+    // A fill vertex names one point (b is a); only the blade needs the gradient's ends. Each posed point costs a
+    // pass over the keys, the most of a vertex's work.
+    var b = a;
+    if what != FILL {
+        b = posed(leaf, kind, u32(v.y + 0.5));
+    }
+    if what == FILL || what == CENTRE {
+        out.base = posed(leaf, kind, kind.base);
+        out.tip = posed(leaf, kind, kind.tip);
+    }
     var world = a;
     if what == CENTRE {
         world = 0.5 * (a + b);
@@ -189,8 +198,6 @@ fn vertex(vertex: Vertex) -> VertexOutput {
     out.world = world;
     out.a = a;
     out.b = b;
-    out.base = posed(leaf, kind, kind.base);
-    out.tip = posed(leaf, kind, kind.tip);
     out.kind = what;
     out.look = leaf.look;
     out.opacity = leaf.opacity;

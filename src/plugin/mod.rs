@@ -7,7 +7,7 @@
 //!
 //! ```no_run
 //! use bevy::prelude::*;
-//! use leafsong::plugin::{LeafSongPlugin, ActiveScene};
+//! use leafsong::plugin::{ActiveScene, LeafSongPlugin};
 //!
 //! let scene = leafsong::scene::Scene::load("scenes/calm_drift.ron".as_ref()).unwrap();
 //! App::new()
@@ -61,6 +61,8 @@ pub enum LeafSongSet {
     Animate,
     /// Land, fade and despawn leaves whose trend has ended; send the accents, beats and downbeats.
     Lifecycle,
+    /// Write what a renderer draws of the leaves (the `window` feature's GPU buffers).
+    Draw,
 }
 
 /// The scene the plugin plays: its leaves, shared with the plugin, and its numbers. Only the numbers are reflected:
@@ -198,7 +200,7 @@ impl LeafState {
     }
 }
 
-/// The plugin: add it, insert a [`ActiveScene`], and the leaves fall.
+/// The plugin: add it, insert an [`ActiveScene`], and the leaves fall.
 pub struct LeafSongPlugin;
 
 impl Plugin for LeafSongPlugin {
@@ -223,6 +225,7 @@ impl Plugin for LeafSongPlugin {
                     LeafSongSet::Spawn,
                     LeafSongSet::Animate,
                     LeafSongSet::Lifecycle,
+                    LeafSongSet::Draw,
                 )
                     .chain(),
             )

@@ -37,8 +37,8 @@ use bevy::prelude::*;
 use bevy::render::render_resource::{AsBindGroup, ShaderType};
 use bevy::render::storage::ShaderBuffer;
 use bevy::shader::ShaderRef;
-use bevy::utils::Parallel;
 use bevy::sprite_render::{AlphaMode2d, Material2d, Material2dPlugin};
+use bevy::utils::Parallel;
 use bevy::window::PrimaryWindow;
 use bytemuck::{Pod, Zeroable};
 use glam::{DAffine2, DVec2};
@@ -284,7 +284,7 @@ impl Plugin for LeafSongWindowPlugin {
         .add_systems(
             Update,
             draw_leaves
-                .after(LeafSongSet::Lifecycle)
+                .in_set(LeafSongSet::Draw)
                 .run_if(resource_exists::<ActiveScene>),
         );
         if self.camera {
