@@ -389,6 +389,15 @@ fn animate_leaves(
         });
 }
 
+/// What one leaf's lifecycle step found (computed in parallel, sent in order).
+#[derive(Default)]
+struct LeafEvents {
+    accents: Vec<LeafAccent>,
+    landed: Vec<LeafLanded>,
+    gone: Vec<LeafDespawned>,
+}
+
+#[allow(clippy::too_many_arguments)]
 fn end_leaves(
     scene: Res<ActiveScene>,
     clock: Res<MusicClock>,
@@ -396,48 +405,66 @@ fn end_leaves(
     mut accents: MessageWriter<LeafAccent>,
     mut landed: MessageWriter<LeafLanded>,
     mut gone: MessageWriter<LeafDespawned>,
+    mut found: Local<bevy::utils::Parallel<LeafEvents>>,
     mut commands: Commands,
 ) {
     let now = clock.now();
-    let mut crossed = Vec::new();
-    for (entity, leaf, mut state) in &mut leaves {
+    // Leaves are independent: stepped in parallel batches, each batch noting what it found.
+    leaves.par_iter_mut().for_each(|(entity, leaf, mut state)| {
         let Some(instance) = scene.leaves.leaves.get(leaf.index) else {
-            continue;
+            return;
         };
-        if let Some(times) = scene.accents.get(leaf.index) {
-            crossed.extend(messages::crossed_range(&clock, times, |&t| t).map(|accent| LeafAccent {
+        let times = scene.accents.get(leaf.index).map_or(&[][..], Vec::as_slice);
+        let crossed = messages::crossed_range(&clock, times, |&t| t);
+        let step = state.cursor.step(instance, now);
+        if let Visibility::Fading(opacity) = step.visibility {
+            state.opacity = opacity;
+        }
+        if crossed.is_empty() && !step.landed && step.visibility != Visibility::Gone {
+            return;
+        }
+        found.scope(|events| {
+            events.accents.extend(crossed.map(|accent| LeafAccent {
                 entity,
                 index: leaf.index,
                 accent,
                 time: times[accent],
             }));
-        }
-        let step = state.cursor.step(instance, now);
-        if step.landed {
-            landed.write(LeafLanded {
-                entity,
-                index: leaf.index,
-                at: state.pose.origin,
-            });
-        }
-        match step.visibility {
-            Visibility::Waiting | Visibility::Falling => {}
-            Visibility::Fading(opacity) => state.opacity = opacity,
-            Visibility::Gone => {
-                commands.entity(entity).despawn();
-                gone.write(LeafDespawned {
+            if step.landed {
+                events.landed.push(LeafLanded {
+                    entity,
+                    index: leaf.index,
+                    at: state.pose.origin,
+                });
+            }
+            if step.visibility == Visibility::Gone {
+                events.gone.push(LeafDespawned {
                     entity,
                     index: leaf.index,
                 });
             }
-        }
+        });
+    });
+    let mut all = LeafEvents::default();
+    for events in found.iter_mut() {
+        all.accents.append(&mut events.accents);
+        all.landed.append(&mut events.landed);
+        all.gone.append(&mut events.gone);
     }
-    // In time order (an update may cross several leaves' accents), ties in scene order: the same at any frame rate.
-    crossed.sort_by(|a, b| {
+    // In time order (an update may cross several leaves' accents), ties in scene order; landings and departures in
+    // scene order: the same at any frame rate and on any number of threads.
+    all.accents.sort_by(|a, b| {
         a.time
             .total_cmp(&b.time)
             .then(a.index.cmp(&b.index))
             .then(a.accent.cmp(&b.accent))
     });
-    accents.write_batch(crossed);
+    all.landed.sort_by_key(|m| m.index);
+    all.gone.sort_by_key(|m| m.index);
+    for departed in &all.gone {
+        commands.entity(departed.entity).despawn();
+    }
+    landed.write_batch(all.landed);
+    gone.write_batch(all.gone);
+    accents.write_batch(all.accents);
 }
