@@ -194,6 +194,27 @@ pub struct LeafState {
 }
 
 impl LeafState {
+    /// A new leaf's state, posed at `t` (with every point when `points`), before any wind.
+    pub fn posed(animation: &crate::anim::Animation, t: f64, points: bool) -> Self {
+        let mut state = LeafState {
+            pose: LeafPose {
+                t,
+                origin: DVec2::ZERO,
+                points: Vec::new(),
+                flipped: false,
+                unit: 0,
+            },
+            blend: KeyBlend::default(),
+            opacity: 1.0,
+            drift: DVec2::ZERO,
+            cursor: LeafCursor::new(),
+        };
+        state
+            .cursor
+            .pose(animation, t, &mut state.pose, &mut state.blend, points);
+        state
+    }
+
     /// Whether the leaf has landed (it is fading now).
     pub fn landed(&self) -> bool {
         self.cursor.landed()
@@ -320,23 +341,7 @@ fn emit_leaves(
                 // the leaves shown are the scene's at any time, however the clock got there.
                 continue;
             }
-            let mut state = LeafState {
-                pose: LeafPose {
-                    t: now,
-                    origin: DVec2::ZERO,
-                    points: Vec::new(),
-                    flipped: false,
-                    unit: 0,
-                },
-                blend: KeyBlend::default(),
-                opacity: 1.0,
-                drift: DVec2::ZERO,
-                cursor: LeafCursor::new(),
-            };
-            let points = *detail == PoseDetail::Points;
-            state
-                .cursor
-                .pose(&leaf.animation, now, &mut state.pose, &mut state.blend, points);
+            let state = LeafState::posed(&leaf.animation, now, *detail == PoseDetail::Points);
             let at = state.pose.origin;
             let entity = commands
                 .spawn((

@@ -859,8 +859,6 @@ mod tests {
     use std::path::Path;
 
     use super::*;
-    use crate::anim::{KeyBlend, LeafPose};
-    use crate::frame::LeafCursor;
     use crate::scene::Scene;
 
     /// `leaf.wgsl`'s `posed`, in the same f32 arithmetic: point `i` of a slot's leaf from the tables.
@@ -910,22 +908,7 @@ mod tests {
                 let k = t.kinds[kind as usize];
                 let animation = &instance.animation;
                 for time in [0.37, 2.9, 7.77, animation.end() - 0.01] {
-                    let mut state = LeafState {
-                        pose: LeafPose {
-                            t: time,
-                            origin: DVec2::ZERO,
-                            points: Vec::new(),
-                            flipped: false,
-                            unit: 0,
-                        },
-                        blend: KeyBlend::default(),
-                        opacity: 1.0,
-                        drift: DVec2::ZERO,
-                        cursor: LeafCursor::new(),
-                    };
-                    state
-                        .cursor
-                        .pose(animation, time, &mut state.pose, &mut state.blend, true);
+                    let state = LeafState::posed(animation, time, true);
                     let shade = LeafShade::of(instance.color, &state.pose);
                     let leaf = gpu_leaf(index, animation.scale, &state, &shade, kind);
                     let size = animation.scale as f32;
