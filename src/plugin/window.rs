@@ -234,8 +234,6 @@ struct LeafGpu {
     rank: Vec<u32>,
     /// Per scene leaf: its kind, `None` where its keys do not fit its drawing (not drawn).
     kind_of: Vec<Option<u32>>,
-    /// Vertices per slot: the largest template's.
-    slot_vertices: u32,
     /// The tables (none before the first scene).
     tables: Option<Tables>,
     /// What the looks were last built for: units per pixel and the largest scale drawn.
@@ -682,7 +680,8 @@ impl LeafGpu {
         let n = scene.leaves.leaves.len();
         self.staged = vec![GpuLeaf::default(); n];
         self.stamp = vec![0; n];
-        self.slot_vertices = t.kinds.iter().map(|k| k.vertices).max().unwrap_or(0);
+        // Every slot holds the largest template.
+        let slot_vertices = t.kinds.iter().map(|k| k.vertices).max().unwrap_or(0);
         let statics = RenderAssetUsages::RENDER_WORLD;
         self.tables = Some(Tables {
             kinds: buffers.add(storage(&t.kinds, statics)),
@@ -692,7 +691,7 @@ impl LeafGpu {
         });
         self.kind_of = t.kind_of;
         self.rank = t.rank;
-        self.mesh = meshes.add(chunk_mesh(self.slot_vertices));
+        self.mesh = meshes.add(chunk_mesh(slot_vertices));
         self.looks_for = None;
         self.capacity = 0;
     }
