@@ -36,7 +36,7 @@ fn bench(c: &mut Criterion) {
         let mean_s = plans.iter().map(|p| p.duration).sum::<f64>() / plans.len() as f64;
         eprintln!(
             "{mode:?}: mean planned duration {mean_s:.1} s per leaf, {} units",
-            plans[0].units.len()
+            plans[0].unit_count()
         );
         group.bench_function(format!("{mode:?}"), |b| {
             b.iter(|| lib.plan_many(&trends(&lib), &options).unwrap())
@@ -71,7 +71,7 @@ fn bench_sync(c: &mut Criterion) {
             .collect()
     };
     let plans = plan_all();
-    eprintln!("sync: {} units in the first plan", plans[0].units.len());
+    eprintln!("sync: {} units in the first plan", plans[0].unit_count());
     let mut group = c.benchmark_group("plan_1000_leaves_synced");
     group.sample_size(10);
     group.bench_function("global_with_music", |b| b.iter(plan_all));

@@ -38,20 +38,8 @@ fn main() {
         .iter()
         .map(|l| l.animation.end())
         .fold(f64::INFINITY, f64::min);
-    let leaves = SceneLeaves {
-        leaves: (0..n)
-            .map(|i| planned.leaves[i % planned.leaves.len()].clone())
-            .collect(),
-        beats: Vec::new(),
-    };
-    let scene_bytes: usize = leaves
-        .leaves
-        .iter()
-        .map(|l| {
-            std::mem::size_of_val(l)
-                + l.animation.plan.units.capacity() * std::mem::size_of_val(&l.animation.plan.units[0])
-        })
-        .sum();
+    let leaves = planned.repeated(n);
+    let scene_bytes = leaves.bytes_per_leaf();
     // The same work outside Bevy, on one thread: what the ECS adds on top.
     let t = Instant::now();
     let mut pose = LeafPose {
@@ -83,7 +71,7 @@ fn main() {
     }
 }
 
-fn step(scene: &Scene, leaves: &SceneLeaves, detail: PoseDetail, min_end: f64, scene_bytes: usize) {
+fn step(scene: &Scene, leaves: &SceneLeaves, detail: PoseDetail, min_end: f64, scene_bytes: f64) {
     let n = leaves.leaves.len();
     let cores = std::thread::available_parallelism().map_or(1, |c| c.get());
     let mut app = App::new();
@@ -149,10 +137,10 @@ fn step(scene: &Scene, leaves: &SceneLeaves, detail: PoseDetail, min_end: f64, s
     );
     println!(
         "plugin: bytes per leaf: entity components {component_bytes} + pose points {pose_bytes:.0} ({points:.0} points \
-         x {}) = {:.0}; scene data (instance + plan) {:.0}; resident growth on spawning {:.0}",
+         x {}) = {:.0}; scene data (instance, plan and trend) {:.0}; resident growth on spawning {:.0}",
         std::mem::size_of::<glam::DVec2>(),
         component_bytes as f64 + pose_bytes,
-        scene_bytes as f64 / n as f64,
+        scene_bytes,
         grown as f64 / n as f64
     );
 }

@@ -86,25 +86,12 @@ fn main() -> AppExit {
         eprintln!("gpu_bench: leaves land before {frames} timed frames end; ask for fewer FRAMES");
         return AppExit::from_code(2);
     }
-    let leaves = SceneLeaves {
-        leaves: (0..n)
-            .map(|i| planned.leaves[i % planned.leaves.len()].clone())
-            .collect(),
-        beats: Vec::new(),
-    };
-    let scene_bytes: usize = leaves
-        .leaves
-        .iter()
-        .map(|l| {
-            std::mem::size_of_val(l)
-                + l.animation.plan.units.capacity() * std::mem::size_of_val(&l.animation.plan.units[0])
-        })
-        .sum();
+    let leaves = planned.repeated(n);
     if std::env::var_os("GPU_BENCH_RUN").is_none() {
         println!(
-            "gpu_bench: {n} leaves; scene data {:.0} bytes per leaf (its LeafInstance and plan units); GPU {} bytes per \
-         leaf per frame (GpuLeaf), {} bytes per scene leaf once (both sides' GpuLook)",
-            scene_bytes as f64 / n as f64,
+            "gpu_bench: {n} leaves; scene data {:.0} bytes per leaf (its LeafInstance, plan and trend); GPU {} bytes \
+         per leaf per frame (GpuLeaf), {} bytes per scene leaf once (both sides' GpuLook)",
+            leaves.bytes_per_leaf(),
             std::mem::size_of::<GpuLeaf>(),
             2 * std::mem::size_of::<leafsong::plugin::window::GpuLook>(),
         );

@@ -48,12 +48,8 @@ fn main() {
             let plan = lib.plan(&track, &options, &Edits::default()).expect("plans");
             let m = Metrics::measure(&lib, &plan, &drawn);
             if std::env::var("DEBUG").is_ok_and(|d| d == format!("{name}/{}", t.name)) {
-                for u in &plan.units {
-                    let (d0, o0) = plan.unit_point(
-                        &lib,
-                        plan.units.iter().position(|x| std::ptr::eq(x, u)).unwrap(),
-                        u.example_start as f64,
-                    );
+                for (i, u) in plan.units(&lib).enumerate() {
+                    let (d0, o0) = plan.unit_point(&lib, i, u.example_start as f64);
                     eprintln!(
                         "src {} m {} arc {:.2}+{:.2} shift {:.2?} start {:.2?} d0 {:.2?} detail {:.2?}",
                         u.source,
@@ -74,7 +70,7 @@ fn main() {
             let n = (plan.nominal_duration * fps) as usize + 1;
             let on_d: Vec<DVec2> = (0..n)
                 .map(|k| {
-                    let (i, f) = plan.locate(plan.output_time(k as f64 / fps));
+                    let (i, f) = plan.locate(&lib, plan.output_time(k as f64 / fps));
                     plan.unit_point(&lib, i, f).0
                 })
                 .collect();

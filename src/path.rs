@@ -74,13 +74,26 @@ impl ArcPath {
         (self.points[i] - self.points[i - 1]).normalize_or(DVec2::NEG_Y)
     }
 
-    /// Resamples at equal arc-length spacing no larger than `spacing` (both ends kept).
-    pub fn resample(&self, spacing: f64) -> UniformPath {
-        let len = self.length();
-        let count = ((len / spacing.max(1e-12)).ceil() as usize).max(1);
-        let step = len / count as f64;
-        let points = (0..=count).map(|k| self.at(k as f64 * step)).collect();
-        UniformPath { step, points }
+    /// The same polyline with an index by arc length, so evaluation costs O(1) (see [`UniformPath`]).
+    pub fn indexed(self) -> UniformPath {
+        let segments = self.points.len().saturating_sub(1);
+        let buckets = segments.max(1);
+        let step = self.length() / buckets as f64;
+        let mut index = Vec::with_capacity(buckets);
+        let mut i = 0usize;
+        for k in 0..buckets {
+            // The segment holding arc length k * step: the last one starting at or before it.
+            let s = k as f64 * step;
+            while i + 1 < segments && self.cumulative[i + 1] <= s {
+                i += 1;
+            }
+            index.push(i as u32);
+        }
+        UniformPath {
+            path: self,
+            step,
+            index,
+        }
     }
 
     /// Distance from `p` to the nearest point of the polyline.
@@ -89,48 +102,64 @@ impl ArcPath {
     }
 }
 
-/// A path sampled at equal arc-length steps, so evaluation at arc length `s` costs O(1): the form the matcher uses in
-/// its inner loop.
+/// A polyline by arc length with a uniform index into its segments, so evaluation at arc length `s` costs O(1):
+/// the form the matcher uses in its inner loop and every plan evaluates along. It holds only the polyline's own
+/// vertices (a straight trend is two points, whatever its length), not samples of it, so it is exactly the
+/// [`ArcPath`] it was made from.
 #[derive(Debug, Clone, PartialEq)]
 pub struct UniformPath {
+    path: ArcPath,
+    /// Arc length between index entries: the mean segment length.
     step: f64,
-    points: Vec<DVec2>,
+    /// Entry k: the segment (its first vertex) holding arc length k * step.
+    index: Vec<u32>,
 }
 
 impl Default for UniformPath {
     /// A path of one point at the origin (what a plan read back from a file has until it is given its trend).
     fn default() -> Self {
-        Self {
-            step: 1.0,
-            points: vec![DVec2::ZERO],
-        }
+        ArcPath::new(&[DVec2::ZERO]).indexed()
     }
 }
 
 impl UniformPath {
     /// Total arc length.
     pub fn length(&self) -> f64 {
-        self.step * (self.points.len() - 1) as f64
+        self.path.length()
     }
 
-    /// The samples, `step` apart.
+    /// The polyline's vertices.
     pub fn points(&self) -> &[DVec2] {
-        &self.points
+        self.path.points()
     }
 
-    /// The point at arc length `s`, clamped to the ends.
+    /// Heap bytes it holds (vertices, arc lengths and index), for memory reports.
+    pub fn heap_bytes(&self) -> usize {
+        self.path.points.capacity() * std::mem::size_of::<DVec2>()
+            + self.path.cumulative.capacity() * std::mem::size_of::<f64>()
+            + self.index.capacity() * std::mem::size_of::<u32>()
+    }
+
+    /// The point at arc length `s`, clamped to the ends: [`ArcPath::at`], found through the index.
     #[inline]
     pub fn at(&self, s: f64) -> DVec2 {
-        let last = self.points.len() - 1;
-        if last == 0 || s <= 0.0 {
-            return self.points[0];
+        let (points, cumulative) = (&self.path.points, &self.path.cumulative);
+        let n = points.len();
+        if n < 2 || s <= 0.0 {
+            return points.first().copied().unwrap_or(DVec2::ZERO);
         }
-        let x = s / self.step;
-        let i = x as usize;
-        if i >= last {
-            return self.points[last];
+        if s >= self.length() {
+            return points[n - 1];
         }
-        self.points[i].lerp(self.points[i + 1], x - i as f64)
+        let k = ((s / self.step) as usize).min(self.index.len() - 1);
+        let mut i = self.index[k] as usize;
+        // A bucket spans a mean segment: a step or two past its entry at most, unless segments differ widely.
+        while i + 2 < n && cumulative[i + 1] <= s {
+            i += 1;
+        }
+        let (s0, s1) = (cumulative[i], cumulative[i + 1]);
+        let u = if s1 > s0 { (s - s0) / (s1 - s0) } else { 0.0 };
+        points[i].lerp(points[i + 1], u)
     }
 
     /// Unit tangent at arc length `s`, taken over `h` either side (straight down for a path of one point).
@@ -143,16 +172,17 @@ impl UniformPath {
     /// The point at arc length `s`, continued along the end tangents beyond either end (a chain may run a little
     /// past its trend).
     pub fn at_extended(&self, s: f64) -> DVec2 {
-        let last = self.points.len() - 1;
-        if last == 0 || self.step <= 0.0 || (0.0..=self.length()).contains(&s) {
+        let points = self.points();
+        let n = points.len();
+        if n < 2 || (0.0..=self.length()).contains(&s) {
             return self.at(s);
         }
         let (a, b, from) = if s < 0.0 {
-            (self.points[1], self.points[0], 0.0)
+            (points[1], points[0], 0.0)
         } else {
-            (self.points[last - 1], self.points[last], self.length())
+            (points[n - 2], points[n - 1], self.length())
         };
-        b + (b - a) / self.step * (s - from).abs()
+        b + (b - a).normalize_or_zero() * (s - from).abs()
     }
 }
 
@@ -227,8 +257,8 @@ mod tests {
         assert!(p.at(5.0).distance(DVec2::new(3.0, -2.0)) < 1e-12);
         assert_eq!(p.at(-1.0), DVec2::new(0.0, 0.0));
         assert_eq!(p.at(99.0), DVec2::new(3.0, -4.0));
-        let u = p.resample(0.5);
-        assert_eq!(u.points().len(), 15);
+        let u = p.clone().indexed();
+        assert_eq!(u.points().len(), 3);
         assert!((u.length() - 7.0).abs() < 1e-12);
         assert!(u.at(5.0).distance(DVec2::new(3.0, -2.0)) < 1e-12);
         assert!((p.distance_to(DVec2::new(1.0, 2.0)) - 2.0).abs() < 1e-12);
@@ -236,5 +266,23 @@ mod tests {
         assert!(u.at_extended(8.0).distance(DVec2::new(3.0, -5.0)) < 1e-9);
         assert!(u.at_extended(-2.0).distance(DVec2::new(-2.0, 0.0)) < 1e-9);
         assert_eq!(u.at_extended(5.0), u.at(5.0));
+    }
+
+    #[test]
+    fn the_index_finds_what_a_search_finds() {
+        // Uneven segments, so buckets hold several vertices or none.
+        let pts: Vec<DVec2> = (0..40)
+            .map(|k| {
+                let a = k as f64;
+                DVec2::new(a.powi(2) * 0.01, -a - (a * 0.7).sin())
+            })
+            .collect();
+        let p = ArcPath::new(&pts);
+        let u = p.clone().indexed();
+        let len = p.length();
+        for j in 0..=4000 {
+            let s = len * (j as f64 / 4000.0) * 1.01 - 0.005 * len;
+            assert_eq!(u.at(s), p.at(s), "at s = {s}");
+        }
     }
 }

@@ -47,11 +47,11 @@ fn poses_follow_the_plan_and_the_example_postures() {
         let pose = anim.pose_at(t);
         assert_eq!(pose.origin, anim.plan.origin_at(&anim.library, t - anim.start));
         // At whole example frames the pose is eq. (7) of that frame, mirrored with its unit.
-        let (i, f) = anim.plan.locate(t - anim.start);
+        let (i, f) = anim.plan.locate(&anim.library, t - anim.start);
         let f = f.round() as usize;
         let expected = anim.leaf.pose(&anim.posture.frames[f]);
         for (p, q) in pose.points.iter().zip(&expected) {
-            let q = if anim.plan.units[i].mirrored {
+            let q = if anim.plan.unit(&anim.library, i).mirrored {
                 DVec2::new(-q.x, q.y)
             } else {
                 *q
@@ -102,12 +102,12 @@ fn a_unit_hint_never_changes_the_pose() {
     // Whatever unit the search starts from (the runtime passes the last one), the answer is the plan's.
     let a = animation("flutter_sketch", "maple", 1.0);
     let plan = &a.plan;
-    let n = plan.units.len();
+    let n = plan.unit_count();
     for k in 0..400 {
         let t = -1.0 + k as f64 * (plan.duration + 2.0) / 400.0;
-        let truth = plan.locate(t);
+        let truth = plan.locate(&a.library, t);
         for hint in [0, 1, n / 2, n.saturating_sub(1), n, n + 5] {
-            assert_eq!(plan.locate_near(t, hint), truth, "t {t}, hint {hint}");
+            assert_eq!(plan.locate_near(&a.library, t, hint), truth, "t {t}, hint {hint}");
         }
     }
     // Stepping forward, backward and jumping with one reused pose gives pose_at's bits each time.
@@ -150,13 +150,13 @@ fn poses_between_example_frames_blend_the_two_frames() {
         for k in 0..anim.plan.frame_count(2.3 * fps) {
             let t = anim.start + k as f64 / (2.3 * fps);
             let pose = anim.pose_at(t);
-            let (i, f) = anim.plan.locate(t - anim.start);
+            let (i, f) = anim.plan.locate(&anim.library, t - anim.start);
             let (a, b, u) = posed(f);
             if u == 0.0 {
                 continue;
             }
             checked += 1;
-            let mirrored = anim.plan.units[i].mirrored;
+            let mirrored = anim.plan.unit(&anim.library, i).mirrored;
             for ((p, qa), qb) in pose.points.iter().zip(&a).zip(&b) {
                 let q = qa.lerp(*qb, u);
                 let q = if mirrored { DVec2::new(-q.x, q.y) } else { q };

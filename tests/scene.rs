@@ -446,9 +446,9 @@ fn groups_pin_and_exclude_units_and_bad_ones_are_named() {
     );
     let leaves = SceneLeaves::build(&scene, Path::new(".")).unwrap();
     for leaf in &leaves.leaves {
-        let plan = &leaf.animation.plan;
-        assert_eq!((plan.units[1].source, plan.units[1].mirrored), (pin, true));
-        assert!(plan.units.iter().all(|u| u.source != excluded));
+        let (plan, lib) = (&leaf.animation.plan, &leaf.animation.library);
+        assert_eq!((plan.unit(lib, 1).source, plan.unit(lib, 1).mirrored), (pin, true));
+        assert!(plan.units(lib).all(|u| u.source != excluded));
     }
     // A unit the example does not have is named with its field, and `check` exits 2.
     let bad = text

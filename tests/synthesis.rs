@@ -97,10 +97,10 @@ proptest! {
             }
         }
         // Each junction: the unit ends exactly where the next begins.
-        for i in 1..plan.units.len() {
-            let prev = &plan.units[i - 1];
+        for i in 1..plan.unit_count() {
+            let prev = plan.unit(&lib, i - 1);
             let end = plan.unit_origin_at(&lib, i - 1, (prev.example_start + prev.example_frames) as f64);
-            prop_assert!(end.distance(plan.units[i].position) < 1e-9);
+            prop_assert!(end.distance(plan.unit_start(&lib, i)) < 1e-9);
         }
     }
 
@@ -271,32 +271,32 @@ fn pins_and_exclusions_resynthesize_the_rest() {
         };
         let base = lib.plan(&t, &options, &Edits::default()).unwrap();
         // Pin a unit different from the one chosen at step 4.
-        let chosen = &base.units[4];
+        let chosen = base.unit(&lib, 4);
         let pin = lib.candidates.iter().find(|c| c.source != chosen.source).unwrap();
         let mut edits = Edits::default();
         edits.pins.insert(4, (pin.source, pin.mirrored));
         let pinned = lib.plan(&t, &options, &edits).unwrap();
         assert_eq!(
-            (pinned.units[4].source, pinned.units[4].mirrored),
+            (pinned.unit(&lib, 4).source, pinned.unit(&lib, 4).mirrored),
             (pin.source, pin.mirrored)
         );
         if mode == MatchMode::Paper {
             // The greedy matcher decides step by step: every unit before the pin stays.
             let picks = |p: &leafsong::synth::Plan| -> Vec<(usize, bool)> {
-                p.units[..4].iter().map(|u| (u.source, u.mirrored)).collect()
+                p.units(&lib).take(4).map(|u| (u.source, u.mirrored)).collect()
             };
             assert_eq!(picks(&pinned), picks(&base));
         }
         // Exclude the most used example unit: it is gone, and the plan still covers the trend.
         let mut counts = std::collections::BTreeMap::new();
-        for u in &base.units {
+        for u in base.units(&lib) {
             *counts.entry(u.source).or_insert(0) += 1;
         }
         let (&most, _) = counts.iter().max_by_key(|(_, n)| **n).unwrap();
         let mut edits = Edits::default();
         edits.excluded.insert(most);
         let ex = lib.plan(&t, &options, &edits).unwrap();
-        assert!(ex.units.iter().all(|u| u.source != most));
+        assert!(ex.units(&lib).all(|u| u.source != most));
         assert!((ex.duration - base.duration).abs() < 0.25 * base.duration);
     }
     let mut bad = Edits::default();

@@ -147,7 +147,7 @@ impl Animation {
         let local = t - self.start;
         let (i, f, origin) = self.plan.place_near(&self.library, local, out.unit);
         out.unit = i;
-        let mirrored = self.plan.units[i].mirrored;
+        let mirrored = self.library.candidates[self.plan.candidate(i)].mirrored;
         let origin = origin * self.scale;
         let frames = &self.posture.frames;
         let last = frames.len() - 1;

@@ -105,7 +105,7 @@ pub fn figure5(lib: &UnitLibrary, plan: &Plan, drawn: &ArcPath) -> Pixmap {
             "Figure 5: {} ({} units in the example), a drawn trend, {} steps synthesized",
             lib.clip.name,
             traj.units.len(),
-            plan.units.len()
+            plan.unit_count()
         ),
         12.0,
         0.0,
@@ -169,8 +169,8 @@ pub fn figure5(lib: &UnitLibrary, plan: &Plan, drawn: &ArcPath) -> Pixmap {
         if i == 2 {
             // Each unit numbered at its start with its step in the sequence (what `--pin STEP=UNIT` names).
             let number = Style { size: 12.0, color: INK };
-            for (step, u) in plan.units.iter().enumerate() {
-                let (x, y) = axes.to_px(u.position / leaf + DVec2::splat(0.2));
+            for step in 0..plan.unit_count() {
+                let (x, y) = axes.to_px(plan.unit_start(lib, step) / leaf + DVec2::splat(0.2));
                 text::draw(&mut pm, &step.to_string(), number, (x, y), Align::Start, Align::End);
             }
         }

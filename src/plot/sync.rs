@@ -40,7 +40,7 @@ pub fn sync_chart(
         &format!(
             "Music sync: {} ({} units, {}), {on} of {} accents on a beat",
             lib.clip.name,
-            plan.units.len(),
+            plan.unit_count(),
             if plan.warp.is_some() {
                 "timed to the music"
             } else {

@@ -153,6 +153,12 @@ impl TimeWarp {
         0.5 * (a + b)
     }
 
+    /// Heap bytes its knots hold, for memory reports.
+    pub fn heap_bytes(&self) -> usize {
+        (self.t.capacity() + self.u.capacity()) * std::mem::size_of::<f64>()
+            + self.ends.capacity() * std::mem::size_of::<(f64, f64)>()
+    }
+
     /// The knots (output time, nominal time).
     pub fn knots(&self) -> impl Iterator<Item = (f64, f64)> + '_ {
         self.t.iter().copied().zip(self.u.iter().copied())

@@ -61,6 +61,16 @@ pub struct LeafInstance {
     pub drawing: Arc<LeafDrawing>,
 }
 
+impl LeafInstance {
+    /// Bytes of scene data the leaf holds as its own: the instance, its plan's units and warp, and its trend D
+    /// (each leaf of a scene has its own, jittered and scaled). The library, posture fit, retarget, drawing and
+    /// the music's curves are shared by many leaves and not counted.
+    pub fn scene_bytes(&self) -> usize {
+        let plan = &self.animation.plan;
+        std::mem::size_of::<Self>() + plan.heap_bytes() + plan.trend.heap_bytes()
+    }
+}
+
 /// Every leaf of a scene, and the beats of its music.
 #[derive(Debug, Clone, Default)]
 pub struct SceneLeaves {
@@ -122,6 +132,21 @@ pub struct ReadFiles {
 }
 
 impl SceneLeaves {
+    /// `n` leaves cycling through these ones, with no beats: many leaves for a benchmark without planning each.
+    pub fn repeated(&self, n: usize) -> Self {
+        Self {
+            leaves: (0..n).map(|i| self.leaves[i % self.leaves.len()].clone()).collect(),
+            beats: Vec::new(),
+        }
+    }
+
+    /// Mean [`LeafInstance::scene_bytes`] over the leaves (every leaf counted with its own trend, as a built scene
+    /// has it, also where [`repeated`](Self::repeated) leaves share one); 0 for none.
+    pub fn bytes_per_leaf(&self) -> f64 {
+        let total: usize = self.leaves.iter().map(LeafInstance::scene_bytes).sum();
+        total as f64 / self.leaves.len().max(1) as f64
+    }
+
     /// Builds every leaf of a scene; `base` is the folder its paths are relative to. Same scene, same leaves, on
     /// any number of threads.
     pub fn build(scene: &Scene, base: &Path) -> Result<Self, SceneError> {

@@ -36,8 +36,7 @@ pub fn output_accents(lib: &UnitLibrary, plan: &Plan, fps: f64) -> Vec<f64> {
 /// Planned accent times of `plan` (plan time, seconds): where each unit's accent falls after the time warp.
 pub fn planned_accents(lib: &UnitLibrary, plan: &Plan) -> Vec<f64> {
     let fps = lib.trajectory.fps;
-    plan.units
-        .iter()
+    plan.units(lib)
         .filter(|u| lib.candidates[u.candidate].accent_frames <= u.example_frames)
         .map(|u| {
             let c = &lib.candidates[u.candidate];
@@ -103,9 +102,9 @@ impl SyncReport {
             self.planned += planned.iter().filter(inside).count();
         }
         let mut weighted = self.mean_abs_ln_rate * self.seconds;
-        for u in &plan.units {
-            let d = u.duration(plan.example_fps);
-            weighted += u.rate.ln().abs() * d;
+        for i in 0..plan.unit_count() {
+            let d = plan.start_time(i + 1) - plan.start_time(i);
+            weighted += plan.unit_rate(i).ln().abs() * d;
             self.seconds += d;
         }
         self.mean_abs_ln_rate = if self.seconds > 0.0 {

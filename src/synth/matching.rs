@@ -82,16 +82,13 @@ pub struct TrendTrack {
     stop_at: f64,
 }
 
-/// Trend samples per leaf length: fine enough that the matcher's lerp between them is exact to well under a pixel.
-const TRACK_SAMPLES_PER_LEAF: f64 = 16.0;
-
 /// Safety cap on units per leaf, far above any real trend (a 20 s fall is 10-40 units).
 const MAX_UNITS: usize = 10_000;
 
 impl TrendTrack {
     /// Prepares D for matching units of `lib`.
     pub fn new(trend: &ArcPath, lib: &UnitLibrary) -> Self {
-        let path = trend.resample(lib.leaf_length() / TRACK_SAMPLES_PER_LEAF);
+        let path = trend.clone().indexed();
         let stop_at = (path.length() - 0.5 * lib.median_trend_len).max(0.0);
         Self {
             path: Arc::new(path),
@@ -373,7 +370,7 @@ impl UnitLibrary {
         let mut plan = Plan::chain(self, &picks, trend, options.placement);
         let fps = self.trajectory.fps;
         let mut knots = vec![(0.0, 0.0)];
-        for (u, p) in plan.units.iter().zip(&picks) {
+        for (u, p) in plan.units(self).zip(&picks) {
             // A unit cut short where the leaf comes to rest (the last, along the trend) may end before its accent.
             if let Some(j) = p.landed
                 && self.candidates[p.candidate].accent_frames <= u.example_frames

@@ -151,9 +151,9 @@ impl Metrics {
 
         let mut seams = Vec::new();
         let mut seam_gap_max: f64 = 0.0;
-        for i in 1..plan.units.len() {
-            let prev = &plan.units[i - 1];
-            let t = plan.units[i].start_time;
+        for i in 1..plan.unit_count() {
+            let prev = plan.unit(lib, i - 1);
+            let t = plan.start_time(i);
             let end_prev = plan.unit_origin_at(lib, i - 1, (prev.example_start + prev.example_frames) as f64);
             let start_next = plan.origin_at(lib, t);
             seam_gap_max = seam_gap_max.max(end_prev.distance(start_next) / leaf);
@@ -196,15 +196,16 @@ impl Metrics {
 
         let mut longest_run = 0;
         let mut run = 0;
-        for (i, u) in plan.units.iter().enumerate() {
-            run = if i > 0 && plan.units[i - 1].source == u.source {
+        let spans: Vec<_> = plan.units(lib).collect();
+        for (i, u) in spans.iter().enumerate() {
+            run = if i > 0 && spans[i - 1].source == u.source {
                 run + 1
             } else {
                 1
             };
             longest_run = longest_run.max(run);
         }
-        let mut sources: Vec<usize> = plan.units.iter().map(|u| u.source).collect();
+        let mut sources: Vec<usize> = spans.iter().map(|u| u.source).collect();
         sources.sort_unstable();
         sources.dedup();
 
@@ -234,7 +235,7 @@ impl Metrics {
             example_detail: DetailStats::of(&traj.origins, lib.path_trend(), leaf),
             longest_run,
             distinct_sources: sources.len(),
-            units: plan.units.len(),
+            units: plan.unit_count(),
         }
     }
 }

@@ -9,7 +9,7 @@ pub mod plan;
 pub use library::{Candidate, Placement, UnitLibrary};
 pub use matching::{Edits, MatchMode, SynthOptions, TrendTrack};
 pub use metrics::{DetailStats, MacroMovement, Metrics, plan_features};
-pub use plan::{Plan, PlannedUnit};
+pub use plan::{Plan, PlannedUnit, UnitSpan};
 
 use crate::example::ClipError;
 

@@ -13,9 +13,24 @@ use crate::rhythm::warp::TimeWarp;
 use crate::trajectory::UniformPath;
 use crate::trajectory::units::mirror;
 
-/// One unit of the synthesized trajectory T_i.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// One unit of the synthesized trajectory T_i, as a plan stores it: the candidate that plays and where it starts in
+/// the chain, 12 bytes. Everything else about the unit (its example frames, mirror, output timing, rate, arc of D and
+/// detail shift) follows from the library, its neighbours and the plan's warp: [`Plan::unit`] gives it whole. A
+/// leaf keeps only this per unit, so 100,000 leaves of 50 units hold 60 MB of plans, not 560 MB.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct PlannedUnit {
+    /// Index into the library's candidates.
+    pub candidate: u32,
+    /// Example frames the plan plays before this unit: its nominal start is this over the example's fps.
+    pub frames_before: u32,
+    /// Arc length along the drawn trend D where the unit's trend starts. Along the trend a unit's arc ends where the
+    /// next one's starts, so the chain is continuous at any precision.
+    pub arc_start: f32,
+}
+
+/// A planned unit whole, as [`Plan::unit`] derives it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct UnitSpan {
     /// Index into the library's candidates.
     pub candidate: usize,
     /// The example unit it comes from.
@@ -24,10 +39,8 @@ pub struct PlannedUnit {
     pub mirrored: bool,
     /// First example frame of its motion.
     pub example_start: usize,
-    /// Its length in example frames.
+    /// Its length in example frames (the last unit along the trend stops where the leaf comes to rest).
     pub example_frames: usize,
-    /// T at the unit's start (for rigid placement, where the example's start point is placed).
-    pub position: DVec2,
     /// Output time at which the unit starts, seconds.
     pub start_time: f64,
     /// Time at which the unit starts at playback rate 1 (the plan's nominal time), seconds.
@@ -37,16 +50,14 @@ pub struct PlannedUnit {
     /// Arc length along the drawn trend D where the unit's trend starts.
     pub arc_start: f64,
     /// Arc length of D the unit covers (its example trend's length, scaled so the chain ends at D's end).
-    #[serde(default)]
     pub arc_len: f64,
     /// Detail offset at the unit's start that joins it to the end of the unit before (placement along the trend),
     /// eased out to zero over the unit with a smoothstep, so T stays continuous and the turning points at both
     /// ends keep their timing.
-    #[serde(default)]
     pub shift: DVec2,
 }
 
-impl PlannedUnit {
+impl UnitSpan {
     /// Output duration, seconds.
     pub fn duration(&self, example_fps: f64) -> f64 {
         self.example_frames as f64 / example_fps / self.rate
@@ -56,14 +67,22 @@ impl PlannedUnit {
 /// A synthesized trajectory: units in order, chained end to start.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Plan {
-    /// The units.
-    pub units: Vec<PlannedUnit>,
+    /// The units, as stored ([`Plan::unit`] derives the rest).
+    units: Vec<PlannedUnit>,
+    /// Example frames the units play in all.
+    total_frames: u32,
+    /// Arc length along D where the last unit's trend ends.
+    arc_end: f64,
+    /// Rigid placement only: T at each unit's start, where the example's start point is placed (empty otherwise).
+    #[serde(default)]
+    rigid_starts: Vec<DVec2>,
     /// Frames per second of the example the units come from.
     pub example_fps: f64,
     /// Total output duration, seconds.
     pub duration: f64,
-    /// Output time -> nominal time (music sync); none plays every unit at rate 1.
-    pub warp: Option<TimeWarp>,
+    /// Output time -> nominal time (music sync); none plays every unit at rate 1. Boxed: most of a leaf's size is
+    /// its units, and a plan without music pays one pointer for it.
+    pub warp: Option<Box<TimeWarp>>,
     /// Length at playback rate 1, seconds (the units' nominal span).
     pub nominal_duration: f64,
     /// Swing gain and gusts from the music (music sync); not serialized, it refers to shared curves.
@@ -136,38 +155,28 @@ impl Plan {
             1.0
         };
         let mut arc = 0.0;
+        let mut rigid_starts = Vec::new();
         for (k, p) in picks.iter().enumerate() {
             let c = p.candidate;
             let cand = &lib.candidates[c];
-            let start_time = frames_before as f64 / fps;
-            let shift = match k.checked_sub(1).map(|j| &lib.candidates[picks[j].candidate]) {
-                Some(prev) if placement.along_trend() => {
-                    lib.detail_at((prev.start_frame + prev.len_frames) as f64, prev.mirrored, placement)
-                        - lib.detail_at(cand.start_frame as f64, cand.mirrored, placement)
-                }
-                _ => DVec2::ZERO,
-            };
             let frames = frames_of(k);
             units.push(PlannedUnit {
-                candidate: c,
-                source: cand.source,
-                mirrored: cand.mirrored,
-                example_start: cand.start_frame,
-                example_frames: frames,
-                position,
-                start_time,
-                nominal_start: start_time,
-                rate: 1.0,
-                arc_start: if placement.along_trend() { arc } else { p.arc_start },
-                arc_len: arc_of(k) * scale,
-                shift,
+                candidate: c as u32,
+                frames_before: frames_before as u32,
+                arc_start: if placement.along_trend() { arc } else { p.arc_start } as f32,
             });
+            if !placement.along_trend() {
+                rigid_starts.push(position);
+            }
             arc += arc_of(k) * scale;
             position += cand.end_offset;
             frames_before += frames;
         }
-        let mut plan = Self {
+        Self {
             units,
+            total_frames: frames_before as u32,
+            arc_end: arc,
+            rigid_starts,
             example_fps: fps,
             duration: frames_before as f64 / fps,
             nominal_duration: frames_before as f64 / fps,
@@ -175,14 +184,7 @@ impl Plan {
             intensity: None,
             placement,
             trend: track.shared(),
-        };
-        if placement.along_trend() {
-            for i in 0..plan.units.len() {
-                let f = plan.units[i].example_start as f64;
-                plan.units[i].position = plan.unit_point(lib, i, f).1;
-            }
         }
-        plan
     }
 
     /// Retimes the plan through warp knots (output time, nominal time), rates kept within `bounds`: unit start
@@ -191,18 +193,127 @@ impl Plan {
         let Some(warp) = TimeWarp::new(knots, bounds.0, bounds.1) else {
             return;
         };
-        let fps = self.example_fps;
-        let ends: Vec<f64> = self
-            .units
-            .iter()
-            .map(|u| warp.output(u.nominal_start + u.example_frames as f64 / fps))
-            .collect();
-        for (i, u) in self.units.iter_mut().enumerate() {
-            u.start_time = if i == 0 { 0.0 } else { ends[i - 1] };
-            u.rate = (u.example_frames as f64 / fps) / (ends[i] - u.start_time).max(1e-12);
+        self.duration = warp.output(self.nominal_duration);
+        self.warp = Some(Box::new(warp));
+    }
+
+    /// Number of units.
+    pub fn unit_count(&self) -> usize {
+        self.units.len()
+    }
+
+    /// The units as stored.
+    pub fn stored_units(&self) -> &[PlannedUnit] {
+        &self.units
+    }
+
+    /// Heap bytes the plan itself holds (its units, rigid starts and warp; the trend and intensity are shared or
+    /// counted apart), for memory reports.
+    pub fn heap_bytes(&self) -> usize {
+        self.units.capacity() * std::mem::size_of::<PlannedUnit>()
+            + self.rigid_starts.capacity() * std::mem::size_of::<DVec2>()
+            + self
+                .warp
+                .as_ref()
+                .map_or(0, |w| std::mem::size_of::<TimeWarp>() + w.heap_bytes())
+    }
+
+    /// Candidate of unit `i`.
+    #[inline]
+    pub fn candidate(&self, i: usize) -> usize {
+        self.units[i].candidate as usize
+    }
+
+    /// Example frames unit `i` plays.
+    #[inline]
+    fn frames_of(&self, i: usize) -> usize {
+        let end = self.units.get(i + 1).map_or(self.total_frames, |n| n.frames_before);
+        (end - self.units[i].frames_before) as usize
+    }
+
+    /// Nominal start of unit `i`, seconds.
+    #[inline]
+    pub fn nominal_start(&self, i: usize) -> f64 {
+        self.units[i].frames_before as f64 / self.example_fps
+    }
+
+    /// Output time at which unit `i` starts, seconds (the plan's duration for `i` = the unit count).
+    #[inline]
+    pub fn start_time(&self, i: usize) -> f64 {
+        if i >= self.units.len() {
+            return self.duration;
         }
-        self.duration = ends.last().copied().unwrap_or(0.0);
-        self.warp = Some(warp);
+        match &self.warp {
+            Some(w) if i > 0 => w.output(self.nominal_start(i)),
+            _ => self.nominal_start(i),
+        }
+    }
+
+    /// Mean playback rate over unit `i` (example seconds per output second).
+    #[inline]
+    pub fn unit_rate(&self, i: usize) -> f64 {
+        (self.frames_of(i) as f64 / self.example_fps) / (self.start_time(i + 1) - self.start_time(i)).max(1e-12)
+    }
+
+    /// Arc length of D unit `i` covers.
+    #[inline]
+    fn arc_len(&self, lib: &UnitLibrary, i: usize) -> f64 {
+        if self.placement.along_trend() {
+            let end = self.units.get(i + 1).map_or(self.arc_end, |n| n.arc_start as f64);
+            end - self.units[i].arc_start as f64
+        } else {
+            lib.candidates[self.candidate(i)].trend_len
+        }
+    }
+
+    /// The detail offset that joins unit `i`'s start to the end of the unit before, along the trend (zero for the
+    /// first unit and for rigid placement).
+    #[inline]
+    fn shift(&self, lib: &UnitLibrary, i: usize) -> DVec2 {
+        if i == 0 || !self.placement.along_trend() {
+            return DVec2::ZERO;
+        }
+        let (prev, cand) = (
+            &lib.candidates[self.candidate(i - 1)],
+            &lib.candidates[self.candidate(i)],
+        );
+        lib.detail_at(
+            (prev.start_frame + prev.len_frames) as f64,
+            prev.mirrored,
+            self.placement,
+        ) - lib.detail_at(cand.start_frame as f64, cand.mirrored, self.placement)
+    }
+
+    /// Unit `i` whole.
+    pub fn unit(&self, lib: &UnitLibrary, i: usize) -> UnitSpan {
+        let c = self.candidate(i);
+        let cand = &lib.candidates[c];
+        let frames = self.frames_of(i);
+        let start_time = self.start_time(i);
+        UnitSpan {
+            candidate: c,
+            source: cand.source,
+            mirrored: cand.mirrored,
+            example_start: cand.start_frame,
+            example_frames: frames,
+            start_time,
+            nominal_start: self.nominal_start(i),
+            rate: self.unit_rate(i),
+            arc_start: self.units[i].arc_start as f64,
+            arc_len: self.arc_len(lib, i),
+            shift: self.shift(lib, i),
+        }
+    }
+
+    /// Every unit whole, in order.
+    pub fn units<'a>(&'a self, lib: &'a UnitLibrary) -> impl ExactSizeIterator<Item = UnitSpan> + 'a {
+        (0..self.units.len()).map(move |i| self.unit(lib, i))
+    }
+
+    /// T at unit `i`'s start.
+    pub fn unit_start(&self, lib: &UnitLibrary, i: usize) -> DVec2 {
+        let f = lib.candidates[self.candidate(i)].start_frame as f64;
+        self.unit_point(lib, i, f).1
     }
 
     /// Nominal time at output time `t`.
@@ -231,29 +342,29 @@ impl Plan {
     }
 
     /// The unit playing at output time `t` (clamped to the plan) and the example frame position there.
-    pub fn locate(&self, t: f64) -> (usize, f64) {
-        self.locate_near(t, 0)
+    pub fn locate(&self, lib: &UnitLibrary, t: f64) -> (usize, f64) {
+        self.locate_near(lib, t, 0)
     }
 
     /// [`Plan::locate`], looking first at unit `hint` and the one after it (a leaf stepped forward in time is
     /// almost always still there): the same answer, without a search through the plan's memory.
-    pub fn locate_near(&self, t: f64, hint: usize) -> (usize, f64) {
+    pub fn locate_near(&self, lib: &UnitLibrary, t: f64, hint: usize) -> (usize, f64) {
+        let fps = self.example_fps;
         let u = self
             .nominal_time(t.clamp(0.0, self.duration))
             .clamp(0.0, self.nominal_duration);
         // The last unit whose nominal start is at or before u (unit 0 starts at 0).
-        let holds =
-            |i: usize| self.units[i].nominal_start <= u && self.units.get(i + 1).is_none_or(|n| n.nominal_start > u);
+        let starts = |p: &PlannedUnit| p.frames_before as f64 / fps <= u;
+        let holds = |i: usize| starts(&self.units[i]) && self.units.get(i + 1).is_none_or(|n| !starts(n));
         let i = if hint < self.units.len() && holds(hint) {
             hint
         } else if hint + 1 < self.units.len() && holds(hint + 1) {
             hint + 1
         } else {
-            self.units.partition_point(|p| p.nominal_start <= u).saturating_sub(1)
+            self.units.partition_point(starts).saturating_sub(1)
         };
-        let p = &self.units[i];
-        let local = ((u - p.nominal_start) * self.example_fps).clamp(0.0, p.example_frames as f64);
-        (i, p.example_start as f64 + local)
+        let local = ((u - self.nominal_start(i)) * fps).clamp(0.0, self.frames_of(i) as f64);
+        (i, lib.candidates[self.candidate(i)].start_frame as f64 + local)
     }
 
     /// T at output time `t`: the example origin within the unit, mirrored and placed, then shaped by the music's
@@ -269,7 +380,7 @@ impl Plan {
 
     /// [`Plan::place`], with the search for the unit starting at `hint` (see [`Plan::locate_near`]).
     pub fn place_near(&self, lib: &UnitLibrary, t: f64, hint: usize) -> (usize, f64, DVec2) {
-        let (i, f) = self.locate_near(t, hint);
+        let (i, f) = self.locate_near(lib, t, hint);
         let (d, o) = self.unit_point(lib, i, f);
         let Some(x) = &self.intensity else {
             return (i, f, o);
@@ -277,10 +388,12 @@ impl Plan {
         // The gain scales the detail about D at the arc length reached (see `rhythm::intensity`); a gust pushes
         // along x. Both are taken at the unit's ends (its accents) and eased between them with a smoothstep, so
         // they change mid-swing and never move a turning point off its beat.
-        let u = &self.units[i];
-        let end = self.units.get(i + 1).map_or(self.duration, |n| n.start_time);
-        let (m0, m1) = (x.music_start + u.start_time, x.music_start + end);
-        let w = smoothstep((f - u.example_start as f64) / u.example_frames.max(1) as f64);
+        let start = lib.candidates[self.candidate(i)].start_frame;
+        let (m0, m1) = (
+            x.music_start + self.start_time(i),
+            x.music_start + self.start_time(i + 1),
+        );
+        let w = smoothstep((f - start as f64) / self.frames_of(i).max(1) as f64);
         let ease = |a: f64, b: f64| a + (b - a) * w;
         let g = ease(x.dynamics.gain_at(m0), x.dynamics.gain_at(m1));
         let push = ease(x.dynamics.gust_at(m0), x.dynamics.gust_at(m1)) * lib.leaf_length();
@@ -290,8 +403,8 @@ impl Plan {
     /// Arc length along D reached in unit `i` at example frame position `f`: the unit's arc start plus its share
     /// of the example trend's arc length covered so far, so s(t) advances at the example trend's own speed.
     pub fn arc_at(&self, lib: &UnitLibrary, i: usize, f: f64) -> f64 {
-        let u = &self.units[i];
-        let (lo, hi) = (u.example_start as f64, (u.example_start + u.example_frames) as f64);
+        let start = lib.candidates[self.candidate(i)].start_frame;
+        let (lo, hi) = (start as f64, (start + self.frames_of(i)) as f64);
         let f = f.clamp(lo, hi);
         let (a0, a1) = (lib.trend_arc_at(lo), lib.trend_arc_at(hi));
         let share = if a1 - a0 > 1e-12 {
@@ -299,24 +412,28 @@ impl Plan {
         } else {
             (f - lo) / (hi - lo).max(1e-12)
         };
-        u.arc_start + u.arc_len * share
+        self.units[i].arc_start as f64 + self.arc_len(lib, i) * share
     }
 
     /// D at the arc length reached and T, for unit `i` at example frame position `f` (which may be the unit's
     /// last frame, shared with the next unit).
     pub fn unit_point(&self, lib: &UnitLibrary, i: usize, f: f64) -> (DVec2, DVec2) {
-        let u = &self.units[i];
+        let cand = &lib.candidates[self.candidate(i)];
+        let frames = self.frames_of(i);
         let s = self.arc_at(lib, i, f);
         let d = self.trend.at_extended(s);
-        let (lo, hi) = (u.example_start, u.example_start + u.example_frames);
+        let (lo, hi) = (cand.start_frame, cand.start_frame + frames);
         match self.placement {
             Placement::Rigid => {
                 let start = lib.trajectory.origins[lo];
-                (d, u.position + mirror(lib.origin_at(f, lo, hi) - start, u.mirrored))
+                (
+                    d,
+                    self.rigid_starts[i] + mirror(lib.origin_at(f, lo, hi) - start, cand.mirrored),
+                )
             }
             placement => {
-                let w = smoothstep((f - lo as f64) / u.example_frames.max(1) as f64);
-                let detail = lib.detail_at(f, u.mirrored, placement) + u.shift * (1.0 - w);
+                let w = smoothstep((f - lo as f64) / frames.max(1) as f64);
+                let detail = lib.detail_at(f, cand.mirrored, placement) + self.shift(lib, i) * (1.0 - w);
                 let offset = if placement == Placement::Trend {
                     let t = self.tangent_at(lib, s);
                     t * detail.x + t.perp() * detail.y
@@ -342,8 +459,8 @@ impl Plan {
 
     /// The example's drawn leaf at output time `t`, relative to T(t).
     pub fn shape_at(&self, lib: &UnitLibrary, t: f64) -> Vec<DVec2> {
-        let (i, f) = self.locate(t);
-        lib.shape_at(f, self.units[i].mirrored)
+        let (i, f) = self.locate(lib, t);
+        lib.shape_at(f, lib.candidates[self.candidate(i)].mirrored)
     }
 
     /// Number of output frames at `fps`: frame k is at t = k / fps, for every t in [0, duration].
@@ -381,8 +498,12 @@ impl Plan {
         let first = |t: f64| ((t * fps - 1e-9).ceil().max(0.0) as usize).min(n);
         (0..self.units.len())
             .map(|i| {
-                let s = first(self.units[i].start_time);
-                let e = self.units.get(i + 1).map_or(n, |u| first(u.start_time));
+                let s = first(self.start_time(i));
+                let e = if i + 1 < self.units.len() {
+                    first(self.start_time(i + 1))
+                } else {
+                    n
+                };
                 s..e
             })
             .collect()

@@ -11,7 +11,7 @@ pub fn run(input: &SynthArgs, output: &Path) -> Result<(), Failure> {
     s.plot(output)?;
     println!("wrote {}", output.display());
     // The steps as numbered in the plot: what `--pin STEP=UNIT[m]` and `--exclude UNIT` name.
-    for (i, u) in s.plan.units.iter().enumerate() {
+    for (i, u) in s.plan.units(&s.lib).enumerate() {
         let m = if u.mirrored { "m" } else { "" };
         println!("step {i}: unit {}{m} (--pin {i}={}{m})", u.source, u.source);
     }

@@ -93,7 +93,7 @@ impl SynthArgs {
 }
 
 pub struct Synthesis {
-    lib: UnitLibrary,
+    pub lib: UnitLibrary,
     drawn: leafsong::trajectory::ArcPath,
     /// The synthesized plan.
     pub plan: Plan,
@@ -183,8 +183,7 @@ impl Synthesis {
             .collect();
         let units: Vec<_> = self
             .plan
-            .units
-            .iter()
+            .units(&self.lib)
             .zip(self.plan.unit_frames(self.fps))
             .map(|(u, r)| {
                 json!({"source": u.source, "mirrored": u.mirrored, "start_frame": r.start, "end_frame": r.end,
@@ -245,7 +244,7 @@ impl Synthesis {
         );
         println!(
             "synthesized: {} units, {:.2} s, {} frames at {} fps",
-            self.plan.units.len(),
+            self.plan.unit_count(),
             self.plan.duration,
             self.plan.frame_count(self.fps),
             self.fps
