@@ -1150,7 +1150,10 @@ fn beats_downbeats_and_accents_arrive_once_in_order_at_any_frame_rate() {
     assert!(keep(&slow.accents).len() > 3, "{:?}", slow.accents);
     assert!(slow.accents.windows(2).all(|w| w[0].2 <= w[1].2), "in time order");
     for &(index, k, time) in &slow.accents {
-        assert_eq!(handle.accents[index][k], time);
+        assert_eq!(
+            leafsong::frame::accents(&handle.leaves.leaves[index].animation)[k],
+            time
+        );
     }
     let mut once = slow.accents.clone();
     once.sort_by_key(|a| (a.0, a.1));

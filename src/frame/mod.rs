@@ -171,17 +171,65 @@ pub struct Step {
 }
 
 /// One leaf's state while a runtime steps time forward: the plan unit it was last in (where the next pose lookup
-/// starts, so a step costs O(1) instead of a search from the first unit) and whether it has landed.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+/// starts, so a step costs O(1) instead of a search from the first unit), whether it has landed, and its next
+/// accent (so finding the accents an update crossed costs two comparisons, not a search of the leaf's accents).
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LeafCursor {
     unit: usize,
     landed: bool,
+    /// The next accent to report: its unit, its number among the leaf's accents, and the scene times of the one
+    /// before it (-inf for none) and of it (+inf for none). NaN until the first look.
+    next_unit: u32,
+    next_number: u32,
+    before: f64,
+    next: f64,
+}
+
+impl Default for LeafCursor {
+    fn default() -> Self {
+        Self {
+            unit: 0,
+            landed: false,
+            next_unit: 0,
+            next_number: 0,
+            before: f64::NAN,
+            next: f64::NAN,
+        }
+    }
 }
 
 impl LeafCursor {
     /// A cursor at the first unit, not landed.
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// Calls `found(number, time)` for each of the leaf's accents ([`accents`]) at scene times in `(after, upto]`,
+    /// in order: the accents a clock update that crossed that span passed. Stepping forward it costs O(1) plus
+    /// the accents found; after a seek the next accent is found again by bisection.
+    pub fn accents(&mut self, animation: &Animation, after: f64, upto: f64, mut found: impl FnMut(usize, f64)) {
+        let (plan, lib) = (&animation.plan, &*animation.library);
+        let time = |i: usize| plan.accent_time(lib, i).map_or(f64::INFINITY, |a| a + animation.start);
+        // Not where the last update left it (first look, seek, or a clock that went back): find it again.
+        if !(self.before <= after && after < self.next) {
+            // The first unit whose accent is after `after` (accent times increase with the unit).
+            let (mut i, mut hi) = (0, plan.unit_count());
+            while i < hi {
+                let mid = (i + hi) / 2;
+                if time(mid) <= after { i = mid + 1 } else { hi = mid }
+            }
+            self.next_unit = i as u32;
+            self.next_number = (0..i).filter(|&k| plan.has_accent(lib, k)).count() as u32;
+            self.before = if i == 0 { f64::NEG_INFINITY } else { time(i - 1) };
+            self.next = time(i);
+        }
+        while self.next <= upto {
+            found(self.next_number as usize, self.next);
+            self.next_number += 1;
+            self.next_unit += 1;
+            self.before = self.next;
+            self.next = time(self.next_unit as usize);
+        }
     }
 
     /// The plan unit the leaf was last posed in.
@@ -239,6 +287,53 @@ mod tests {
         )
         .unwrap();
         SceneLeaves::build(&scene, Path::new(".")).unwrap()
+    }
+
+    #[test]
+    fn the_accent_cursor_reports_what_each_update_crossed() {
+        // Forward at an uneven pace, a seek back, a clock standing still, and a jump ahead: each span (after, upto]
+        // gets exactly the accents inside it, numbered as in the leaf's list.
+        let scene = Scene::parse(
+            r#"(
+                duration: 30.0,
+                groups: [
+                    (example: "flutter_gentle", leaf: "birch", count: 2, spawn: Rate(2.0),
+                     trend: (kind: Polyline, points: [(0.0, 0.0), (0.0, -9.0)])),
+                    (example: "tumble_steady", leaf: "maple", count: 1, spawn: Times([0.5]),
+                     trend: (kind: Polyline, points: [(3.0, 0.0), (3.0, -9.0)])),
+                ],
+            )"#,
+            Path::new("accents.ron"),
+        )
+        .unwrap();
+        let leaves = SceneLeaves::build(&scene, Path::new(".")).unwrap();
+        let mut checked = 0;
+        for leaf in &leaves.leaves {
+            let all = accents(&leaf.animation);
+            assert!(!all.is_empty(), "a leaf with no accent checks nothing");
+            checked += all.len();
+            let mut spans = Vec::new();
+            let mut t = -0.3;
+            for k in 0..60 {
+                let next = t + 0.013 + 0.11 * ((k * 7 % 5) as f64 / 4.0);
+                spans.push((t, next));
+                t = next;
+            }
+            spans.extend([(1.2, 1.2), (1.2, 1.9), (1.9, 1.9), (1.9, 2.4), (6.0, 7.5), (7.5, 30.0)]);
+            let mut cursor = LeafCursor::new();
+            for &(after, upto) in &spans {
+                let mut found = Vec::new();
+                cursor.accents(&leaf.animation, after, upto, |k, time| found.push((k, time)));
+                let expected: Vec<(usize, f64)> = all
+                    .iter()
+                    .copied()
+                    .enumerate()
+                    .filter(|(_, a)| after < *a && *a <= upto)
+                    .collect();
+                assert_eq!(found, expected, "span ({after}, {upto}]");
+            }
+        }
+        assert!(checked >= 5, "{checked} accents");
     }
 
     #[test]

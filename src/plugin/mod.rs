@@ -33,7 +33,7 @@ use glam::DVec2;
 
 use crate::anim::{KeyBlend, LeafPose};
 pub use crate::frame::LeafSide;
-use crate::frame::{LeafCursor, Visibility, accents, side_color};
+use crate::frame::{LeafCursor, Visibility, side_color};
 use crate::scene::{Canvas, FallPlane, Rgb, Scene, SceneError, SceneLeaves, SceneMusic};
 
 pub mod assets;
@@ -73,9 +73,6 @@ pub struct ActiveScene {
     /// Every leaf of the scene, and its music's beats.
     #[reflect(ignore)]
     pub leaves: Arc<SceneLeaves>,
-    /// Each leaf's accents ([`crate::frame::accents`]), by scene index.
-    #[reflect(ignore)]
-    pub accents: Arc<[Vec<f64>]>,
     /// Frames per second of the scene.
     pub fps: f64,
     /// Scene length, seconds.
@@ -101,7 +98,6 @@ impl ActiveScene {
     /// The handle of a scene whose leaves are already built.
     pub fn new(scene: &Scene, leaves: SceneLeaves) -> Self {
         Self {
-            accents: leaves.leaves.iter().map(|l| accents(&l.animation)).collect(),
             leaves: Arc::new(leaves),
             fps: scene.fps,
             duration: scene.duration,
@@ -419,22 +415,27 @@ fn end_leaves(
         let Some(instance) = scene.leaves.leaves.get(leaf.index) else {
             return;
         };
-        let times = scene.accents.get(leaf.index).map_or(&[][..], Vec::as_slice);
-        let crossed = messages::crossed_range(&clock, times, |&t| t);
+        let (after, upto) = clock.crossing();
+        let mut crossed = false;
+        state.cursor.accents(&instance.animation, after, upto, |accent, time| {
+            crossed = true;
+            found.scope(|events| {
+                events.accents.push(LeafAccent {
+                    entity,
+                    index: leaf.index,
+                    accent,
+                    time,
+                })
+            });
+        });
         let step = state.cursor.step(instance, now);
         if let Visibility::Fading(opacity) = step.visibility {
             state.opacity = opacity;
         }
-        if crossed.is_empty() && !step.landed && step.visibility != Visibility::Gone {
+        if !crossed && !step.landed && step.visibility != Visibility::Gone {
             return;
         }
         found.scope(|events| {
-            events.accents.extend(crossed.map(|accent| LeafAccent {
-                entity,
-                index: leaf.index,
-                accent,
-                time: times[accent],
-            }));
             if step.landed {
                 events.landed.push(LeafLanded {
                     entity,

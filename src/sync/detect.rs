@@ -35,13 +35,8 @@ pub fn output_accents(lib: &UnitLibrary, plan: &Plan, fps: f64) -> Vec<f64> {
 
 /// Planned accent times of `plan` (plan time, seconds): where each unit's accent falls after the time warp.
 pub fn planned_accents(lib: &UnitLibrary, plan: &Plan) -> Vec<f64> {
-    let fps = lib.trajectory.fps;
-    plan.units(lib)
-        .filter(|u| lib.candidates[u.candidate].accent_frames <= u.example_frames)
-        .map(|u| {
-            let c = &lib.candidates[u.candidate];
-            plan.output_time(u.nominal_start + c.accent_frames as f64 / fps)
-        })
+    (0..plan.unit_count())
+        .filter_map(|i| plan.accent_time(lib, i))
         .collect()
 }
 

@@ -284,6 +284,22 @@ impl Plan {
         ) - lib.detail_at(cand.start_frame as f64, cand.mirrored, self.placement)
     }
 
+    /// Plan time of unit `i`'s accent (the turning point that ends its swing), after the time warp; `None` for a
+    /// unit cut short before it (the last, where the leaf comes to rest along the trend) or past the last unit.
+    /// Increasing in `i`.
+    pub fn accent_time(&self, lib: &UnitLibrary, i: usize) -> Option<f64> {
+        let c = &lib.candidates[self.units.get(i)?.candidate as usize];
+        self.has_accent(lib, i)
+            .then(|| self.output_time(self.nominal_start(i) + c.accent_frames as f64 / self.example_fps))
+    }
+
+    /// Whether unit `i` reaches its accent (see [`accent_time`](Self::accent_time)).
+    pub fn has_accent(&self, lib: &UnitLibrary, i: usize) -> bool {
+        self.units
+            .get(i)
+            .is_some_and(|u| lib.candidates[u.candidate as usize].accent_frames <= self.frames_of(i))
+    }
+
     /// Unit `i` whole.
     pub fn unit(&self, lib: &UnitLibrary, i: usize) -> UnitSpan {
         let c = self.candidate(i);
