@@ -5,7 +5,8 @@
 //! `cargo run --release --features window --example forest`
 //!
 //! Smoke test: `LEAFSONG_SMOKE=shot.png` waits until leaves are out (`LEAFSONG_SMOKE_AT`, default 8 s of scene
-//! time), freezes the clock (and so the orbit), projects every opaque leaf's posed points through the camera, takes a
+//! time), freezes the clock (and so the orbit), projects every opaque leaf's posed points (the core's, computed for
+//! the check: the app itself sets `PoseDetail::Placement`, as the GPU poses the leaves) through the camera, takes a
 //! screenshot, checks that each leaf wholly in the picture shows its colour (lit: the same hue, any brightness)
 //! inside its projected box, saves the picture and exits (code 0 on success, 1 not).
 
@@ -17,7 +18,9 @@ use bevy::render::view::screenshot::{Screenshot, ScreenshotCaptured};
 use bevy::window::WindowResolution;
 use leafsong::plugin::window::LeafSongWindowPlugin;
 use leafsong::plugin::world3d::{LeafSong3dPlugin, plane_of, world_point};
-use leafsong::plugin::{ActiveScene, Leaf, LeafScene, LeafShade, LeafSongPlugin, LeafState, MusicClock, SceneAsset};
+use leafsong::plugin::{
+    ActiveScene, Leaf, LeafScene, LeafShade, LeafSongPlugin, LeafState, MusicClock, PoseDetail, SceneAsset,
+};
 
 /// Where the camera looks, and its orbit inside the ring of trees: radius, height, radians per second of scene time,
 /// and the angle at t = 0 (where the scene's fall planes face the camera, within 55 degrees).
@@ -59,6 +62,8 @@ fn main() -> AppExit {
         LeafSongWindowPlugin { camera: false },
         LeafSong3dPlugin,
     ))
+    // The GPU poses the leaves: the CPU computes only their placements.
+    .insert_resource(PoseDetail::Placement)
     .insert_resource(ClearColor(Color::srgb_u8(SKY.0, SKY.1, SKY.2)))
     .insert_resource(GlobalAmbientLight {
         color: Color::WHITE,
@@ -184,9 +189,16 @@ fn smoke_shot(
         .filter(|(_, s, _)| s.opacity > 0.9)
         .filter_map(|(leaf, s, shade)| {
             let plane = plane_of(&scene, leaf);
+            // The CPU poses no points (`PoseDetail::Placement`): the core's points at this time, with the wind's
+            // drift, as the GPU poses them.
+            let animation = &scene.leaves.leaves.get(leaf.index)?.animation;
+            let points = LeafState::posed(animation, clock.now(), true).pose.points;
             let mut bbox = [f32::MAX, f32::MAX, f32::MIN, f32::MIN];
-            for p in &s.pose.points {
-                let px = camera.world_to_viewport(at, world_point(&plane, *p, 0.0)).ok()? * k;
+            for p in &points {
+                let px = camera
+                    .world_to_viewport(at, world_point(&plane, *p + s.drift, 0.0))
+                    .ok()?
+                    * k;
                 bbox = [
                     bbox[0].min(px.x),
                     bbox[1].min(px.y),

@@ -36,7 +36,7 @@ use bevy::mesh::{MeshTag, PrimitiveTopology};
 use bevy::prelude::*;
 use bevy::render::render_resource::{AsBindGroup, ShaderType};
 use bevy::render::storage::ShaderBuffer;
-use bevy::shader::ShaderRef;
+use bevy::shader::{ShaderRef, load_shader_library};
 use bevy::sprite_render::{AlphaMode2d, Material2d, Material2dPlugin};
 use bevy::utils::Parallel;
 use bevy::window::PrimaryWindow;
@@ -102,7 +102,11 @@ pub struct GpuLeaf {
     pub kind: u32,
     /// Index into the looks table: its scene leaf's front (2 i) or back (2 i + 1) side.
     pub look: u32,
-    _pad: [u32; 2],
+    /// Its scene group, the fall plane the 3D runtime ([`super::world3d`]) lays it in; unused in 2D.
+    pub plane: u32,
+    /// How far off its fall plane the 3D runtime lays it, along the plane's normal (world units), so the leaves of
+    /// one plane do not fight for depth; unused in 2D.
+    pub lift: f32,
 }
 
 /// What the leaves of one drawing with one example's keys share, as `leaf.wgsl` reads it: where its mesh template,
@@ -154,31 +158,32 @@ pub struct GpuLook {
     pub vein: [f32; 4],
 }
 
-/// The one material every leaf chunk draws with: the per-frame leaves, and the tables they index.
+/// The one material every leaf chunk draws with: the per-frame leaves, and the tables they index. Its bindings are
+/// `leaf_common.wgsl`'s, 100 to 106, shared with the 3D material ([`super::world3d::LeafExtension3d`]).
 #[derive(Asset, TypePath, AsBindGroup, Debug, Clone)]
 pub struct LeafMaterial {
     /// Scene units per pixel (`x`); the rest unused.
-    #[uniform(0)]
+    #[uniform(100)]
     pub view: Vec4,
     /// [`GpuLeaf`] per slot, in drawing order, written every frame.
-    #[storage(1, read_only)]
+    #[storage(101, read_only)]
     pub leaves: Handle<ShaderBuffer>,
     /// [`GpuLook`] per scene leaf and side.
-    #[storage(2, read_only)]
+    #[storage(102, read_only)]
     pub looks: Handle<ShaderBuffer>,
     /// [`GpuKind`] per drawing with its example's keys.
-    #[storage(3, read_only)]
+    #[storage(103, read_only)]
     pub kinds: Handle<ShaderBuffer>,
     /// The templates' vertices: (point a, point b, vertex kind, quad corner), `vec4<f32>`.
-    #[storage(4, read_only)]
+    #[storage(104, read_only)]
     pub templates: Handle<ShaderBuffer>,
     /// KL*_m, key after key, each the drawing's points (`vec2<f32>`).
-    #[storage(5, read_only)]
+    #[storage(105, read_only)]
     pub keys: Handle<ShaderBuffer>,
     /// Each posture fit's w_m A_m per frame and key: the matrix's columns, then the translation (`vec4<f32>` each).
     /// The products, not w_m and A_m: a key's affine is unbounded where its weight is near zero (see
     /// `Animation::pose_at`), the product is not.
-    #[storage(6, read_only)]
+    #[storage(106, read_only)]
     pub products: Handle<ShaderBuffer>,
 }
 
@@ -228,7 +233,7 @@ impl Material2d for SkyMaterial {
 /// The leaves' GPU data: the tables built when the scene changes, the per-frame leaf buffer, and the chunks that
 /// draw them.
 #[derive(Resource, Default)]
-struct LeafGpu {
+pub(super) struct LeafGpu {
     /// Per scene leaf: its place in the drawing order (`render::raster`'s: far, small leaves first, ties in scene
     /// order).
     rank: Vec<u32>,
@@ -245,10 +250,57 @@ struct LeafGpu {
     material: Handle<LeafMaterial>,
     mesh: Handle<Mesh>,
     chunks: Vec<Entity>,
+    /// Chunks this frame's leaves fill.
+    drawn_chunks: u32,
+    /// Scene units per pixel the looks were built for.
+    unit: f64,
+    /// Counts the changes of any buffer handle or the mesh: a material binding them must be made anew.
+    generation: u64,
     /// Scratch, by rank: this frame's leaves and the frame stamp that says a rank is drawn.
     staged: Vec<GpuLeaf>,
     stamp: Vec<u32>,
     frame: u32,
+}
+
+/// Set by the 3D runtime ([`super::world3d::LeafSong3dPlugin`]): it draws the leaves from [`LeafGpu`]'s buffers,
+/// so `draw_leaves` writes them but spawns no 2D chunks.
+#[derive(Resource, Debug, Default)]
+pub(super) struct Draw3d;
+
+/// What the 3D runtime binds of [`LeafGpu`]: the same buffers and chunk mesh the 2D material binds.
+pub(super) struct SharedGpu<'a> {
+    pub leaves: &'a Handle<ShaderBuffer>,
+    pub looks: &'a Handle<ShaderBuffer>,
+    pub kinds: &'a Handle<ShaderBuffer>,
+    pub templates: &'a Handle<ShaderBuffer>,
+    pub keys: &'a Handle<ShaderBuffer>,
+    pub products: &'a Handle<ShaderBuffer>,
+    pub mesh: &'a Handle<Mesh>,
+    /// Scene units per pixel of the 2D view (the looks' line widths were made for it).
+    pub unit: f64,
+    /// Chunks of [`CHUNK_LEAVES`] slots this frame's leaves fill.
+    pub chunks: u32,
+    /// Changes whenever a handle above does.
+    pub generation: u64,
+}
+
+impl LeafGpu {
+    /// The buffers and mesh, once a scene's tables are built.
+    pub(super) fn shared(&self) -> Option<SharedGpu<'_>> {
+        let t = self.tables.as_ref()?;
+        Some(SharedGpu {
+            leaves: &self.leaves,
+            looks: &self.looks,
+            kinds: &t.kinds,
+            templates: &t.templates,
+            keys: &t.keys,
+            products: &t.products,
+            mesh: &self.mesh,
+            unit: self.unit,
+            chunks: self.drawn_chunks,
+            generation: self.generation,
+        })
+    }
 }
 
 /// The tables shared by every leaf of a scene, uploaded once.
@@ -261,6 +313,8 @@ struct Tables {
 
 impl Plugin for LeafSongWindowPlugin {
     fn build(&self, app: &mut App) {
+        // The tables' bindings, the pose and the colour, which leaf.wgsl and leaf3d.wgsl import.
+        load_shader_library!(app, "leaf_common.wgsl");
         embedded_asset!(app, "leaf.wgsl");
         embedded_asset!(app, "sky.wgsl");
         app.add_plugins((
@@ -654,7 +708,8 @@ impl TableData {
 }
 
 /// What a leaf writes each frame: its state and side as the GPU reads them.
-fn gpu_leaf(index: usize, scale: f64, state: &LeafState, shade: &LeafShade, kind: u32) -> GpuLeaf {
+fn gpu_leaf(leaf: &Leaf, scale: f64, state: &LeafState, shade: &LeafShade, kind: u32) -> GpuLeaf {
+    let index = leaf.index;
     let place = state.blend.placement(scale);
     let origin = state.pose.origin;
     GpuLeaf {
@@ -669,7 +724,9 @@ fn gpu_leaf(index: usize, scale: f64, state: &LeafState, shade: &LeafShade, kind
         ],
         kind,
         look: 2 * index as u32 + u32::from(shade.side == super::LeafSide::Back),
-        _pad: [0; 2],
+        plane: leaf.group as u32,
+        // 16 steps of 0.2 % of a unit.
+        lift: (index % 16) as f32 * 2e-3,
     }
 }
 
@@ -696,8 +753,9 @@ impl LeafGpu {
         self.capacity = 0;
     }
 
-    /// Both sides' looks of every scene leaf, for `unit` scene units per pixel and the largest scale drawn.
-    fn looks(scene: &ActiveScene, unit: f64, max_scale: f64) -> Vec<GpuLook> {
+    /// Both sides' looks of every scene leaf, for `unit` scene units per pixel and the largest scale drawn; with
+    /// `hazed` false none is hazed by its scale (in 3D distance is the world's: every leaf is as near as the largest).
+    fn looks(scene: &ActiveScene, unit: f64, max_scale: f64, hazed: bool) -> Vec<GpuLook> {
         let haze = Sky::new(scene.canvas.background).bottom;
         let half = |px: f32| px * 0.5 * unit as f32;
         let mut looks = Vec::with_capacity(2 * scene.leaves.leaves.len());
@@ -705,7 +763,8 @@ impl LeafGpu {
             let scale = instance.animation.scale;
             let lines = LeafLines::new(1.0 / unit, scale);
             for flipped in [false, true] {
-                let look = LeafLook::new(side_color(instance.color, flipped), haze, nearness(scale, max_scale));
+                let near = if hazed { nearness(scale, max_scale) } else { 1.0 };
+                let look = LeafLook::new(side_color(instance.color, flipped), haze, near);
                 let gradient = if look.gradient_base == look.gradient_tip {
                     0.0
                 } else {
@@ -742,8 +801,9 @@ pub struct LeafChunk;
 /// Writes every drawn leaf's [`GpuLeaf`], in drawing order, into the one leaf buffer, and keeps one chunk entity
 /// per [`CHUNK_LEAVES`] of them.
 #[allow(clippy::too_many_arguments)]
-fn draw_leaves(
+pub(super) fn draw_leaves(
     scene: Res<ActiveScene>,
+    draw3d: Option<Res<Draw3d>>,
     leaves: Query<DrawnLeaf>,
     windows: Query<&Window, With<PrimaryWindow>>,
     mut gpu: ResMut<LeafGpu>,
@@ -771,7 +831,7 @@ fn draw_leaves(
                 return;
             };
             let scale = instance.animation.scale;
-            let written = gpu_leaf(leaf.index, scale, state, shade, kind);
+            let written = gpu_leaf(leaf, scale, state, shade, kind);
             batches.scope(|batch| batch.push((rank, written, scale)));
         });
     }
@@ -788,7 +848,7 @@ fn draw_leaves(
     let mut new_material = rebuilt;
     if gpu.looks_for != Some((unit, max_scale)) {
         gpu.looks_for = Some((unit, max_scale));
-        let looks = LeafGpu::looks(&scene, unit, max_scale);
+        let looks = LeafGpu::looks(&scene, unit, max_scale, draw3d.is_none());
         gpu.looks = buffers.add(storage(&looks, RenderAssetUsages::RENDER_WORLD));
         new_material = true;
     }
@@ -813,6 +873,15 @@ fn draw_leaves(
         // The same size every frame: the render world writes it into the same GPU buffer, so the material's bind
         // group stays valid.
         buffer.data = Some(bytemuck::cast_slice(&data).to_vec());
+    }
+    gpu.drawn_chunks = chunks;
+    gpu.unit = unit;
+    if new_material {
+        gpu.generation += 1;
+    }
+    if draw3d.is_some() {
+        // The 3D runtime draws these buffers with its own chunks.
+        return;
     }
     if new_material && let Some(tables) = &gpu.tables {
         gpu.material = materials.add(LeafMaterial {
@@ -909,7 +978,7 @@ mod tests {
                 for time in [0.37, 2.9, 7.77, animation.end() - 0.01] {
                     let state = LeafState::posed(animation, time, true);
                     let shade = LeafShade::of(instance.color, &state.pose);
-                    let leaf = gpu_leaf(index, animation.scale, &state, &shade, kind);
+                    let leaf = gpu_leaf(&Leaf { index, group: 0 }, animation.scale, &state, &shade, kind);
                     let size = animation.scale as f32;
                     for v in &t.templates[k.template_at as usize..(k.template_at + k.vertices) as usize] {
                         for i in [v[0], v[1]] {

@@ -1,65 +1,163 @@
 //! The 3D runtime (feature `window`): leaves fall in a Bevy 3D world, each scene group in its fall plane
-//! ([`FallPlane`]: origin and heading, fields of the scene), double-sided and lit by the world's lights (PBR,
-//! `StandardMaterial`). Every leaf is drawn into one mesh (one draw call): a triangle fan per leaf outline, vertex
-//! colours for the side's shade and the fade, the plane's normal for lighting; rebuilt each frame from the poses
-//! the core gives ([`LeafState`]), so 3D shows exactly the leaves and poses of 2D and of the video.
+//! ([`FallPlane`]: origin and heading, fields of the scene), double-sided and lit by the world's lights (PBR), posed
+//! on the GPU exactly as in 2D.
+//!
+//! It draws from the very buffers the 2D runtime ([`LeafSongWindowPlugin`](super::window::LeafSongWindowPlugin))
+//! builds: the tables uploaded once per scene (kinds, templates, retargeted key postures KL*_m, products w_m A_m),
+//! the looks, and the 48-byte [`GpuLeaf`](super::window::GpuLeaf) per leaf written every frame in drawing order;
+//! with this plugin the window plugin spawns no 2D chunks. This plugin keeps its own chunk entities
+//! ([`LeafChunk3d`], each [`CHUNK_LEAVES`] slots of the one shared chunk mesh, its first slot in its `MeshTag`)
+//! drawing with one [`LeafMaterial3d`]: a `StandardMaterial` (white, rough, double-sided, blended for the fade)
+//! extended by [`LeafExtension3d`] with `leaf3d.wgsl` (embedded in the crate). Its vertex shader poses a template
+//! vertex in scene coordinates with eq. 7 (`posed`, in `leaf_common.wgsl`, the library `leaf.wgsl` imports too),
+//! lays it into its group's plane (a storage buffer of [`GpuPlane`]s, one per group, and the leaf's `plane` and
+//! `lift`: a hair off the plane, `(index % 16) * 2e-3`, so leaves of one plane do not fight for depth) and projects
+//! it with the view; its normal is the plane's. The fragment shader computes the 2D colour (the base-to-tip
+//! gradient, the edge, stalk, midrib and veins, anti-aliased over a pixel measured from screen derivatives) as the
+//! albedo, with the coverage times the leaf's opacity as alpha, and lights it with bevy_pbr
+//! (`pbr_input_from_standard_material`: the back face's normal flipped; `apply_pbr_lighting`,
+//! `main_pass_post_lighting_processing`). The CPU poses no points: a game that reads none sets
+//! [`PoseDetail::Placement`](super::PoseDetail).
+//!
+//! Leaves cast no shadows and have no prepass (the default prepass shader would not pose them).
 //!
 //! Add it after `DefaultPlugins` and [`LeafSongPlugin`](super::LeafSongPlugin), with
-//! [`LeafSongWindowPlugin`](super::window::LeafSongWindowPlugin) `{ camera: false }` for the music and its clock;
-//! the game brings its own `Camera3d` and lights (`examples/forest.rs`).
+//! [`LeafSongWindowPlugin`](super::window::LeafSongWindowPlugin) `{ camera: false }` for the buffers, the music
+//! and its clock; the game brings its own `Camera3d` and lights (`examples/forest.rs`).
 
-use bevy::asset::RenderAssetUsages;
+use bevy::asset::{AssetPath, RenderAssetUsages, embedded_asset, embedded_path};
 use bevy::camera::visibility::NoFrustumCulling;
-use bevy::mesh::{Indices, PrimitiveTopology};
+use bevy::light::NotShadowCaster;
+use bevy::mesh::MeshTag;
+use bevy::pbr::{ExtendedMaterial, MaterialExtension, MaterialPlugin};
 use bevy::prelude::*;
+use bevy::render::render_resource::AsBindGroup;
+use bevy::render::storage::ShaderBuffer;
+use bevy::shader::ShaderRef;
+use bytemuck::{Pod, Zeroable};
 
-use super::{ActiveScene, Leaf, LeafShade, LeafSongSet, LeafState};
+use super::window::{CHUNK_LEAVES, Draw3d, LeafGpu, draw_leaves};
+use super::{ActiveScene, Leaf, LeafSongSet};
 use crate::scene::FallPlane;
 
 /// Draws the leaves in a 3D world.
 #[derive(Default)]
 pub struct LeafSong3dPlugin;
 
-/// The entity holding the one mesh every leaf is drawn into, in world space.
-#[derive(Component, Debug, Clone, Copy)]
-pub struct LeafMesh3d;
+/// The material every 3D leaf chunk draws with: PBR (the base's roughness, metallic, ...) with the leaves' own
+/// vertex and fragment shaders.
+pub type LeafMaterial3d = ExtendedMaterial<StandardMaterial, LeafExtension3d>;
 
-impl Plugin for LeafSong3dPlugin {
-    fn build(&self, app: &mut App) {
-        app.add_systems(Startup, spawn_leaf_mesh).add_systems(
-            Update,
-            draw_leaves
-                .after(LeafSongSet::Lifecycle)
-                .run_if(resource_exists::<ActiveScene>),
-        );
+/// The leaves' part of [`LeafMaterial3d`] (`leaf3d.wgsl`): the 2D material's buffers at the same bindings
+/// (100 to 106, `leaf_common.wgsl`'s), and the fall planes.
+#[derive(Asset, TypePath, AsBindGroup, Debug, Clone)]
+pub struct LeafExtension3d {
+    /// Scene units per pixel of the 2D view (`x`), which the looks' line widths were made for; the rest unused.
+    #[uniform(100)]
+    pub view: Vec4,
+    /// [`GpuLeaf`](super::window::GpuLeaf) per slot, in drawing order, written every frame.
+    #[storage(101, read_only)]
+    pub leaves: Handle<ShaderBuffer>,
+    /// [`GpuLook`](super::window::GpuLook) per scene leaf and side.
+    #[storage(102, read_only)]
+    pub looks: Handle<ShaderBuffer>,
+    /// [`GpuKind`](super::window::GpuKind) per drawing with its example's keys.
+    #[storage(103, read_only)]
+    pub kinds: Handle<ShaderBuffer>,
+    /// The templates' vertices.
+    #[storage(104, read_only)]
+    pub templates: Handle<ShaderBuffer>,
+    /// KL*_m, key after key.
+    #[storage(105, read_only)]
+    pub keys: Handle<ShaderBuffer>,
+    /// Each posture fit's w_m A_m per frame and key.
+    #[storage(106, read_only)]
+    pub products: Handle<ShaderBuffer>,
+    /// [`GpuPlane`] per scene group, then the default plane (for a group past the scene's).
+    #[storage(107, read_only)]
+    pub planes: Handle<ShaderBuffer>,
+}
+
+impl MaterialExtension for LeafExtension3d {
+    fn vertex_shader() -> ShaderRef {
+        ShaderRef::Path(AssetPath::from_path_buf(embedded_path!("leaf3d.wgsl")).with_source("embedded"))
+    }
+
+    fn fragment_shader() -> ShaderRef {
+        ShaderRef::Path(AssetPath::from_path_buf(embedded_path!("leaf3d.wgsl")).with_source("embedded"))
+    }
+
+    // The default prepass and shadow shaders would place the chunk mesh's (slot, vertex) numbers, not leaves.
+    fn enable_prepass() -> bool {
+        false
+    }
+
+    fn enable_shadows() -> bool {
+        false
     }
 }
 
-fn spawn_leaf_mesh(
-    mut commands: Commands,
-    mut meshes: ResMut<Assets<Mesh>>,
-    mut materials: ResMut<Assets<StandardMaterial>>,
-) {
-    let mut mesh = Mesh::new(PrimitiveTopology::TriangleList, RenderAssetUsages::default());
-    fill(&mut mesh, Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    // White, so the vertex colours are the leaves' albedo; both faces lit (a leaf shows either side as it turns);
-    // blended for the fade. Leaves are matte: rough, not metallic.
-    let material = StandardMaterial {
-        base_color: Color::WHITE,
-        double_sided: true,
-        cull_mode: None,
-        perceptual_roughness: 0.85,
-        alpha_mode: AlphaMode::Blend,
-        ..default()
-    };
-    commands.spawn((
-        LeafMesh3d,
-        Mesh3d(meshes.add(mesh)),
-        MeshMaterial3d(materials.add(material)),
-        Transform::default(),
-        // The mesh changes every frame; its first bounds would cull leaves that move out of them.
-        NoFrustumCulling,
-    ));
+/// A group's fall plane as `leaf3d.wgsl` reads it (64 bytes): a scene point (x, y) lies at
+/// `origin + x right + y up`, lifted along `normal`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuPlane {
+    /// The world point of the scene's (0, 0); `w` unused.
+    pub origin: [f32; 4],
+    /// The scene's x axis in the world.
+    pub right: [f32; 4],
+    /// The scene's y axis in the world.
+    pub up: [f32; 4],
+    /// The plane's normal (its front side).
+    pub normal: [f32; 4],
+}
+
+impl GpuPlane {
+    /// `plane` as the shader reads it.
+    pub fn of(plane: &FallPlane) -> Self {
+        let v = |(x, y, z): (f64, f64, f64)| [x as f32, y as f32, z as f32, 0.0];
+        let (o, x, y) = (
+            plane.world(glam::DVec2::ZERO),
+            plane.world(glam::DVec2::X),
+            plane.world(glam::DVec2::Y),
+        );
+        Self {
+            origin: v(o),
+            right: v((x.0 - o.0, x.1 - o.1, x.2 - o.2)),
+            up: v((y.0 - o.0, y.1 - o.1, y.2 - o.2)),
+            normal: v(plane.normal()),
+        }
+    }
+}
+
+/// A chunk of [`CHUNK_LEAVES`] 3D leaf slots: `MeshTag` holds its first slot.
+#[derive(Component, Debug, Clone, Copy)]
+pub struct LeafChunk3d;
+
+/// The 3D chunks and what their material binds.
+#[derive(Resource, Default)]
+struct Leaves3d {
+    planes: Option<Handle<ShaderBuffer>>,
+    /// The [`LeafGpu`] generation the material binds.
+    generation: Option<u64>,
+    material: Handle<LeafMaterial3d>,
+    chunks: Vec<Entity>,
+}
+
+impl Plugin for LeafSong3dPlugin {
+    fn build(&self, app: &mut App) {
+        embedded_asset!(app, "leaf3d.wgsl");
+        app.add_plugins(MaterialPlugin::<LeafMaterial3d>::default())
+            .init_resource::<Draw3d>()
+            .init_resource::<Leaves3d>()
+            .add_systems(
+                Update,
+                draw_leaves_3d
+                    .in_set(LeafSongSet::Draw)
+                    .after(draw_leaves)
+                    .run_if(resource_exists::<ActiveScene>),
+            );
+    }
 }
 
 /// The world point of scene point `p` in `plane`, pushed `lift` along the plane's normal.
@@ -74,86 +172,89 @@ pub fn plane_of(scene: &ActiveScene, leaf: &Leaf) -> FallPlane {
     scene.planes.get(leaf.group).copied().unwrap_or_default()
 }
 
-/// Rebuilds the leaf mesh from this frame's poses.
-fn draw_leaves(
+/// Keeps one 3D chunk per [`CHUNK_LEAVES`] leaves the window plugin wrote this frame, and their material bound to
+/// its buffers (made anew when a buffer or the scene's planes change).
+fn draw_leaves_3d(
     scene: Res<ActiveScene>,
-    leaves: Query<(&Leaf, &LeafState, &LeafShade)>,
-    target: Query<&Mesh3d, With<LeafMesh3d>>,
-    mut meshes: ResMut<Assets<Mesh>>,
+    gpu: Res<LeafGpu>,
+    mut state: ResMut<Leaves3d>,
+    mut buffers: ResMut<Assets<ShaderBuffer>>,
+    mut materials: ResMut<Assets<LeafMaterial3d>>,
+    mut commands: Commands,
 ) {
-    let Ok(handle) = target.single() else {
+    let Some(shared) = gpu.shared() else {
         return;
     };
-    let Some(mut mesh) = meshes.get_mut(&handle.0) else {
+    let state = &mut *state;
+    if scene.is_changed() || state.planes.is_none() {
+        let planes: Vec<GpuPlane> = scene
+            .planes
+            .iter()
+            .chain(std::iter::once(&FallPlane::default()))
+            .map(GpuPlane::of)
+            .collect();
+        state.planes = Some(buffers.add(ShaderBuffer::new(
+            bytemuck::cast_slice(&planes),
+            RenderAssetUsages::RENDER_WORLD,
+        )));
+        state.generation = None;
+    }
+    let Some(planes) = state.planes.clone() else {
         return;
     };
-    let instances = &scene.leaves.leaves;
-    // Scene order, so the mesh is the same whatever order the query yields.
-    let mut order: Vec<(&Leaf, &LeafState, &LeafShade)> = leaves.iter().collect();
-    order.sort_by_key(|(leaf, _, _)| leaf.index);
-    let mut positions: Vec<[f32; 3]> = Vec::new();
-    let mut normals: Vec<[f32; 3]> = Vec::new();
-    let mut colors: Vec<[f32; 4]> = Vec::new();
-    let mut indices: Vec<u32> = Vec::new();
-    for (leaf, state, shade) in order {
-        let Some(instance) = instances.get(leaf.index) else {
-            continue;
+    if state.generation != Some(shared.generation) {
+        state.generation = Some(shared.generation);
+        // White, so the leaves' colours are the albedo; both faces lit (a leaf shows either side as it turns);
+        // blended for the fade and the strokes' rims. Leaves are matte: rough, not metallic, and with little
+        // specular reflectance (the default 0.5 washes the dark strokes and the gradient's base out toward white).
+        let base = StandardMaterial {
+            base_color: Color::WHITE,
+            double_sided: true,
+            cull_mode: None,
+            perceptual_roughness: 0.85,
+            reflectance: 0.15,
+            alpha_mode: AlphaMode::Blend,
+            ..default()
         };
-        let drawing = &instance.drawing;
-        let outline = drawing.outline_of(&state.pose.points);
-        let midrib = drawing.parts.midrib;
-        let (Some(base), Some(tip)) = (
-            state.pose.points.get(midrib.0),
-            state.pose.points.get(midrib.1.saturating_sub(1)),
-        ) else {
-            continue;
-        };
-        if outline.len() < 3 {
-            continue;
-        }
-        let plane = plane_of(&scene, leaf);
-        let (nx, ny, nz) = plane.normal();
-        let normal = [nx as f32, ny as f32, nz as f32];
-        let (r, g, b) = shade.color;
-        let color = Color::srgba_u8(r, g, b, (state.opacity.clamp(0.0, 1.0) * 255.0).round() as u8)
-            .to_linear()
-            .to_f32_array();
-        // Leaves of one plane overlap: each sits a hair off the plane (0.2 % of a unit per index step, 16 steps) so
-        // the depth test orders them instead of fighting.
-        let lift = (leaf.index % 16) as f64 * 2e-3;
-        // A fan from the midrib's middle: leaf outlines are star-shaped around it.
-        let centre = (*base + *tip) * 0.5;
-        let first = positions.len() as u32;
-        for p in std::iter::once(centre).chain(outline.iter().copied()) {
-            positions.push(world_point(&plane, p, lift).to_array());
-            normals.push(normal);
-            colors.push(color);
-        }
-        let n = outline.len() as u32;
-        for i in 0..n {
-            indices.extend([first, first + 1 + i, first + 1 + (i + 1) % n]);
+        state.material = materials.add(ExtendedMaterial {
+            base,
+            extension: LeafExtension3d {
+                view: Vec4::new(shared.unit as f32, 0.0, 0.0, 0.0),
+                leaves: shared.leaves.clone(),
+                looks: shared.looks.clone(),
+                kinds: shared.kinds.clone(),
+                templates: shared.templates.clone(),
+                keys: shared.keys.clone(),
+                products: shared.products.clone(),
+                planes,
+            },
+        });
+        for &chunk in &state.chunks {
+            commands
+                .entity(chunk)
+                .insert((Mesh3d(shared.mesh.clone()), MeshMaterial3d(state.material.clone())));
         }
     }
-    fill(&mut mesh, positions, normals, colors, indices);
-}
-
-/// Sets the leaf mesh's vertices. With no leaves it holds one invisible, zero-area triangle: Bevy's mesh allocator
-/// logs errors for empty vertex buffers.
-fn fill(
-    mesh: &mut Mesh,
-    mut positions: Vec<[f32; 3]>,
-    mut normals: Vec<[f32; 3]>,
-    mut colors: Vec<[f32; 4]>,
-    mut indices: Vec<u32>,
-) {
-    if indices.is_empty() {
-        positions = vec![[0.0; 3]; 3];
-        normals = vec![[0.0, 0.0, 1.0]; 3];
-        colors = vec![[0.0; 4]; 3];
-        indices = vec![0, 1, 2];
+    let chunks = shared.chunks as usize;
+    while state.chunks.len() > chunks {
+        if let Some(chunk) = state.chunks.pop() {
+            commands.entity(chunk).despawn();
+        }
     }
-    mesh.insert_attribute(Mesh::ATTRIBUTE_POSITION, positions);
-    mesh.insert_attribute(Mesh::ATTRIBUTE_NORMAL, normals);
-    mesh.insert_attribute(Mesh::ATTRIBUTE_COLOR, colors);
-    mesh.insert_indices(Indices::U32(indices));
+    while state.chunks.len() < chunks {
+        let k = state.chunks.len() as u32;
+        let chunk = commands
+            .spawn((
+                LeafChunk3d,
+                Mesh3d(shared.mesh.clone()),
+                MeshMaterial3d(state.material.clone()),
+                MeshTag(k * CHUNK_LEAVES),
+                Transform::default(),
+                // The mesh's positions are slot and vertex numbers; the shader places the leaves.
+                NoFrustumCulling,
+                NotShadowCaster,
+            ))
+            .id();
+        state.chunks.push(chunk);
+    }
 }
