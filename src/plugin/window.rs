@@ -9,12 +9,16 @@
 //! quad per segment of the edge, stalk, midrib and veins; each vertex names points of the drawing, not positions),
 //! the retargeted key postures KL*_m, and each posture fit's products w_m A_m for every example frame. Each frame the
 //! CPU writes only a [`GpuLeaf`] per drawn leaf (48 bytes, in drawing order): origin, opacity, its place in its
-//! clip's frames ([`KeyBlend::frame`](crate::anim::KeyBlend::frame)), the placement M (mirror, scale, squash) and
-//! which kind and side-look it is. The vertex shader (`leaf.wgsl`, embedded in the crate) interpolates the products
-//! and blends the keys into the posed points (eq. 7). The fragment shader draws what `render::raster` draws: the
-//! base-to-tip gradient, the edge, stalk, midrib and veins, the back side's colour, the haze of far leaves and the
-//! fade, with the colours and widths of [`crate::frame::look`] ([`GpuLook`], per scene leaf and side). Leaves are
-//! ordered far (small) first, as the offline renderer orders them.
+//! clip's frames ([`KeyBlend::frame`](crate::anim::KeyBlend::frame)), the placement M (mirror, scale, squash),
+//! which kind and side-look it is, and (for 3D) its fall plane and lift. The vertex shader (`leaf.wgsl`, embedded
+//! in the crate) interpolates the products and blends the keys into the posed points (eq. 7). The fragment shader
+//! draws what `render::raster` draws: the base-to-tip gradient, the edge, stalk, midrib and veins, the back side's
+//! colour, the haze of far leaves and the fade, with the colours and widths of [`crate::frame::look`] ([`GpuLook`],
+//! per scene leaf and side). Leaves are ordered far (small) first, as the offline renderer orders them.
+//!
+//! The tables' bindings, the pose and the colour are in `leaf_common.wgsl`, a shader library the 3D runtime's
+//! `leaf3d.wgsl` imports too; with [`LeafSong3dPlugin`](super::world3d::LeafSong3dPlugin) these buffers are built
+//! as here but drawn by its 3D chunks (and no 2D chunks are spawned).
 //!
 //! The GPU needs no points from the CPU: a game that reads none sets [`PoseDetail::Placement`](super::PoseDetail)
 //! and the CPU poses nothing but each leaf's placement.

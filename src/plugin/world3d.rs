@@ -258,3 +258,26 @@ fn draw_leaves_3d(
         state.chunks.push(chunk);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `leaf3d.wgsl`'s `in_plane` from a [`GpuPlane`] is [`world_point`], for planes of any heading.
+    #[test]
+    fn the_shaders_plane_is_the_fall_plane() {
+        for heading in [0.0, 20.0, -35.0, 75.0, 180.0] {
+            let plane = FallPlane {
+                origin: (-4.0, 0.5, 2.0),
+                heading,
+            };
+            let g = GpuPlane::of(&plane);
+            let v = |a: [f32; 4]| Vec3::new(a[0], a[1], a[2]);
+            for (p, lift) in [(glam::DVec2::new(1.5, 7.0), 0.0), (glam::DVec2::new(-3.0, 0.25), 0.03)] {
+                let shader = v(g.origin) + p.x as f32 * v(g.right) + p.y as f32 * v(g.up) + lift as f32 * v(g.normal);
+                let core = world_point(&plane, p, lift);
+                assert!((shader - core).length() < 1e-5, "heading {heading}: {shader} vs {core}");
+            }
+        }
+    }
+}
