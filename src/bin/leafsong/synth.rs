@@ -92,7 +92,9 @@ impl SynthArgs {
     }
 }
 
+/// One synthesized trajectory and what the `synth` and `plot` commands report about it.
 pub struct Synthesis {
+    /// The example's unit library the plan was chosen from (its units are indices into it).
     pub lib: UnitLibrary,
     drawn: leafsong::trajectory::ArcPath,
     /// The synthesized plan.
