@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::posture::fit::blend_into;
 use crate::posture::{PostureFit, Retarget};
+use crate::synth::plan::UnitCache;
 use crate::synth::{Plan, UnitLibrary};
 use crate::trajectory::units::mirror;
 
@@ -126,26 +127,39 @@ impl Animation {
     /// [`pose_at`](Self::pose_at) written into `out`, reusing its point buffer: the runtime's per-frame path, which
     /// allocates nothing once `out` has its points (for up to 8 keys, which the default key choice never exceeds).
     pub fn pose_into(&self, t: f64, out: &mut LeafPose) {
-        self.pose_with(t, out, true, None);
+        self.pose_with(t, out, true, None, &mut UnitCache::default());
     }
 
     /// The pose at `t` without its points: time, origin and side only (`out.points` is left empty). This is what
     /// stepping a simulation needs; the points cost 20 times as much and only a drawing needs them.
     pub fn place_into(&self, t: f64, out: &mut LeafPose) {
-        self.pose_with(t, out, false, None);
+        self.pose_with(t, out, false, None, &mut UnitCache::default());
     }
 
     /// [`pose_into`](Self::pose_into) (with `points`) or [`place_into`](Self::place_into) (without), and eq. 7's
     /// inputs written into `blend` (its buffers reused): what a renderer that blends the keys itself needs. The pose
     /// is the same, bit for bit, as without the blend.
     pub fn frame_into(&self, t: f64, out: &mut LeafPose, blend: &mut KeyBlend, points: bool) {
-        self.pose_with(t, out, points, Some(blend));
+        self.pose_with(t, out, points, Some(blend), &mut UnitCache::default());
     }
 
-    fn pose_with(&self, t: f64, out: &mut LeafPose, points: bool, mut blend: Option<&mut KeyBlend>) {
+    /// [`frame_into`](Self::frame_into), keeping what stays the same across a plan unit in `cache` (see
+    /// [`Plan::place_cached`]): the runtime's per-frame path for a leaf stepped through its plan. The same bits.
+    pub fn frame_cached(&self, t: f64, out: &mut LeafPose, blend: &mut KeyBlend, points: bool, cache: &mut UnitCache) {
+        self.pose_with(t, out, points, Some(blend), cache);
+    }
+
+    fn pose_with(
+        &self,
+        t: f64,
+        out: &mut LeafPose,
+        points: bool,
+        mut blend: Option<&mut KeyBlend>,
+        cache: &mut UnitCache,
+    ) {
         const STACK_KEYS: usize = crate::posture::fit::MAX_KEYS;
         let local = t - self.start;
-        let (i, f, origin) = self.plan.place_near(&self.library, local, out.unit);
+        let (i, f, origin) = self.plan.place_cached(&self.library, local, out.unit, cache);
         out.unit = i;
         let mirrored = self.library.candidates[self.plan.candidate(i)].mirrored;
         let origin = origin * self.scale;

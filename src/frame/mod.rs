@@ -15,6 +15,7 @@ use crate::leaf::LeafDrawing;
 
 pub mod look;
 use crate::scene::{AtEnd, LeafInstance, Rgb, SceneLeaves};
+use crate::synth::plan::UnitCache;
 
 /// Which side of a leaf faces the camera.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
@@ -172,10 +173,12 @@ pub struct Step {
 
 /// One leaf's state while a runtime steps time forward: the plan unit it was last in (where the next pose lookup
 /// starts, so a step costs O(1) instead of a search from the first unit), whether it has landed, and its next
-/// accent (so finding the accents an update crossed costs two comparisons, not a search of the leaf's accents).
+/// accent (so finding the accents an update crossed costs two comparisons, not a search of the leaf's accents), and
+/// what stays the same across the unit it is in ([`UnitCache`]). A cursor follows one leaf's animation.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LeafCursor {
     unit: usize,
+    cache: UnitCache,
     landed: bool,
     /// The next accent to report: its unit, its number among the leaf's accents, and the scene times of the one
     /// before it (-inf for none) and of it (+inf for none). NaN until the first look.
@@ -189,6 +192,7 @@ impl Default for LeafCursor {
     fn default() -> Self {
         Self {
             unit: 0,
+            cache: UnitCache::EMPTY,
             landed: false,
             next_unit: 0,
             next_number: 0,
@@ -247,7 +251,7 @@ impl LeafCursor {
     /// [`Animation::pose_at`].
     pub fn pose(&mut self, animation: &Animation, t: f64, out: &mut LeafPose, blend: &mut KeyBlend, points: bool) {
         out.unit = self.unit;
-        animation.frame_into(t, out, blend, points);
+        animation.frame_cached(t, out, blend, points, &mut self.cache);
         self.unit = out.unit;
     }
 
@@ -376,6 +380,60 @@ mod tests {
                 );
             }
             assert_eq!(landings, usize::from(matches!(leaf.at_end, AtEnd::LandAndFade(_))));
+        }
+    }
+
+    #[test]
+    fn a_cursor_keeps_each_units_values_and_poses_the_same_bits_in_every_placement_and_with_music() {
+        // Every placement, a synced group (swing gain and gusts from the music) and squash-and-stretch; stepped
+        // forward at an uneven pace, then back through the plan (every unit found again), then one cursor handed to
+        // another leaf: each pose the same bits as `pose_at`, which keeps nothing.
+        let base = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+        let scene = Scene::parse(
+            r#"(
+                fps: 24.0,
+                duration: 10.0,
+                seed: 12,
+                music: Some((path: "../assets/music/falling_light.ogg")),
+                groups: [
+                    (example: "flutter_gentle", leaf: "birch", count: 1, placement: Trend,
+                     trend: (kind: Polyline, points: [(0.0, 0.0), (2.0, -4.0), (0.0, -8.0)])),
+                    (example: "spiral_slow", leaf: "maple", count: 1, placement: Upright, stretch: Some(1.4),
+                     trend: (kind: Polyline, points: [(3.0, 0.0), (5.0, -8.0)])),
+                    (example: "chaotic_gusty", leaf: "oak", count: 1, placement: Rigid,
+                     trend: (kind: Polyline, points: [(6.0, 0.0), (6.0, -8.0)])),
+                ],
+            )"#,
+            &base.join("cursor.ron"),
+        )
+        .unwrap();
+        let leaves = SceneLeaves::build(&scene, &base).unwrap();
+        assert!(
+            leaves.leaves.iter().any(|l| l.animation.plan.intensity.is_some()),
+            "a leaf moves with the music"
+        );
+        let mut handed = LeafCursor::new();
+        for leaf in &leaves.leaves {
+            let a = &leaf.animation;
+            assert!(a.plan.unit_count() > 3, "a plan of several units");
+            let mut cursor = LeafCursor::new();
+            let (mut pose, mut blend) = (a.pose_at(a.start), KeyBlend::default());
+            let forward = (0..).map(|k| a.start + 0.013 * k as f64 + 0.02 * (k % 3) as f64);
+            let times: Vec<f64> = forward.take_while(|t| *t <= a.end() + 0.5).collect();
+            let back: Vec<f64> = times.iter().rev().step_by(7).copied().collect();
+            let mut check = |cursor: &mut LeafCursor, t: f64| {
+                let (mut expected, mut expected_blend) = (a.pose_at(t), KeyBlend::default());
+                a.frame_into(t, &mut expected, &mut expected_blend, true);
+                cursor.pose(a, t, &mut pose, &mut blend, true);
+                assert_eq!(pose, expected, "t = {t}");
+                assert_eq!(blend, expected_blend, "t = {t}");
+            };
+            for &t in times.iter().chain(&back) {
+                check(&mut cursor, t);
+            }
+            for &t in times.iter().step_by(5) {
+                check(&mut handed, t);
+            }
         }
     }
 

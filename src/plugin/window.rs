@@ -864,19 +864,17 @@ pub(super) fn draw_leaves(
         gpu.leaves = buffers.add(storage(&zeros, RenderAssetUsages::RENDER_WORLD));
         new_material = true;
     }
-    let mut data: Vec<GpuLeaf> = Vec::with_capacity(gpu.capacity as usize);
-    data.extend(
-        gpu.staged
-            .iter()
-            .zip(&gpu.stamp)
-            .filter(|(_, stamp)| **stamp == frame)
-            .map(|(leaf, _)| *leaf),
-    );
-    data.resize(gpu.capacity as usize, GpuLeaf::default());
+    // The buffer's bytes, written once: the drawn leaves in drawing order, then zeros (an empty slot).
+    let size = std::mem::size_of::<GpuLeaf>();
+    let mut data: Vec<u8> = Vec::with_capacity(gpu.capacity as usize * size);
+    for (leaf, _) in gpu.staged.iter().zip(&gpu.stamp).filter(|(_, stamp)| **stamp == frame) {
+        data.extend_from_slice(bytemuck::bytes_of(leaf));
+    }
+    data.resize(gpu.capacity as usize * size, 0);
     if let Some(mut buffer) = buffers.get_mut(&gpu.leaves) {
         // The same size every frame: the render world writes it into the same GPU buffer, so the material's bind
         // group stays valid.
-        buffer.data = Some(bytemuck::cast_slice(&data).to_vec());
+        buffer.data = Some(data);
     }
     gpu.drawn_chunks = chunks;
     gpu.unit = unit;

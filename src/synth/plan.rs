@@ -64,6 +64,61 @@ impl UnitSpan {
     }
 }
 
+/// What placing T in one unit needs that stays the same across the unit: its example frames, mirror, arc of D and
+/// the trend's arc at its ends, its start shift, and the music's gain and gust at its ends. [`Plan::place_cached`]
+/// finds it once when a leaf enters the unit, so each later evaluation in the unit costs only what moves; every
+/// value is computed as the uncached path computes it, so the poses are the same bits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct UnitCache {
+    /// The plan (its units' address), the library (its address) and the unit the values are for; `usize::MAX`
+    /// for none. Addresses tell apart the plans and libraries alive together; a cursor follows one leaf, so a plan
+    /// freed and another made at its address never meets a cache of the old one.
+    plan: usize,
+    lib: usize,
+    unit: usize,
+    /// The unit's example frames `[lo, hi]`.
+    lo: usize,
+    hi: usize,
+    mirrored: bool,
+    /// The example trend's arc length at `lo` and `hi`.
+    trend_arc: (f64, f64),
+    /// The unit's arc start and length along D.
+    arc_start: f64,
+    arc_len: f64,
+    /// [`UnitSpan::shift`].
+    shift: DVec2,
+    /// Rigid placement: T at the unit's start.
+    rigid_start: DVec2,
+    /// The swing gain and gust at the unit's start and end (1 and 0 without music).
+    gain: (f64, f64),
+    gust: (f64, f64),
+}
+
+impl Default for UnitCache {
+    fn default() -> Self {
+        Self::EMPTY
+    }
+}
+
+impl UnitCache {
+    /// A cache holding no unit.
+    pub const EMPTY: Self = Self {
+        plan: usize::MAX,
+        lib: usize::MAX,
+        unit: usize::MAX,
+        lo: 0,
+        hi: 0,
+        mirrored: false,
+        trend_arc: (0.0, 0.0),
+        arc_start: 0.0,
+        arc_len: 0.0,
+        shift: DVec2::ZERO,
+        rigid_start: DVec2::ZERO,
+        gain: (1.0, 1.0),
+        gust: (0.0, 0.0),
+    };
+}
+
 /// A synthesized trajectory: units in order, chained end to start.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Plan {
@@ -396,60 +451,110 @@ impl Plan {
 
     /// [`Plan::place`], with the search for the unit starting at `hint` (see [`Plan::locate_near`]).
     pub fn place_near(&self, lib: &UnitLibrary, t: f64, hint: usize) -> (usize, f64, DVec2) {
+        self.place_cached(lib, t, hint, &mut UnitCache::default())
+    }
+
+    /// [`Plan::place_near`], keeping in `cache` what stays the same across the unit found (a leaf stepped forward in
+    /// time stays in one unit for many frames). The same bits as without the cache.
+    pub fn place_cached(&self, lib: &UnitLibrary, t: f64, hint: usize, cache: &mut UnitCache) -> (usize, f64, DVec2) {
         let (i, f) = self.locate_near(lib, t, hint);
-        let (d, o) = self.unit_point(lib, i, f);
-        let Some(x) = &self.intensity else {
+        let c = self.cached(lib, i, cache);
+        let (d, o) = self.point_in(lib, c, f);
+        if self.intensity.is_none() {
             return (i, f, o);
-        };
+        }
         // The gain scales the detail about D at the arc length reached (see `rhythm::intensity`); a gust pushes
         // along x. Both are taken at the unit's ends (its accents) and eased between them with a smoothstep, so
         // they change mid-swing and never move a turning point off its beat.
-        let start = lib.candidates[self.candidate(i)].start_frame;
-        let (m0, m1) = (
-            x.music_start + self.start_time(i),
-            x.music_start + self.start_time(i + 1),
-        );
-        let w = smoothstep((f - start as f64) / self.frames_of(i).max(1) as f64);
-        let ease = |a: f64, b: f64| a + (b - a) * w;
-        let g = ease(x.dynamics.gain_at(m0), x.dynamics.gain_at(m1));
-        let push = ease(x.dynamics.gust_at(m0), x.dynamics.gust_at(m1)) * lib.leaf_length();
+        let w = smoothstep((f - c.lo as f64) / (c.hi - c.lo).max(1) as f64);
+        let ease = |(a, b): (f64, f64)| a + (b - a) * w;
+        let (g, push) = (ease(c.gain), ease(c.gust) * lib.leaf_length());
         (i, f, d + g * (o - d) + DVec2::new(push, 0.0))
+    }
+
+    /// `cache`, holding unit `i` of this plan (found again if it held another).
+    fn cached<'c>(&self, lib: &UnitLibrary, i: usize, cache: &'c mut UnitCache) -> &'c UnitCache {
+        let (plan, lib_at) = (self.units.as_ptr() as usize, lib as *const UnitLibrary as usize);
+        if cache.unit != i || cache.plan != plan || cache.lib != lib_at {
+            *cache = self.unit_cache(lib, i);
+        }
+        cache
+    }
+
+    /// Unit `i`'s [`UnitCache`].
+    fn unit_cache(&self, lib: &UnitLibrary, i: usize) -> UnitCache {
+        let cand = &lib.candidates[self.candidate(i)];
+        let (lo, hi) = (cand.start_frame, cand.start_frame + self.frames_of(i));
+        let (gain, gust) = match &self.intensity {
+            Some(x) => {
+                let (m0, m1) = (
+                    x.music_start + self.start_time(i),
+                    x.music_start + self.start_time(i + 1),
+                );
+                (
+                    (x.dynamics.gain_at(m0), x.dynamics.gain_at(m1)),
+                    (x.dynamics.gust_at(m0), x.dynamics.gust_at(m1)),
+                )
+            }
+            None => ((1.0, 1.0), (0.0, 0.0)),
+        };
+        UnitCache {
+            plan: self.units.as_ptr() as usize,
+            lib: lib as *const UnitLibrary as usize,
+            unit: i,
+            lo,
+            hi,
+            mirrored: cand.mirrored,
+            trend_arc: (lib.trend_arc_at(lo as f64), lib.trend_arc_at(hi as f64)),
+            arc_start: self.units[i].arc_start as f64,
+            arc_len: self.arc_len(lib, i),
+            shift: self.shift(lib, i),
+            rigid_start: self.rigid_starts.get(i).copied().unwrap_or(DVec2::ZERO),
+            gain,
+            gust,
+        }
     }
 
     /// Arc length along D reached in unit `i` at example frame position `f`: the unit's arc start plus its share
     /// of the example trend's arc length covered so far, so s(t) advances at the example trend's own speed.
     pub fn arc_at(&self, lib: &UnitLibrary, i: usize, f: f64) -> f64 {
-        let start = lib.candidates[self.candidate(i)].start_frame;
-        let (lo, hi) = (start as f64, (start + self.frames_of(i)) as f64);
+        Self::arc_in(lib, &self.unit_cache(lib, i), f)
+    }
+
+    /// [`Plan::arc_at`] in the unit `c` holds.
+    fn arc_in(lib: &UnitLibrary, c: &UnitCache, f: f64) -> f64 {
+        let (lo, hi) = (c.lo as f64, c.hi as f64);
         let f = f.clamp(lo, hi);
-        let (a0, a1) = (lib.trend_arc_at(lo), lib.trend_arc_at(hi));
+        let (a0, a1) = c.trend_arc;
         let share = if a1 - a0 > 1e-12 {
             (lib.trend_arc_at(f) - a0) / (a1 - a0)
         } else {
             (f - lo) / (hi - lo).max(1e-12)
         };
-        self.units[i].arc_start as f64 + self.arc_len(lib, i) * share
+        c.arc_start + c.arc_len * share
     }
 
     /// D at the arc length reached and T, for unit `i` at example frame position `f` (which may be the unit's
     /// last frame, shared with the next unit).
     pub fn unit_point(&self, lib: &UnitLibrary, i: usize, f: f64) -> (DVec2, DVec2) {
-        let cand = &lib.candidates[self.candidate(i)];
-        let frames = self.frames_of(i);
-        let s = self.arc_at(lib, i, f);
+        self.point_in(lib, &self.unit_cache(lib, i), f)
+    }
+
+    /// [`Plan::unit_point`] in the unit `c` holds.
+    fn point_in(&self, lib: &UnitLibrary, c: &UnitCache, f: f64) -> (DVec2, DVec2) {
+        let s = Self::arc_in(lib, c, f);
         let d = self.trend.at_extended(s);
-        let (lo, hi) = (cand.start_frame, cand.start_frame + frames);
         match self.placement {
             Placement::Rigid => {
-                let start = lib.trajectory.origins[lo];
+                let start = lib.trajectory.origins[c.lo];
                 (
                     d,
-                    self.rigid_starts[i] + mirror(lib.origin_at(f, lo, hi) - start, cand.mirrored),
+                    c.rigid_start + mirror(lib.origin_at(f, c.lo, c.hi) - start, c.mirrored),
                 )
             }
             placement => {
-                let w = smoothstep((f - lo as f64) / frames.max(1) as f64);
-                let detail = lib.detail_at(f, cand.mirrored, placement) + self.shift(lib, i) * (1.0 - w);
+                let w = smoothstep((f - c.lo as f64) / (c.hi - c.lo).max(1) as f64);
+                let detail = lib.detail_at(f, c.mirrored, placement) + c.shift * (1.0 - w);
                 let offset = if placement == Placement::Trend {
                     let t = self.tangent_at(lib, s);
                     t * detail.x + t.perp() * detail.y
