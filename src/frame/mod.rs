@@ -397,11 +397,11 @@ mod tests {
                 music: Some((path: "../assets/music/falling_light.ogg")),
                 groups: [
                     (example: "flutter_gentle", leaf: "birch", count: 1, placement: Trend,
-                     trend: (kind: Polyline, points: [(0.0, 0.0), (2.0, -4.0), (0.0, -8.0)])),
+                     trend: (kind: Polyline, points: [(0.0, 0.0), (4.0, -12.0), (0.0, -24.0)])),
                     (example: "spiral_slow", leaf: "maple", count: 1, placement: Upright, stretch: Some(1.4),
-                     trend: (kind: Polyline, points: [(3.0, 0.0), (5.0, -8.0)])),
+                     trend: (kind: Polyline, points: [(3.0, 0.0), (9.0, -24.0)])),
                     (example: "chaotic_gusty", leaf: "oak", count: 1, placement: Rigid,
-                     trend: (kind: Polyline, points: [(6.0, 0.0), (6.0, -8.0)])),
+                     trend: (kind: Polyline, points: [(6.0, 0.0), (6.0, -24.0)])),
                 ],
             )"#,
             &base.join("cursor.ron"),
@@ -415,7 +415,11 @@ mod tests {
         let mut handed = LeafCursor::new();
         for leaf in &leaves.leaves {
             let a = &leaf.animation;
-            assert!(a.plan.unit_count() > 3, "a plan of several units");
+            assert!(
+                a.plan.unit_count() > 3,
+                "a plan of several units: {}",
+                a.plan.unit_count()
+            );
             let mut cursor = LeafCursor::new();
             let (mut pose, mut blend) = (a.pose_at(a.start), KeyBlend::default());
             let forward = (0..).map(|k| a.start + 0.013 * k as f64 + 0.02 * (k % 3) as f64);
