@@ -7,7 +7,8 @@
 // The fragment shader takes the 2D shader's colour (gradient, strokes; anti-aliased over a pixel measured with
 // the scene point's screen derivatives) as the albedo, its coverage times the leaf's opacity as the alpha, and
 // lights it with bevy_pbr as any StandardMaterial (its roughness, metallic, ...): the plane's normal, flipped on
-// the back face (the material is double-sided), the scene's lights, ambient light, fog and tonemapping.
+// the plane's far side (the material is double-sided; seen from there a leaf shows its other side's colours), the
+// scene's lights, ambient light, fog and tonemapping.
 
 #import bevy_pbr::{
     mesh_functions,
@@ -110,14 +111,28 @@ fn vertex(vertex: Vertex) -> LeafOutput {
 }
 
 @fragment
-fn fragment(in: LeafOutput, @builtin(front_facing) is_front: bool) -> FragmentOutput {
+fn fragment(in: LeafOutput) -> FragmentOutput {
     // A pixel in scene units here, from the scene point's screen derivatives (before any branch).
     let px = max(max(length(dpdx(in.scene)), length(dpdy(in.scene))), 1e-6);
-    let c = leaf_colour(looks[in.look], in.kind, in.scene, in.a, in.b, in.base, in.tip, px);
+    // Which side of the plane the camera is on, from the geometry: the triangles' winding is no guide (a blade
+    // keeps its drawing's winding through a mirrored unit's placement, a stroke's quad is wound in scene space), so
+    // `front_facing` would light a mirrored leaf's blade from behind. The view vector as bevy_pbr's
+    // `calculate_view` takes it.
+    var to_eye: vec3<f32>;
+    if view.clip_from_view[3].w == 1.0 {
+        to_eye = vec3<f32>(view.clip_from_world[0].z, view.clip_from_world[1].z, view.clip_from_world[2].z);
+    } else {
+        to_eye = view.world_position.xyz - in.world_position.xyz;
+    }
+    let facing = dot(in.world_normal, to_eye) >= 0.0;
+    // Seen from behind its plane, a leaf shows the other side: the look's last bit is the side (window.rs).
+    let look = in.look ^ select(1u, 0u, facing);
+    let c = leaf_colour(looks[look], in.kind, in.scene, in.a, in.b, in.base, in.tip, px);
     if c.a <= 0.0 {
         discard;
     }
-    // bevy_pbr's input as for any mesh: the view vector, the material's fields, the normal flipped on the back face.
+    // bevy_pbr's input as for any mesh: the view vector, the material's fields, the normal flipped on the plane's
+    // far side.
     var vo: VertexOutput;
     vo.position = in.position;
     vo.world_position = in.world_position;
@@ -140,7 +155,7 @@ fn fragment(in: LeafOutput, @builtin(front_facing) is_front: bool) -> FragmentOu
 #ifdef VISIBILITY_RANGE_DITHER
     vo.visibility_range_dither = 0;
 #endif
-    var pbr_input = pbr_input_from_standard_material(vo, is_front);
+    var pbr_input = pbr_input_from_standard_material(vo, facing);
     // The leaf's colour (sRGB, linearized) as the albedo, times the material's base colour; coverage and fade as alpha.
     pbr_input.material.base_color = pbr_input.material.base_color
         * vec4<f32>(srgb_to_linear(c.rgb), in.opacity * c.a);

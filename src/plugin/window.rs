@@ -108,8 +108,8 @@ pub struct GpuLeaf {
     pub look: u32,
     /// Its scene group, the fall plane the 3D runtime ([`super::world3d`]) lays it in; unused in 2D.
     pub plane: u32,
-    /// How far off its fall plane the 3D runtime lays it, along the plane's normal (world units), so the leaves of
-    /// one plane do not fight for depth; unused in 2D.
+    /// How far off its fall plane the 3D runtime lays it, along the plane's normal (world units), so no leaf lies
+    /// exactly in opaque geometry set in its plane; unused in 2D.
     pub lift: f32,
 }
 
@@ -850,9 +850,13 @@ pub(super) fn draw_leaves(
     }
     let unit = units_per_pixel(&scene.canvas, windows.single().ok());
     let mut new_material = rebuilt;
-    if gpu.looks_for != Some((unit, max_scale)) {
-        gpu.looks_for = Some((unit, max_scale));
-        let looks = LeafGpu::looks(&scene, unit, max_scale, draw3d.is_none());
+    // The looks depend on the largest leaf only through the 2D haze: in 3D a leaf spawning or landing must not
+    // rebuild them (and every chunk's material with them).
+    let hazed = draw3d.is_none();
+    let looks_for = (unit, if hazed { max_scale } else { 0.0 });
+    if gpu.looks_for != Some(looks_for) {
+        gpu.looks_for = Some(looks_for);
+        let looks = LeafGpu::looks(&scene, unit, max_scale, hazed);
         gpu.looks = buffers.add(storage(&looks, RenderAssetUsages::RENDER_WORLD));
         new_material = true;
     }

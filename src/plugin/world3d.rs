@@ -11,7 +11,7 @@
 //! extended by [`LeafExtension3d`] with `leaf3d.wgsl` (embedded in the crate). Its vertex shader poses a template
 //! vertex in scene coordinates with eq. 7 (`posed`, in `leaf_common.wgsl`, the library `leaf.wgsl` imports too),
 //! lays it into its group's plane (a storage buffer of [`GpuPlane`]s, one per group, and the leaf's `plane` and
-//! `lift`: a hair off the plane, `(index % 16) * 2e-3`, so leaves of one plane do not fight for depth) and projects
+//! `lift`: a hair off the plane, `(index % 16) * 2e-3`, so no leaf lies exactly in opaque geometry set in its plane) and projects
 //! it with the view; its normal is the plane's. The fragment shader computes the 2D colour (the base-to-tip
 //! gradient, the edge, stalk, midrib and veins, anti-aliased over a pixel measured from screen derivatives) as the
 //! albedo, with the coverage times the leaf's opacity as alpha, and lights it with bevy_pbr
