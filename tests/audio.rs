@@ -561,6 +561,22 @@ fn bad_input_is_an_error_or_an_empty_result_never_a_panic() {
         audio::analyze_samples(&samples, 44_100, &AnalysisParams::default()),
         Err(AudioError::NonFinite(500))
     ));
+    // Finite but absurd float samples (a float WAV's garbage, as the fuzzer found: one of -2.5e30, whose square
+    // overflows f32): a well-formed analysis whose every curve is finite, so it survives the cache's JSON.
+    let huge = d.join("huge.wav");
+    let mut samples = vec![0.0f32; 8_000];
+    samples[11] = -2.5e30;
+    samples[4_000] = 3.0e38;
+    write_wav(&huge, 8_000, &[samples.clone()], Format::F32);
+    for a in [
+        no_cache(&huge).unwrap(),
+        audio::analyze_samples(&samples, 8_000, &AnalysisParams::default()).unwrap(),
+    ] {
+        assert_well_formed(&a);
+        assert!(a.waveform.rms.iter().all(|v| v.is_finite()), "{:?}", a.waveform.rms);
+        let json = serde_json::to_vec(&a).unwrap();
+        assert_eq!(serde_json::from_slice::<MusicAnalysis>(&json).unwrap(), a);
+    }
     // No samples at all, in memory.
     let a = audio::analyze_samples(&[], 44_100, &AnalysisParams::default()).unwrap();
     assert!(a.onset_envelope.is_empty() && a.beats.is_empty());

@@ -145,9 +145,15 @@ fn plays(onsets: &[f64], t: f64, edge: f64, silence: f64) -> bool {
     near(prev) || near(next) || matches!((prev, next), (Some(a), Some(b)) if b - a <= silence)
 }
 
-/// Root mean square of a bucket (0 for none).
+/// Root mean square of a bucket (0 for none). Squares of samples beyond about 1.8e19 (a float WAV's garbage is finite
+/// but may be 1e30) overflow f32: those buckets sum in f64, whose root is at most the largest sample, so finite.
 fn rms(bucket: &[f32]) -> f32 {
-    (lane_square_sum(bucket) as f64 / bucket.len().max(1) as f64).sqrt() as f32
+    let n = bucket.len().max(1) as f64;
+    let sum = lane_square_sum(bucket);
+    if sum.is_finite() {
+        return (sum as f64 / n).sqrt() as f32;
+    }
+    (bucket.iter().map(|x| f64::from(*x).powi(2)).sum::<f64>() / n).sqrt() as f32
 }
 
 /// The streaming part of the analysis: mono blocks in, onset envelope and waveform overview out.
