@@ -16,6 +16,7 @@ use bevy::core_pipeline::tonemapping::Tonemapping;
 use bevy::prelude::*;
 use bevy::render::view::screenshot::{Screenshot, ScreenshotCaptured};
 use bevy::window::WindowResolution;
+use leafsong::frame::side_color;
 use leafsong::plugin::window::LeafSongWindowPlugin;
 use leafsong::plugin::world3d::{LeafSong3dPlugin, plane_of, world_point};
 use leafsong::plugin::{
@@ -206,7 +207,15 @@ fn smoke_shot(
                     bbox[3].max(px.y),
                 ];
             }
-            Some((bbox, shade.color))
+            // Seen from behind its plane a leaf shows its other side (leaf3d.wgsl): that side's colour.
+            let origin = world_point(&plane, s.pose.origin + s.drift, 0.0);
+            let normal = world_point(&plane, s.pose.origin + s.drift, 1.0) - origin;
+            let color = if normal.dot(at.translation() - origin) >= 0.0 {
+                shade.color
+            } else {
+                side_color(scene.leaves.leaves.get(leaf.index)?.color, !s.pose.flipped)
+            };
+            Some((bbox, color))
         })
         // Only leaves wholly in the picture and at least 3 pixels across.
         .filter(|(b, _)| b[0] >= 0.0 && b[1] >= 0.0 && b[2] < w && b[3] < h && b[2] - b[0] >= 3.0)
