@@ -192,8 +192,8 @@ fn smoke_shot(
             let plane = plane_of(&scene, leaf);
             // The CPU poses no points (`PoseDetail::Placement`): the core's points at this time, with the wind's
             // drift, as the GPU poses them.
-            let animation = &scene.leaves.leaves.get(leaf.index)?.animation;
-            let points = LeafState::posed(animation, clock.now(), true).pose.points;
+            let instance = scene.leaves.leaves.get(leaf.index)?;
+            let points = LeafState::posed(&instance.animation, clock.now(), true).pose.points;
             let mut bbox = [f32::MAX, f32::MAX, f32::MIN, f32::MIN];
             for p in &points {
                 let px = camera
@@ -213,7 +213,7 @@ fn smoke_shot(
             let color = if normal.dot(at.translation() - origin) >= 0.0 {
                 shade.color
             } else {
-                side_color(scene.leaves.leaves.get(leaf.index)?.color, !s.pose.flipped)
+                side_color(instance.color, !s.pose.flipped)
             };
             Some((bbox, color))
         })

@@ -16,7 +16,7 @@
     view_transformations::position_world_to_clip,
     forward_io::{VertexOutput, FragmentOutput},
     pbr_fragment::pbr_input_from_standard_material,
-    pbr_functions::{apply_pbr_lighting, main_pass_post_lighting_processing},
+    pbr_functions::{apply_pbr_lighting, calculate_view, main_pass_post_lighting_processing},
     pbr_types::STANDARD_MATERIAL_FLAGS_UNLIT_BIT,
 }
 #import bevy_render::color_operations::srgb_to_linear
@@ -116,14 +116,8 @@ fn fragment(in: LeafOutput) -> FragmentOutput {
     let px = max(max(length(dpdx(in.scene)), length(dpdy(in.scene))), 1e-6);
     // Which side of the plane the camera is on, from the geometry: the triangles' winding is no guide (a blade
     // keeps its drawing's winding through a mirrored unit's placement, a stroke's quad is wound in scene space), so
-    // `front_facing` would light a mirrored leaf's blade from behind. The view vector as bevy_pbr's
-    // `calculate_view` takes it.
-    var to_eye: vec3<f32>;
-    if view.clip_from_view[3].w == 1.0 {
-        to_eye = vec3<f32>(view.clip_from_world[0].z, view.clip_from_world[1].z, view.clip_from_world[2].z);
-    } else {
-        to_eye = view.world_position.xyz - in.world_position.xyz;
-    }
+    // `front_facing` would light a mirrored leaf's blade from behind. The view vector is bevy_pbr's.
+    let to_eye = calculate_view(in.world_position, view.clip_from_view[3].w == 1.0);
     let facing = dot(in.world_normal, to_eye) >= 0.0;
     // Seen from behind its plane, a leaf shows the other side: the look's last bit is the side (window.rs).
     let look = in.look ^ select(1u, 0u, facing);

@@ -476,16 +476,17 @@ impl Plan {
     fn cached<'c>(&self, lib: &UnitLibrary, i: usize, cache: &'c mut UnitCache) -> &'c UnitCache {
         let (plan, lib_at) = (self.units.as_ptr() as usize, lib as *const UnitLibrary as usize);
         if cache.unit != i || cache.plan != plan || cache.lib != lib_at {
-            *cache = self.unit_cache(lib, i);
+            *cache = self.unit_cache(lib, i, true);
         }
         cache
     }
 
-    /// Unit `i`'s [`UnitCache`].
-    fn unit_cache(&self, lib: &UnitLibrary, i: usize) -> UnitCache {
+    /// Unit `i`'s [`UnitCache`]; the music's gain and gust only `with_music` (only a placement uses them: the
+    /// point and arc queries leave them at 1 and 0 and skip their four lookups).
+    fn unit_cache(&self, lib: &UnitLibrary, i: usize, with_music: bool) -> UnitCache {
         let cand = &lib.candidates[self.candidate(i)];
         let (lo, hi) = (cand.start_frame, cand.start_frame + self.frames_of(i));
-        let (gain, gust) = match &self.intensity {
+        let (gain, gust) = match self.intensity.as_ref().filter(|_| with_music) {
             Some(x) => {
                 let (m0, m1) = (
                     x.music_start + self.start_time(i),
@@ -518,7 +519,7 @@ impl Plan {
     /// Arc length along D reached in unit `i` at example frame position `f`: the unit's arc start plus its share
     /// of the example trend's arc length covered so far, so s(t) advances at the example trend's own speed.
     pub fn arc_at(&self, lib: &UnitLibrary, i: usize, f: f64) -> f64 {
-        Self::arc_in(lib, &self.unit_cache(lib, i), f)
+        Self::arc_in(lib, &self.unit_cache(lib, i, false), f)
     }
 
     /// [`Plan::arc_at`] in the unit `c` holds.
@@ -537,7 +538,7 @@ impl Plan {
     /// D at the arc length reached and T, for unit `i` at example frame position `f` (which may be the unit's
     /// last frame, shared with the next unit).
     pub fn unit_point(&self, lib: &UnitLibrary, i: usize, f: f64) -> (DVec2, DVec2) {
-        self.point_in(lib, &self.unit_cache(lib, i), f)
+        self.point_in(lib, &self.unit_cache(lib, i, false), f)
     }
 
     /// [`Plan::unit_point`] in the unit `c` holds.
