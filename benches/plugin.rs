@@ -1,6 +1,7 @@
 //! 100,000 leaves stepped headless (MinimalPlugins + LeafSongPlugin): milliseconds per frame once every leaf is out,
 //! and bytes per leaf (the leaf entity's components and pose buffer, and the scene's own data per leaf), for
-//! docs/benchmarks.md. Run: `cargo bench --bench plugin` (set `LEAVES=N` for another count).
+//! docs/benchmarks.md. Run: `cargo bench --bench plugin` (set `LEAVES=N` for another count, `DETAIL=placement` or
+//! `DETAIL=points` for one pose detail).
 //!
 //! Planning 100,000 trajectories would take minutes, so 500 leaves are planned and each is used 200 times; the
 //! runtime's work per leaf (one `pose_into` over the leaf's plan and posture fit) is the same either way.
@@ -10,7 +11,8 @@ use std::time::{Duration, Instant};
 
 use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
-use leafsong::anim::LeafPose;
+use leafsong::anim::{KeyBlend, LeafPose};
+use leafsong::frame::LeafCursor;
 use leafsong::plugin::{ActiveScene, Leaf, LeafShade, LeafSongPlugin, LeafState, PoseDetail};
 use leafsong::scene::{Scene, SceneLeaves};
 
@@ -61,13 +63,34 @@ fn main() {
         sink += pose.origin.x;
     }
     let place_ms = t.elapsed().as_secs_f64() * 1e3;
+    // Stepped as the runtime steps them: a cursor per leaf, one frame after the last (its unit cached).
+    let mut cursors: Vec<LeafCursor> = leaves.leaves.iter().map(|_| LeafCursor::new()).collect();
+    let mut blend = KeyBlend::default();
+    for (l, c) in leaves.leaves.iter().zip(&mut cursors) {
+        c.pose(&l.animation, 0.5, &mut pose, &mut blend, false);
+    }
+    // `STEPS=N` steps N frames (for a profile of the core alone), timed per frame.
+    let steps: usize = std::env::var("STEPS").ok().and_then(|v| v.parse().ok()).unwrap_or(1);
+    let t = Instant::now();
+    for k in 1..=steps {
+        for (l, c) in leaves.leaves.iter().zip(&mut cursors) {
+            c.pose(&l.animation, 0.5 + k as f64 / 60.0, &mut pose, &mut blend, false);
+            sink += pose.origin.x;
+        }
+    }
+    let stepped_ms = t.elapsed().as_secs_f64() * 1e3 / steps as f64;
     std::hint::black_box(sink);
     println!(
-        "plugin: one thread, no ECS, per frame: the poses alone {core_ms:.2} ms, the placements alone {place_ms:.2} ms"
+        "plugin: one thread, no ECS, per frame: the poses alone {core_ms:.2} ms, the placements alone {place_ms:.2} ms, \
+         the placements stepped with a cursor {stepped_ms:.2} ms"
     );
     // Stepping (placement: time, origin, side, lifecycle) and stepping with every point of every leaf.
+    // `DETAIL=placement` or `DETAIL=points` times one of them alone (for a profile).
+    let only = std::env::var("DETAIL").unwrap_or_default().to_lowercase();
     for detail in [PoseDetail::Placement, PoseDetail::Points] {
-        step(&scene, &leaves, detail, min_end, scene_bytes);
+        if only.is_empty() || format!("{detail:?}").to_lowercase() == only {
+            step(&scene, &leaves, detail, min_end, scene_bytes);
+        }
     }
 }
 

@@ -162,6 +162,32 @@ impl UniformPath {
         points[i].lerp(points[i + 1], u)
     }
 
+    /// The one segment holding every arc length in `[lo, hi]`, where the first and last segments run on past the
+    /// path's ends as [`UniformPath::at_extended`] continues them: across that span the path is the segment's
+    /// line, and its chords all have the segment's direction. `None` where the span reaches an inner vertex.
+    pub fn piece(&self, lo: f64, hi: f64) -> Option<PathPiece> {
+        let (points, cumulative) = (&self.path.points, &self.path.cumulative);
+        let n = points.len();
+        if n < 2 || lo.partial_cmp(&hi).is_none_or(|o| o.is_gt()) {
+            return None;
+        }
+        // The segment holding the span's start (the first one before the path, the last one past it).
+        let from = lo.max(0.0);
+        let k = ((from / self.step) as usize).min(self.index.len() - 1);
+        let mut i = self.index[k] as usize;
+        while i + 2 < n && cumulative[i + 1] <= from {
+            i += 1;
+        }
+        let (s0, s1) = (cumulative[i], cumulative[i + 1]);
+        (s1 > s0 && (hi < s1 || i + 2 == n)).then(|| PathPiece {
+            from: points[i],
+            to: points[i + 1],
+            s0,
+            s1,
+            direction: (points[i + 1] - points[i]).normalize_or(DVec2::NEG_Y),
+        })
+    }
+
     /// Unit tangent at arc length `s`, taken over `h` either side (straight down for a path of one point).
     pub fn tangent_at(&self, s: f64, h: f64) -> DVec2 {
         (self.at_extended(s + h) - self.at_extended(s - h))
@@ -183,6 +209,31 @@ impl UniformPath {
             (points[n - 2], points[n - 1], self.length())
         };
         b + (b - a).normalize_or_zero() * (s - from).abs()
+    }
+}
+
+/// One segment of a [`UniformPath`] and its arc lengths ([`UniformPath::piece`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PathPiece {
+    from: DVec2,
+    to: DVec2,
+    s0: f64,
+    s1: f64,
+    direction: DVec2,
+}
+
+impl PathPiece {
+    /// The point at arc length `s` of the path, for `s` in the span the piece was made for: the same bits as
+    /// [`UniformPath::at`] inside the path, [`UniformPath::at_extended`]'s point to rounding past its ends.
+    #[inline]
+    pub fn at(&self, s: f64) -> DVec2 {
+        self.from.lerp(self.to, (s - self.s0) / (self.s1 - self.s0))
+    }
+
+    /// The segment's unit direction.
+    #[inline]
+    pub fn direction(&self) -> DVec2 {
+        self.direction
     }
 }
 
@@ -266,6 +317,51 @@ mod tests {
         assert!(u.at_extended(8.0).distance(DVec2::new(3.0, -5.0)) < 1e-9);
         assert!(u.at_extended(-2.0).distance(DVec2::new(-2.0, 0.0)) < 1e-9);
         assert_eq!(u.at_extended(5.0), u.at(5.0));
+    }
+
+    #[test]
+    fn a_piece_is_the_path_across_its_span() {
+        let pts: Vec<DVec2> = (0..30)
+            .map(|k| {
+                let a = k as f64;
+                DVec2::new((a * 0.4).sin() * 3.0, -a * (1.0 + 0.5 * (a * 0.3).cos()))
+            })
+            .collect();
+        let u = ArcPath::new(&pts).indexed();
+        let (len, cumulative) = (u.length(), &u.path.cumulative);
+        let (mut found, mut refused) = (0, 0);
+        for j in 0..2000 {
+            let lo = len * (j as f64 / 2000.0) * 1.1 - 0.05 * len;
+            let hi = lo + 0.2 + 0.3 * (j % 7) as f64;
+            // An inner vertex strictly after the span's start and at or before its end.
+            let crosses = cumulative[1..cumulative.len() - 1].iter().any(|&c| c > lo && c <= hi);
+            match u.piece(lo, hi) {
+                Some(p) => {
+                    found += 1;
+                    assert!(!crosses, "a piece across a vertex: [{lo}, {hi}]");
+                    for q in 0..=20 {
+                        let s = lo + (hi - lo) * q as f64 / 20.0;
+                        if (0.0..len).contains(&s) {
+                            assert_eq!(p.at(s), u.at(s), "at s = {s}");
+                        } else {
+                            assert!(p.at(s).distance(u.at_extended(s)) < 1e-9, "at s = {s}");
+                        }
+                    }
+                }
+                None => {
+                    refused += 1;
+                    assert!(crosses, "refused with no vertex inside: [{lo}, {hi}]");
+                }
+            }
+        }
+        assert!(found > 100 && refused > 100, "{found} pieces, {refused} refused");
+        assert!(u.piece(2.0, 1.0).is_none() && u.piece(f64::NAN, 1.0).is_none());
+        // A straight path is one piece whatever the span, past either end too.
+        let line = ArcPath::new(&[DVec2::new(0.0, 6.0), DVec2::new(2.0, -60.0)]).indexed();
+        let p = line.piece(-3.0, 80.0).expect("one segment");
+        assert!(p.at(-3.0).distance(line.at_extended(-3.0)) < 1e-9);
+        assert!(p.at(80.0).distance(line.at_extended(80.0)) < 1e-9);
+        assert_eq!(p.at(10.0), line.at(10.0));
     }
 
     #[test]

@@ -31,3 +31,14 @@ pub fn robust_half_range(v: &[f64]) -> f64 {
     let at = |q: f64| s[((s.len() - 1) as f64 * q).round() as usize];
     0.5 * (at(0.95) - at(0.05))
 }
+
+/// Frame `k` below fractional frame position `f` in `0..=last` and the fraction past it: `f` clamped to
+/// `[0, last]`, `k` at most `last - 1` (so frame `k + 1` exists), the fraction in `[0, 1]`. The one rule every
+/// per-frame curve is interpolated by. (A clamped `f` is not negative, so truncation is its floor, without libm's
+/// call: this runs for every leaf, every frame.)
+#[inline]
+pub fn frame_position(f: f64, last: usize) -> (usize, f64) {
+    let f = f.clamp(0.0, last as f64);
+    let k = (f as usize).min(last.saturating_sub(1));
+    (k, f - k as f64)
+}

@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::posture::fit::blend_into;
 use crate::posture::{PostureFit, Retarget};
+use crate::signal::frame_position;
 use crate::synth::plan::UnitCache;
 use crate::synth::{Plan, UnitLibrary};
 use crate::trajectory::units::mirror;
@@ -35,9 +36,10 @@ pub struct LeafPose {
 /// negating x when `mirrored`.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct KeyBlend {
-    /// w_m, on the simplex (w >= 0, sum w = 1), one per key.
+    /// w_m, on the simplex (w >= 0, sum w = 1), one per key; empty for a pose taken without its points (see
+    /// [`Animation::frame_into`]).
     pub weights: Vec<f64>,
-    /// A_m, one per key, in the leaf's canonical frame (before mirroring and scale).
+    /// A_m, one per key, in the leaf's canonical frame (before mirroring and scale); empty as `weights` is.
     pub affines: Vec<DAffine2>,
     /// The unit playing is mirrored (x -> -x about the origin).
     pub mirrored: bool,
@@ -137,8 +139,10 @@ impl Animation {
     }
 
     /// [`pose_into`](Self::pose_into) (with `points`) or [`place_into`](Self::place_into) (without), and eq. 7's
-    /// inputs written into `blend` (its buffers reused): what a renderer that blends the keys itself needs. The pose
-    /// is the same, bit for bit, as without the blend.
+    /// inputs written into `blend` (its buffers reused): what a renderer that blends the keys itself needs. Without
+    /// `points` the blend holds the frame position, mirror and squash, and no weights or affines: those are the
+    /// shared [`PostureFit::frames`]' at [`KeyBlend::frame`], which a GPU holds once per clip. The pose is the same,
+    /// bit for bit, as without the blend.
     pub fn frame_into(&self, t: f64, out: &mut LeafPose, blend: &mut KeyBlend, points: bool) {
         self.pose_with(t, out, points, Some(blend), &mut UnitCache::default());
     }
@@ -161,15 +165,14 @@ impl Animation {
         let local = t - self.start;
         let (i, f, origin) = self.plan.place_cached(&self.library, local, out.unit, cache);
         out.unit = i;
-        let mirrored = self.library.candidates[self.plan.candidate(i)].mirrored;
+        // (From the cache, which now holds unit i: the plan's units are not read again.)
+        let mirrored = cache.mirrored();
         let origin = origin * self.scale;
         let frames = &self.posture.frames;
         let last = frames.len() - 1;
-        let f = f.clamp(0.0, last as f64);
-        let k = (f.floor() as usize).min(last.saturating_sub(1));
-        let u = f - k as f64;
+        let (k, u) = frame_position(f, last);
         if let Some(b) = blend.as_deref_mut() {
-            b.frame = f;
+            b.frame = f.clamp(0.0, last as f64);
         }
         let (a, b) = (&frames[k], &frames[(k + 1).min(last)]);
         let m = a
@@ -185,38 +188,47 @@ impl Animation {
         // but 1 poses it, grew to 5.4 times its drawing). So the products interpolate, and each affine is the
         // interpolated product over the interpolated weight: the pose is exactly the blend of the two frames'.
         let weight = |j: usize| a.weights[j] + (b.weights[j] - a.weights[j]) * u;
-        let affine = |j: usize| {
-            let (p, q) = (&a.affines[j], &b.affines[j]);
-            let (wp, wq) = (a.weights[j], b.weights[j]);
+        // The two frames' shares of key j's interpolated affine (`None`: frame a's own).
+        let shares = |j: usize| {
             let w = weight(j);
-            if u == 0.0 || w <= 1e-12 {
-                return *p;
-            }
-            let (sp, sq) = (wp * (1.0 - u) / w, wq * u / w);
+            (u != 0.0 && w > 1e-12).then(|| (a.weights[j] * (1.0 - u) / w, b.weights[j] * u / w))
+        };
+        let linear = |j: usize, share: Option<(f64, f64)>| {
+            let (p, q) = (&a.affines[j].matrix2, &b.affines[j].matrix2);
+            share.map_or(*p, |(sp, sq)| {
+                DMat2::from_cols(p.x_axis * sp + q.x_axis * sq, p.y_axis * sp + q.y_axis * sq)
+            })
+        };
+        let affine = |j: usize| {
+            let share = shares(j);
+            let (p, q) = (&a.affines[j], &b.affines[j]);
             DAffine2 {
-                matrix2: DMat2::from_cols(
-                    p.matrix2.x_axis * sp + q.matrix2.x_axis * sq,
-                    p.matrix2.y_axis * sp + q.matrix2.y_axis * sq,
-                ),
-                translation: p.translation * sp + q.translation * sq,
+                matrix2: linear(j, share),
+                translation: share.map_or(p.translation, |(sp, sq)| p.translation * sp + q.translation * sq),
             }
         };
+        if !points {
+            // A placement needs only the side: each key's weight and linear part, not its affine whole.
+            let det = self.posture.side_of((0..m).map(|j| (weight(j), linear(j, shares(j)))));
+            self.place(t, origin, mirrored, det, out, blend, None);
+            return;
+        }
         if m <= STACK_KEYS {
             let mut weights = [0.0f64; STACK_KEYS];
             let mut affines = [DAffine2::IDENTITY; STACK_KEYS];
             for j in 0..m {
                 (weights[j], affines[j]) = (weight(j), affine(j));
             }
-            self.place_points(t, origin, mirrored, &weights[..m], &affines[..m], out, points, blend);
+            self.place_points(t, origin, mirrored, &weights[..m], &affines[..m], out, blend);
         } else {
             let weights: Vec<f64> = (0..m).map(weight).collect();
             let affines: Vec<DAffine2> = (0..m).map(affine).collect();
-            self.place_points(t, origin, mirrored, &weights, &affines, out, points, blend);
+            self.place_points(t, origin, mirrored, &weights, &affines, out, blend);
         }
     }
 
-    /// Sets the side ([`PostureFit::side`]) and, with `points`, blends the retargeted keys (eq. 7)
-    /// into `out`, placed at `origin` and mirrored with the unit.
+    /// Blends the retargeted keys (eq. 7) into `out`, placed at `origin` and mirrored with the unit, after
+    /// [`Animation::place`] (with the keys' weights and affines).
     #[allow(clippy::too_many_arguments)]
     fn place_points(
         &self,
@@ -226,36 +238,55 @@ impl Animation {
         weights: &[f64],
         affines: &[DAffine2],
         out: &mut LeafPose,
-        points: bool,
         blend: Option<&mut KeyBlend>,
     ) {
         let det = self.posture.side(weights, affines);
-        out.t = t;
-        out.origin = origin;
-        out.flipped = (det < 0.0) != mirrored;
-        // The squash costs two more plan lookups: only a drawing or a blend asked for needs it.
-        let squash = if points || blend.is_some() {
-            self.stretch.and_then(|s| self.squash(t, out.unit, &s))
-        } else {
-            None
-        };
-        if let Some(b) = blend {
-            b.weights.clear();
-            b.weights.extend_from_slice(weights);
-            b.affines.clear();
-            b.affines.extend_from_slice(affines);
-            b.mirrored = mirrored;
-            b.squash = squash;
-        }
-        if !points {
-            out.points.clear();
-            return;
-        }
+        let squash = self.place(t, origin, mirrored, det, out, blend, Some((weights, affines)));
         blend_into(weights, affines, &self.leaf.keys, &mut out.points);
         for o in out.points.iter_mut() {
             let p = mirror(*o, mirrored) * self.scale;
             *o = origin + squash.map_or(p, |m| m * p);
         }
+    }
+
+    /// Sets the time, origin and side (from `det`, [`PostureFit::side`]) in `out`, and the blend's frame
+    /// inputs, with the keys' weights and affines where `keys` has them (a pose with its points). Returns the
+    /// squash, which only a drawing or a blend asked for needs (it costs two more plan lookups).
+    #[allow(clippy::too_many_arguments)]
+    fn place(
+        &self,
+        t: f64,
+        origin: DVec2,
+        mirrored: bool,
+        det: f64,
+        out: &mut LeafPose,
+        blend: Option<&mut KeyBlend>,
+        keys: Option<(&[f64], &[DAffine2])>,
+    ) -> Option<DMat2> {
+        out.t = t;
+        out.origin = origin;
+        out.flipped = (det < 0.0) != mirrored;
+        let squash = if keys.is_some() || blend.is_some() {
+            self.stretch.and_then(|s| self.squash(t, out.unit, &s))
+        } else {
+            None
+        };
+        if let Some(b) = blend {
+            // Without points, the keys stay in the shared posture fit (a GPU holds every frame's products and
+            // interpolates them at `b.frame`): copying them per leaf would be most of a placement's memory traffic.
+            b.weights.clear();
+            b.affines.clear();
+            if let Some((weights, affines)) = keys {
+                b.weights.extend_from_slice(weights);
+                b.affines.extend_from_slice(affines);
+            }
+            b.mirrored = mirrored;
+            b.squash = squash;
+        }
+        if keys.is_none() {
+            out.points.clear();
+        }
+        squash
     }
 
     /// The squash-and-stretch matrix at `t` (see [`Stretch`]), from the origin's velocity over half an example frame

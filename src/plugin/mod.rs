@@ -163,9 +163,10 @@ pub enum PoseDetail {
     /// Every point of the drawn leaf (what a CPU renderer draws, and the window feature's mesh).
     #[default]
     Points,
-    /// Time, origin and side only (`LeafState::pose.points` stays empty), with the key weights and affines in
-    /// `LeafState::blend`: a simulation that draws leaves some other way (GPU instancing with the key weights) or
-    /// not at all. The points cost 20 times as much.
+    /// Time, origin and side only (`LeafState::pose.points` stays empty), with where the leaf is in its posture
+    /// frames, its mirror and squash in `LeafState::blend` (its weights and affines are the shared
+    /// `PostureFit::frames` at `blend.frame`, not copied per leaf): a simulation that draws leaves some other way
+    /// (GPU instancing, as the window feature does) or not at all. The points cost 20 times as much.
     Placement,
 }
 
@@ -225,6 +226,7 @@ impl Plugin for LeafSongPlugin {
         app.init_resource::<Wind>()
             .init_resource::<WindHistory>()
             .init_resource::<PoseDetail>()
+            .init_resource::<LeafFindings>()
             .init_resource::<MusicClock>()
             .init_resource::<Time<Music>>()
             // Bevy registers reflected types itself (`reflect_auto_register`, in `default_app`), except generic ones.
@@ -355,20 +357,29 @@ fn emit_leaves(
     }
 }
 
+/// What the Animate step found while it posed the leaves (accents crossed, landings, departures), each thread's
+/// batch apart: the Lifecycle step sends it in order. One pass over the leaves does both, so the leaves' memory is
+/// read once a frame.
+#[derive(Resource, Default)]
+struct LeafFindings(bevy::utils::Parallel<LeafEvents>);
+
 fn animate_leaves(
     scene: Res<ActiveScene>,
     clock: Res<MusicClock>,
     wind: Res<WindHistory>,
     detail: Res<PoseDetail>,
-    mut leaves: Query<(&Leaf, &mut LeafState, &mut LeafShade, &mut Transform)>,
+    findings: ResMut<LeafFindings>,
+    mut leaves: Query<(Entity, &Leaf, &mut LeafState, &mut LeafShade, &mut Transform)>,
 ) {
     let points = *detail == PoseDetail::Points;
     let now = clock.now();
+    let (after, upto) = clock.crossing();
     let instances = &scene.leaves.leaves;
+    let found = &findings.0;
     // Leaves are independent: posed in parallel batches, each into its own buffer (no allocation per frame).
     leaves
         .par_iter_mut()
-        .for_each(|(leaf, mut state, mut shade, mut transform)| {
+        .for_each(|(entity, leaf, mut state, mut shade, mut transform)| {
             let Some(instance) = instances.get(leaf.index) else {
                 return;
             };
@@ -387,6 +398,41 @@ fn animate_leaves(
             transform.translation.x = state.pose.origin.x as f32;
             transform.translation.y = state.pose.origin.y as f32;
             shade.set_if_neq(LeafShade::of(instance.color, &state.pose));
+            // Its life: the accents this update crossed, landing and fading.
+            let mut crossed = false;
+            state.cursor.accents(anim, after, upto, |accent, time| {
+                crossed = true;
+                found.scope(|events| {
+                    events.accents.push(LeafAccent {
+                        entity,
+                        index: leaf.index,
+                        accent,
+                        time,
+                    })
+                });
+            });
+            let step = state.cursor.step(instance, now);
+            if let Visibility::Fading(opacity) = step.visibility {
+                state.opacity = opacity;
+            }
+            if !crossed && !step.landed && step.visibility != Visibility::Gone {
+                return;
+            }
+            found.scope(|events| {
+                if step.landed {
+                    events.landed.push(LeafLanded {
+                        entity,
+                        index: leaf.index,
+                        at: state.pose.origin,
+                    });
+                }
+                if step.visibility == Visibility::Gone {
+                    events.gone.push(LeafDespawned {
+                        entity,
+                        index: leaf.index,
+                    });
+                }
+            });
         });
 }
 
@@ -398,59 +444,16 @@ struct LeafEvents {
     gone: Vec<LeafDespawned>,
 }
 
-#[allow(clippy::too_many_arguments)]
+/// Sends what the Animate step found, in an order that does not depend on threads or frame rate, and despawns the
+/// leaves that are gone.
 fn end_leaves(
-    scene: Res<ActiveScene>,
-    clock: Res<MusicClock>,
-    mut leaves: Query<(Entity, &Leaf, &mut LeafState)>,
+    mut findings: ResMut<LeafFindings>,
     mut accents: MessageWriter<LeafAccent>,
     mut landed: MessageWriter<LeafLanded>,
     mut gone: MessageWriter<LeafDespawned>,
-    mut found: Local<bevy::utils::Parallel<LeafEvents>>,
     mut commands: Commands,
 ) {
-    let now = clock.now();
-    // Leaves are independent: stepped in parallel batches, each batch noting what it found.
-    leaves.par_iter_mut().for_each(|(entity, leaf, mut state)| {
-        let Some(instance) = scene.leaves.leaves.get(leaf.index) else {
-            return;
-        };
-        let (after, upto) = clock.crossing();
-        let mut crossed = false;
-        state.cursor.accents(&instance.animation, after, upto, |accent, time| {
-            crossed = true;
-            found.scope(|events| {
-                events.accents.push(LeafAccent {
-                    entity,
-                    index: leaf.index,
-                    accent,
-                    time,
-                })
-            });
-        });
-        let step = state.cursor.step(instance, now);
-        if let Visibility::Fading(opacity) = step.visibility {
-            state.opacity = opacity;
-        }
-        if !crossed && !step.landed && step.visibility != Visibility::Gone {
-            return;
-        }
-        found.scope(|events| {
-            if step.landed {
-                events.landed.push(LeafLanded {
-                    entity,
-                    index: leaf.index,
-                    at: state.pose.origin,
-                });
-            }
-            if step.visibility == Visibility::Gone {
-                events.gone.push(LeafDespawned {
-                    entity,
-                    index: leaf.index,
-                });
-            }
-        });
-    });
+    let found = &mut findings.0;
     let mut all = LeafEvents::default();
     for events in found.iter_mut() {
         all.accents.append(&mut events.accents);

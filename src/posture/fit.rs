@@ -766,11 +766,14 @@ pub fn signed_area(points: &[DVec2], parts: &crate::example::Parts) -> f64 {
 impl PostureFit {
     /// Which side a pose with these weights and affines shows: negative for the leaf's back.
     pub fn side(&self, weights: &[f64], affines: &[DAffine2]) -> f64 {
-        weights
-            .iter()
-            .zip(affines)
-            .enumerate()
-            .map(|(m, (w, a))| w * a.matrix2.determinant() * self.key_sides.get(m).copied().unwrap_or(1.0))
+        self.side_of(weights.iter().zip(affines).map(|(w, a)| (*w, a.matrix2)))
+    }
+
+    /// [`PostureFit::side`] from each key's weight and linear part, in key order (a placement needs no more).
+    #[inline]
+    pub fn side_of(&self, keys: impl Iterator<Item = (f64, DMat2)>) -> f64 {
+        keys.enumerate()
+            .map(|(m, (w, a))| w * a.determinant() * self.key_sides.get(m).copied().unwrap_or(1.0))
             .sum()
     }
 }

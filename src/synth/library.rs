@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 use super::SynthError;
 use crate::example::ExampleClip;
 use crate::path::frame_tangent;
+use crate::signal::frame_position;
 use crate::trajectory::units::mirror;
 use crate::trajectory::{ArcPath, CutRule, ExampleTrajectory, TrendOperator};
 
@@ -263,10 +264,8 @@ impl UnitLibrary {
     /// lengths along the mirrored tangent and turns the normal over).
     pub fn detail_at(&self, f: f64, mirrored: bool, placement: Placement) -> DVec2 {
         let last = self.trajectory.frame_count() - 1;
-        let f = f.clamp(0.0, last as f64);
-        let i = (f.floor() as usize).min(last.saturating_sub(1));
+        let (i, u) = frame_position(f, last);
         let j = (i + 1).min(last);
-        let u = f - i as f64;
         if placement == Placement::Trend {
             let d = self.local[i].lerp(self.local[j], u);
             if mirrored { DVec2::new(d.x, -d.y) } else { d }
@@ -320,10 +319,9 @@ impl UnitLibrary {
     /// clamped).
     pub fn trend_arc_at(&self, f: f64) -> f64 {
         let last = self.trend_arc.len() - 1;
-        let f = f.clamp(0.0, last as f64);
-        let i = (f.floor() as usize).min(last.saturating_sub(1));
+        let (i, u) = frame_position(f, last);
         let j = (i + 1).min(last);
-        self.trend_arc[i] + (self.trend_arc[j] - self.trend_arc[i]) * (f - i as f64)
+        self.trend_arc[i] + (self.trend_arc[j] - self.trend_arc[i]) * u
     }
 
     /// Which way candidate `c` swings: +1 or -1 (the sign of its lateral detail change), 0 where units are not
@@ -352,9 +350,7 @@ impl UnitLibrary {
     /// The example's drawn leaf at frame position `f` (fractional), relative to its origin, mirrored.
     pub fn shape_at(&self, f: f64, mirrored: bool) -> Vec<DVec2> {
         let last = self.clip.frame_count() - 1;
-        let f = f.clamp(0.0, last as f64);
-        let i = (f.floor() as usize).min(last.saturating_sub(1));
-        let u = f - i as f64;
+        let (i, u) = frame_position(f, last);
         let (a, b) = (&self.clip.frames[i], &self.clip.frames[(i + 1).min(last)]);
         let (oa, ob) = (self.trajectory.origins[i], self.trajectory.origins[(i + 1).min(last)]);
         a.iter()

@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use super::library::{Placement, UnitLibrary};
 use super::matching::{Pick, TrendTrack};
+use crate::path::PathPiece;
 use crate::rhythm::intensity::LeafIntensity;
 use crate::rhythm::warp::TimeWarp;
 use crate::trajectory::UniformPath;
@@ -79,6 +80,10 @@ pub struct UnitCache {
     /// The unit's example frames `[lo, hi]`.
     lo: usize,
     hi: usize,
+    /// The unit's nominal span, seconds: `[start, end)` (`end` infinite for the last unit), so a leaf still inside
+    /// it is found without reading the plan's units.
+    start: f64,
+    end: f64,
     mirrored: bool,
     /// The example trend's arc length at `lo` and `hi`.
     trend_arc: (f64, f64),
@@ -92,6 +97,9 @@ pub struct UnitCache {
     /// The swing gain and gust at the unit's start and end (1 and 0 without music).
     gain: (f64, f64),
     gust: (f64, f64),
+    /// The one segment of D that the unit's arc and its tangent window lie on, where there is one (every unit of a
+    /// straight trend, most of a gently drawn one): D is then its lerp and the tangent its direction, with no search.
+    piece: Option<PathPiece>,
 }
 
 impl Default for UnitCache {
@@ -101,6 +109,18 @@ impl Default for UnitCache {
 }
 
 impl UnitCache {
+    /// Whether the cache holds a unit of `plan` with `lib`.
+    #[inline]
+    fn holds(&self, plan: &Plan, lib: &UnitLibrary) -> bool {
+        self.plan == plan.units.as_ptr() as usize && self.lib == lib as *const UnitLibrary as usize
+    }
+
+    /// Whether the unit held is mirrored.
+    #[inline]
+    pub(crate) fn mirrored(&self) -> bool {
+        self.mirrored
+    }
+
     /// A cache holding no unit.
     pub const EMPTY: Self = Self {
         plan: usize::MAX,
@@ -108,6 +128,8 @@ impl UnitCache {
         unit: usize::MAX,
         lo: 0,
         hi: 0,
+        start: 0.0,
+        end: 0.0,
         mirrored: false,
         trend_arc: (0.0, 0.0),
         arc_start: 0.0,
@@ -116,6 +138,7 @@ impl UnitCache {
         rigid_start: DVec2::ZERO,
         gain: (1.0, 1.0),
         gust: (0.0, 0.0),
+        piece: None,
     };
 }
 
@@ -420,22 +443,46 @@ impl Plan {
     /// [`Plan::locate`], looking first at unit `hint` and the one after it (a leaf stepped forward in time is
     /// almost always still there): the same answer, without a search through the plan's memory.
     pub fn locate_near(&self, lib: &UnitLibrary, t: f64, hint: usize) -> (usize, f64) {
+        let u = self.nominal_clamped(t);
+        let i = self.unit_holding(u, hint);
+        (
+            i,
+            self.frame_in(
+                lib.candidates[self.candidate(i)].start_frame,
+                self.nominal_start(i),
+                self.frames_of(i),
+                u,
+            ),
+        )
+    }
+
+    /// Nominal time at output time `t`, both clamped to the plan.
+    #[inline]
+    fn nominal_clamped(&self, t: f64) -> f64 {
+        self.nominal_time(t.clamp(0.0, self.duration))
+            .clamp(0.0, self.nominal_duration)
+    }
+
+    /// The last unit whose nominal start is at or before `u` (unit 0 starts at 0), looking first at `hint` and the
+    /// one after it.
+    fn unit_holding(&self, u: f64, hint: usize) -> usize {
         let fps = self.example_fps;
-        let u = self
-            .nominal_time(t.clamp(0.0, self.duration))
-            .clamp(0.0, self.nominal_duration);
-        // The last unit whose nominal start is at or before u (unit 0 starts at 0).
         let starts = |p: &PlannedUnit| p.frames_before as f64 / fps <= u;
         let holds = |i: usize| starts(&self.units[i]) && self.units.get(i + 1).is_none_or(|n| !starts(n));
-        let i = if hint < self.units.len() && holds(hint) {
+        if hint < self.units.len() && holds(hint) {
             hint
         } else if hint + 1 < self.units.len() && holds(hint + 1) {
             hint + 1
         } else {
             self.units.partition_point(starts).saturating_sub(1)
-        };
-        let local = ((u - self.nominal_start(i)) * fps).clamp(0.0, self.frames_of(i) as f64);
-        (i, lib.candidates[self.candidate(i)].start_frame as f64 + local)
+        }
+    }
+
+    /// The example frame position at nominal time `u` in a unit starting at example frame `start_frame` and nominal
+    /// time `start`, `frames` long.
+    #[inline]
+    fn frame_in(&self, start_frame: usize, start: f64, frames: usize, u: f64) -> f64 {
+        start_frame as f64 + ((u - start) * self.example_fps).clamp(0.0, frames as f64)
     }
 
     /// T at output time `t`: the example origin within the unit, mirrored and placed, then shaped by the music's
@@ -457,8 +504,15 @@ impl Plan {
     /// [`Plan::place_near`], keeping in `cache` what stays the same across the unit found (a leaf stepped forward in
     /// time stays in one unit for many frames). The same bits as without the cache.
     pub fn place_cached(&self, lib: &UnitLibrary, t: f64, hint: usize, cache: &mut UnitCache) -> (usize, f64, DVec2) {
-        let (i, f) = self.locate_near(lib, t, hint);
-        let c = self.cached(lib, i, cache);
+        let u = self.nominal_clamped(t);
+        // Still in the unit the cache holds (a leaf stepped forward almost always is): no look at the units.
+        let c = if cache.holds(self, lib) && cache.unit == hint && cache.start <= u && u < cache.end {
+            &*cache
+        } else {
+            let i = self.unit_holding(u, hint);
+            self.cached(lib, i, cache)
+        };
+        let (i, f) = (c.unit, self.frame_in(c.lo, c.start, c.hi - c.lo, u));
         let (d, o) = self.point_in(lib, c, f);
         if self.intensity.is_none() {
             return (i, f, o);
@@ -474,8 +528,7 @@ impl Plan {
 
     /// `cache`, holding unit `i` of this plan (found again if it held another).
     fn cached<'c>(&self, lib: &UnitLibrary, i: usize, cache: &'c mut UnitCache) -> &'c UnitCache {
-        let (plan, lib_at) = (self.units.as_ptr() as usize, lib as *const UnitLibrary as usize);
-        if cache.unit != i || cache.plan != plan || cache.lib != lib_at {
+        if cache.unit != i || !cache.holds(self, lib) {
             *cache = self.unit_cache(lib, i, true);
         }
         cache
@@ -499,20 +552,38 @@ impl Plan {
             }
             None => ((1.0, 1.0), (0.0, 0.0)),
         };
+        let (arc_start, arc_len) = (self.units[i].arc_start as f64, self.arc_len(lib, i));
+        let piece = match self.placement {
+            Placement::Rigid => None,
+            _ => {
+                // The tangent window either side, and a margin for the share's rounding.
+                let h = self.tangent_window(lib);
+                let (a, b) = (arc_start.min(arc_start + arc_len), arc_start.max(arc_start + arc_len));
+                let margin = 1e-9 * (1.0 + b.abs());
+                self.trend.piece(a - h - margin, b + h + margin)
+            }
+        };
         UnitCache {
             plan: self.units.as_ptr() as usize,
             lib: lib as *const UnitLibrary as usize,
             unit: i,
             lo,
             hi,
+            start: self.nominal_start(i),
+            end: if i + 1 < self.units.len() {
+                self.nominal_start(i + 1)
+            } else {
+                f64::INFINITY
+            },
             mirrored: cand.mirrored,
             trend_arc: (lib.trend_arc_at(lo as f64), lib.trend_arc_at(hi as f64)),
-            arc_start: self.units[i].arc_start as f64,
-            arc_len: self.arc_len(lib, i),
+            arc_start,
+            arc_len,
             shift: self.shift(lib, i),
             rigid_start: self.rigid_starts.get(i).copied().unwrap_or(DVec2::ZERO),
             gain,
             gust,
+            piece,
         }
     }
 
@@ -544,7 +615,10 @@ impl Plan {
     /// [`Plan::unit_point`] in the unit `c` holds.
     fn point_in(&self, lib: &UnitLibrary, c: &UnitCache, f: f64) -> (DVec2, DVec2) {
         let s = Self::arc_in(lib, c, f);
-        let d = self.trend.at_extended(s);
+        let d = match &c.piece {
+            Some(piece) => piece.at(s),
+            None => self.trend.at_extended(s),
+        };
         match self.placement {
             Placement::Rigid => {
                 let start = lib.trajectory.origins[c.lo];
@@ -557,7 +631,8 @@ impl Plan {
                 let w = smoothstep((f - c.lo as f64) / (c.hi - c.lo).max(1) as f64);
                 let detail = lib.detail_at(f, c.mirrored, placement) + c.shift * (1.0 - w);
                 let offset = if placement == Placement::Trend {
-                    let t = self.tangent_at(lib, s);
+                    // Inside one segment the window's chord is the segment's direction.
+                    let t = c.piece.map_or_else(|| self.tangent_at(lib, s), |p| p.direction());
                     t * detail.x + t.perp() * detail.y
                 } else {
                     detail
@@ -570,8 +645,12 @@ impl Plan {
     /// Unit tangent of D at arc length `s`, taken over a window of a leaf length or half a unit either side so the
     /// detail frame turns smoothly through a polyline's corners.
     pub fn tangent_at(&self, lib: &UnitLibrary, s: f64) -> DVec2 {
-        self.trend
-            .tangent_at(s, lib.leaf_length().max(0.5 * lib.median_trend_len))
+        self.trend.tangent_at(s, self.tangent_window(lib))
+    }
+
+    /// Half the window [`Plan::tangent_at`] takes the tangent over.
+    fn tangent_window(&self, lib: &UnitLibrary) -> f64 {
+        lib.leaf_length().max(0.5 * lib.median_trend_len)
     }
 
     /// T of unit `i` at example frame position `f` (which may be the unit's last frame, shared with the next unit).
