@@ -142,6 +142,7 @@ fn step(scene: &Scene, leaves: &SceneLeaves, detail: PoseDetail, min_end: f64, s
         / n as f64;
     let component_bytes = std::mem::size_of::<Leaf>()
         + std::mem::size_of::<LeafState>()
+        + std::mem::size_of::<LeafCursor>()
         + std::mem::size_of::<LeafShade>()
         + std::mem::size_of::<Transform>()
         + std::mem::size_of::<Entity>();

@@ -174,8 +174,11 @@ pub struct Step {
 /// One leaf's state while a runtime steps time forward: the plan unit it was last in (where the next pose lookup
 /// starts, so a step costs O(1) instead of a search from the first unit), whether it has landed, and its next
 /// accent (so finding the accents an update crossed costs two comparisons, not a search of the leaf's accents), and
-/// what stays the same across the unit it is in ([`UnitCache`]). A cursor follows one leaf's animation.
+/// what stays the same across the unit it is in ([`UnitCache`]). A cursor follows one leaf's animation. In the Bevy
+/// plugin it is a component of its own, beside `LeafState`, so what only the stepping reads stays out of the memory
+/// a renderer or game logic reads.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "bevy", derive(bevy::ecs::component::Component))]
 pub struct LeafCursor {
     unit: usize,
     cache: UnitCache,

@@ -171,7 +171,8 @@ pub enum PoseDetail {
 }
 
 /// A leaf's current drawn pose (scene units) and how visible it is, as the core's frame layer ([`crate::frame`])
-/// computes it. The pose, blend and cursor are core data, not reflected.
+/// computes it. The pose and blend are core data, not reflected. Where the leaf is in its plan (its
+/// [`LeafCursor`]) is a component of its own.
 #[derive(Component, Debug, Clone, Reflect)]
 #[reflect(Component, from_reflect = false)]
 pub struct LeafState {
@@ -185,14 +186,19 @@ pub struct LeafState {
     pub opacity: f64,
     /// Displacement from the wind: its integral from the leaf's spawn time to now (to its end once ended).
     pub drift: DVec2,
-    /// The unit the leaf is in and whether it has landed.
-    #[reflect(ignore)]
-    pub cursor: LeafCursor,
+    /// The leaf has landed (it is fading now).
+    pub landed: bool,
 }
 
 impl LeafState {
     /// A new leaf's state, posed at `t` (with every point when `points`), before any wind.
     pub fn posed(animation: &crate::anim::Animation, t: f64, points: bool) -> Self {
+        Self::spawned(animation, t, points).0
+    }
+
+    /// [`LeafState::posed`], and the cursor it was posed through (the leaf entity's [`LeafCursor`]).
+    pub fn spawned(animation: &crate::anim::Animation, t: f64, points: bool) -> (Self, LeafCursor) {
+        let mut cursor = LeafCursor::new();
         let mut state = LeafState {
             pose: LeafPose {
                 t,
@@ -204,17 +210,15 @@ impl LeafState {
             blend: KeyBlend::default(),
             opacity: 1.0,
             drift: DVec2::ZERO,
-            cursor: LeafCursor::new(),
+            landed: false,
         };
-        state
-            .cursor
-            .pose(animation, t, &mut state.pose, &mut state.blend, points);
-        state
+        cursor.pose(animation, t, &mut state.pose, &mut state.blend, points);
+        (state, cursor)
     }
 
     /// Whether the leaf has landed (it is fading now).
     pub fn landed(&self) -> bool {
-        self.cursor.landed()
+        self.landed
     }
 }
 
@@ -339,7 +343,7 @@ fn emit_leaves(
                 // the leaves shown are the scene's at any time, however the clock got there.
                 continue;
             }
-            let state = LeafState::posed(&leaf.animation, now, *detail == PoseDetail::Points);
+            let (state, cursor) = LeafState::spawned(&leaf.animation, now, *detail == PoseDetail::Points);
             let at = state.pose.origin;
             let entity = commands
                 .spawn((
@@ -349,6 +353,7 @@ fn emit_leaves(
                     },
                     LeafShade::of(leaf.color, &state.pose),
                     state,
+                    cursor,
                     Transform::from_xyz(at.x as f32, at.y as f32, index as f32 * 1e-3),
                 ))
                 .id();
@@ -369,7 +374,14 @@ fn animate_leaves(
     wind: Res<WindHistory>,
     detail: Res<PoseDetail>,
     findings: ResMut<LeafFindings>,
-    mut leaves: Query<(Entity, &Leaf, &mut LeafState, &mut LeafShade, &mut Transform)>,
+    mut leaves: Query<(
+        Entity,
+        &Leaf,
+        &mut LeafState,
+        &mut LeafCursor,
+        &mut LeafShade,
+        &mut Transform,
+    )>,
 ) {
     let points = *detail == PoseDetail::Points;
     let now = clock.now();
@@ -379,7 +391,7 @@ fn animate_leaves(
     // Leaves are independent: posed in parallel batches, each into its own buffer (no allocation per frame).
     leaves
         .par_iter_mut()
-        .for_each(|(entity, leaf, mut state, mut shade, mut transform)| {
+        .for_each(|(entity, leaf, mut state, mut cursor, mut shade, mut transform)| {
             let Some(instance) = instances.get(leaf.index) else {
                 return;
             };
@@ -387,7 +399,8 @@ fn animate_leaves(
             let state = &mut *state;
             // A function of scene time alone: the same drift at t however many updates led there.
             state.drift = wind.displacement(anim.start, now.min(anim.end()));
-            state.cursor.pose(anim, now, &mut state.pose, &mut state.blend, points);
+            let cursor = &mut *cursor;
+            cursor.pose(anim, now, &mut state.pose, &mut state.blend, points);
             let drift = state.drift;
             if drift != DVec2::ZERO {
                 for p in state.pose.points.iter_mut() {
@@ -400,7 +413,7 @@ fn animate_leaves(
             shade.set_if_neq(LeafShade::of(instance.color, &state.pose));
             // Its life: the accents this update crossed, landing and fading.
             let mut crossed = false;
-            state.cursor.accents(anim, after, upto, |accent, time| {
+            cursor.accents(anim, after, upto, |accent, time| {
                 crossed = true;
                 found.scope(|events| {
                     events.accents.push(LeafAccent {
@@ -411,7 +424,8 @@ fn animate_leaves(
                     })
                 });
             });
-            let step = state.cursor.step(instance, now);
+            let step = cursor.step(instance, now);
+            state.landed = cursor.landed();
             if let Visibility::Fading(opacity) = step.visibility {
                 state.opacity = opacity;
             }

@@ -238,11 +238,9 @@ impl Material2d for SkyMaterial {
 /// draw them.
 #[derive(Resource, Default)]
 pub(super) struct LeafGpu {
-    /// Per scene leaf: its place in the drawing order (`render::raster`'s: far, small leaves first, ties in scene
-    /// order).
-    rank: Vec<u32>,
-    /// Per scene leaf: its kind, `None` where its keys do not fit its drawing (not drawn).
-    kind_of: Vec<Option<u32>>,
+    /// Per scene leaf: what drawing it needs besides its state, `None` where its keys do not fit its drawing (not
+    /// drawn). One compact entry a leaf, so the per-frame pass reads no `LeafInstance`.
+    slots: Vec<Option<LeafSlot>>,
     /// The tables (none before the first scene).
     tables: Option<Tables>,
     /// What the looks were last built for: units per pixel and the largest scale drawn.
@@ -264,6 +262,15 @@ pub(super) struct LeafGpu {
     staged: Vec<GpuLeaf>,
     stamp: Vec<u32>,
     frame: u32,
+}
+
+/// A drawn scene leaf's fixed part: its kind, its place in the drawing order (`render::raster`'s: far, small leaves
+/// first, ties in scene order) and its scale.
+#[derive(Debug, Clone, Copy)]
+struct LeafSlot {
+    kind: u32,
+    rank: u32,
+    scale: f64,
 }
 
 /// Set by the 3D runtime ([`super::world3d::LeafSong3dPlugin`]): it draws the leaves from [`LeafGpu`]'s buffers,
@@ -750,8 +757,16 @@ impl LeafGpu {
             keys: buffers.add(storage(&t.keys, statics)),
             products: buffers.add(storage(&t.products, statics)),
         });
-        self.kind_of = t.kind_of;
-        self.rank = t.rank;
+        let leaves = &scene.leaves.leaves;
+        self.slots = (0..n)
+            .map(|i| {
+                t.kind_of[i].map(|kind| LeafSlot {
+                    kind,
+                    rank: t.rank[i],
+                    scale: leaves[i].animation.scale,
+                })
+            })
+            .collect();
         self.mesh = meshes.add(chunk_mesh(slot_vertices));
         self.looks_for = None;
         self.capacity = 0;
@@ -823,20 +838,16 @@ pub(super) fn draw_leaves(
         gpu.build(&scene, &mut buffers, &mut meshes);
         rebuilt = true;
     }
-    let instances = &scene.leaves.leaves;
     gpu.frame = gpu.frame.wrapping_add(1).max(1);
     // Each leaf's GpuLeaf in parallel batches, then put in drawing order by rank.
     {
-        let (kind_of, rank) = (&gpu.kind_of, &gpu.rank);
+        let slots = &gpu.slots;
         leaves.par_iter().for_each(|(leaf, state, shade)| {
-            let (Some(instance), Some(&Some(kind)), Some(&rank)) =
-                (instances.get(leaf.index), kind_of.get(leaf.index), rank.get(leaf.index))
-            else {
+            let Some(&Some(slot)) = slots.get(leaf.index) else {
                 return;
             };
-            let scale = instance.animation.scale;
-            let written = gpu_leaf(leaf, scale, state, shade, kind);
-            batches.scope(|batch| batch.push((rank, written, scale)));
+            let written = gpu_leaf(leaf, slot.scale, state, shade, slot.kind);
+            batches.scope(|batch| batch.push((slot.rank, written, slot.scale)));
         });
     }
     let (frame, mut drawn, mut max_scale) = (gpu.frame, 0u32, 1e-9f64);
