@@ -3,7 +3,8 @@
 //!
 //! `cargo run --release --features window --example gpu_bench` (under Xvfb here: `xvfb-run -s "-screen 0
 //! 1280x720x24" ...`). Set `LEAVES=N` for another count, `FRAMES=N` (default 120) and `DRAWN_FRAMES=N` (default 5)
-//! for more timed frames.
+//! for more timed frames, `LEAF_TRANSFORMS=off` for leaves without a `Transform` (`LeafTransforms::Off`: no
+//! transform propagation over the leaves).
 //!
 //! The leaves are the 500 of the shared dense test scene, each used `LEAVES / 500` times (planning 100,000
 //! trajectories would take minutes; a leaf's work per frame is the same either way), stepped one 60 fps scene frame
@@ -20,13 +21,15 @@
 //! world's schedule one after another; the main world's schedule is printed on its own too.
 
 use std::path::Path;
+use std::sync::Mutex;
 use std::time::Instant;
 
 use bevy::prelude::*;
 use bevy::render::pipelined_rendering::PipelinedRenderingPlugin;
+use bevy::render::{Render, RenderApp, RenderSystems};
 use bevy::window::{PresentMode, WindowResolution};
 use leafsong::plugin::window::{GpuLeaf, LeafChunk, LeafSongWindowPlugin};
-use leafsong::plugin::{ActiveScene, Leaf, LeafSongPlugin, LeafSongSet, MusicClock, PoseDetail};
+use leafsong::plugin::{ActiveScene, Leaf, LeafSongPlugin, LeafSongSet, LeafTransforms, MusicClock, PoseDetail};
 use leafsong::scene::{Scene, SceneLeaves};
 
 const SCENE: &str = include_str!("../tests/common/dense_500.ron");
@@ -149,6 +152,10 @@ fn run(scene: &Scene, leaves: &SceneLeaves, hidden: bool, frames: usize) -> AppE
     ))
     .insert_resource(MusicClock::stepped())
     .insert_resource(PoseDetail::Placement)
+    .insert_resource(match std::env::var("LEAF_TRANSFORMS").as_deref() {
+        Ok("off") => LeafTransforms::Off,
+        _ => LeafTransforms::Follow,
+    })
     .insert_resource(ActiveScene::new(scene, leaves.clone()))
     .insert_resource(Run {
         hidden,
@@ -173,7 +180,50 @@ fn run(scene: &Scene, leaves: &SceneLeaves, hidden: bool, frames: usize) -> AppE
         ),
     )
     .add_systems(Last, end_frame);
+    // The render world's side of each frame: when its graph starts and ends.
+    app.sub_app_mut(RenderApp).add_systems(
+        Render,
+        (
+            render_mark::<0>
+                .in_set(RenderSystems::Render)
+                .before(bevy::render::renderer::render_system),
+            render_mark::<1>.in_set(RenderSystems::Cleanup),
+        ),
+    );
     app.run()
+}
+
+/// The render world's marks, shared with the main world's frame timing (pipelined rendering is off, so a frame's
+/// main schedule, extraction and render schedule run one after another): when this frame's main schedule started,
+/// and per timed frame the game side (main schedule start to the render graph's start: simulation, extraction,
+/// preparation and queueing) and the render graph (encoding, submission, lavapipe's work and the present).
+struct RenderMarks {
+    main_started: Option<Instant>,
+    graph_started: Option<Instant>,
+    game_ms: Vec<f64>,
+    graph_ms: Vec<f64>,
+}
+
+static RENDER_MARKS: Mutex<RenderMarks> = Mutex::new(RenderMarks {
+    main_started: None,
+    graph_started: None,
+    game_ms: Vec::new(),
+    graph_ms: Vec::new(),
+});
+
+fn render_mark<const K: usize>() {
+    let now = Instant::now();
+    let Ok(mut marks) = RENDER_MARKS.lock() else {
+        return;
+    };
+    if K == 0 {
+        if let Some(started) = marks.main_started.take() {
+            marks.game_ms.push(now.duration_since(started).as_secs_f64() * 1e3);
+            marks.graph_started = Some(now);
+        }
+    } else if let Some(started) = marks.graph_started.take() {
+        marks.graph_ms.push(now.duration_since(started).as_secs_f64() * 1e3);
+    }
 }
 
 /// Notes the time at mark `K` (0: before the simulation, 1: after it, 2: after the drawing).
@@ -201,6 +251,10 @@ fn start_frame(mut run: ResMut<Run>) {
     }
     run.started = Some(now);
     run.frame += 1;
+    if let Ok(mut marks) = RENDER_MARKS.lock() {
+        // Untimed frames (the first and the warm-up) leave no render marks.
+        marks.main_started = (run.frame > run.warm_up).then_some(now);
+    }
 }
 
 fn end_frame(
@@ -237,6 +291,14 @@ fn end_frame(
         println!("gpu_bench:   main schedule {}", summary(&mut run.main_ms));
         println!("gpu_bench:   of which the simulation {}", summary(&mut run.simulate_ms));
         println!("gpu_bench:   of which the GPU buffer {}", summary(&mut run.draw_ms));
+        if let Ok(mut marks) = RENDER_MARKS.lock() {
+            let marks = &mut *marks;
+            println!(
+                "gpu_bench:   game side: main schedule, extraction, preparation and queueing {}",
+                summary(&mut marks.game_ms)
+            );
+            println!("gpu_bench:   render graph and present {}", summary(&mut marks.graph_ms));
+        }
         exit.write(AppExit::Success);
     }
 }

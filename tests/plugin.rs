@@ -19,8 +19,8 @@ use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
 use leafsong::plugin::{
     ActiveScene, ClipAsset, Emitter, Leaf, LeafAccent, LeafDespawned, LeafDrawingAsset, LeafLanded, LeafScene,
-    LeafShade, LeafSide, LeafSongPlugin, LeafSpawned, LeafState, Music, MusicAnalysisAsset, MusicClock, OnBeat,
-    OnDownbeat, PoseDetail, SceneAsset, Wind, WindHistory,
+    LeafShade, LeafSide, LeafSongPlugin, LeafSpawned, LeafState, LeafTransforms, Music, MusicAnalysisAsset, MusicClock,
+    OnBeat, OnDownbeat, PoseDetail, SceneAsset, Wind, WindHistory,
 };
 use leafsong::render::raster::side_color;
 use leafsong::scene::Scene;
@@ -328,6 +328,34 @@ fn pose_hash_after_300_frames_repeats_and_is_the_same_at_30_and_60_fps() {
     // And the hash does see the poses: one frame later differs.
     let ((d, _), _) = run(30.0, 301);
     assert_ne!(a, d);
+}
+
+#[test]
+fn leaves_without_transforms_are_posed_the_same() {
+    let wind = Wind(glam::DVec2::new(1.5, 0.0));
+    let (mut follow, mut off) = (app(&scene_at_fps(30.0)), app(&scene_at_fps(30.0)));
+    follow.insert_resource(wind);
+    off.insert_resource(wind).insert_resource(LeafTransforms::Off);
+    let mut seen = 0;
+    for frame in 0..240 {
+        follow.update();
+        off.update();
+        assert_eq!(pose_hash(&mut follow), pose_hash(&mut off), "frame {frame}");
+        let mut with = off.world_mut().query_filtered::<(), (With<Leaf>, With<Transform>)>();
+        assert_eq!(
+            with.iter(off.world()).count(),
+            0,
+            "frame {frame}: a leaf has a Transform"
+        );
+        // The default still moves each leaf's Transform with its pose.
+        let mut q = follow.world_mut().query::<(&LeafState, &Transform)>();
+        for (state, transform) in q.iter(follow.world()) {
+            assert_eq!(transform.translation.x, state.pose.origin.x as f32);
+            assert_eq!(transform.translation.y, state.pose.origin.y as f32);
+            seen += 1;
+        }
+    }
+    assert!(seen > 240, "only {seen} leaf poses compared");
 }
 
 fn detect_ambiguities(app: &mut App, schedule: impl bevy::ecs::schedule::ScheduleLabel) {
@@ -1202,5 +1230,6 @@ fn components_and_resources_are_registered_for_reflection() {
     has(TypeId::of::<Wind>(), "Wind", false);
     has(TypeId::of::<WindHistory>(), "WindHistory", false);
     has(TypeId::of::<PoseDetail>(), "PoseDetail", false);
+    has(TypeId::of::<LeafTransforms>(), "LeafTransforms", false);
     has(TypeId::of::<ActiveScene>(), "ActiveScene", false);
 }

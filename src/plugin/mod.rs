@@ -3,7 +3,8 @@
 //! the plugin is glue over `scene` and `anim`.
 //!
 //! Each scene group becomes an [`Emitter`] entity that holds its spawn schedule; each leaf a [`Leaf`] entity with its
-//! [`LeafState`] (pose), [`LeafShade`] (front or back side colour) and a `Transform`.
+//! [`LeafState`] (pose), [`LeafShade`] (front or back side colour) and, unless [`LeafTransforms::Off`], a
+//! `Transform`.
 //!
 //! ```no_run
 //! use bevy::prelude::*;
@@ -170,6 +171,21 @@ pub enum PoseDetail {
     Placement,
 }
 
+/// Whether each leaf entity carries a `Transform` that follows its pose. Read when a leaf spawns.
+#[derive(Resource, Debug, Clone, Copy, PartialEq, Eq, Default, Reflect)]
+#[reflect(Resource)]
+pub enum LeafTransforms {
+    /// Every leaf has a `Transform` at its origin (x, y in scene units; z a small step per scene leaf, so later
+    /// leaves sort in front), written every frame: game code finds a leaf with the usual queries and can parent
+    /// entities to it. Bevy's transform propagation then visits every leaf every frame.
+    #[default]
+    Follow,
+    /// Leaves carry no `Transform` (nor the `GlobalTransform` it requires): where a leaf is lives in
+    /// [`LeafState`] only. The plugin's own drawing never reads a leaf's transform, so a scene of very many leaves
+    /// drawn by it saves Bevy's transform pass over all of them (`docs/benchmarks.md` has the cost).
+    Off,
+}
+
 /// A leaf's current drawn pose (scene units) and how visible it is, as the core's frame layer ([`crate::frame`])
 /// computes it. The pose and blend are core data, not reflected. Where the leaf is in its plan (its
 /// [`LeafCursor`]) is a component of its own.
@@ -230,6 +246,7 @@ impl Plugin for LeafSongPlugin {
         app.init_resource::<Wind>()
             .init_resource::<WindHistory>()
             .init_resource::<PoseDetail>()
+            .init_resource::<LeafTransforms>()
             .init_resource::<LeafFindings>()
             .init_resource::<MusicClock>()
             .init_resource::<Time<Music>>()
@@ -311,6 +328,7 @@ fn emit_leaves(
     scene: Res<ActiveScene>,
     clock: Res<MusicClock>,
     detail: Res<PoseDetail>,
+    transforms: Res<LeafTransforms>,
     mut emitters: Query<&mut Emitter>,
     alive: Query<(Entity, &Leaf)>,
     mut spawned: MessageWriter<LeafSpawned>,
@@ -345,18 +363,19 @@ fn emit_leaves(
             }
             let (state, cursor) = LeafState::spawned(&leaf.animation, now, *detail == PoseDetail::Points);
             let at = state.pose.origin;
-            let entity = commands
-                .spawn((
-                    Leaf {
-                        index,
-                        group: emitter.group,
-                    },
-                    LeafShade::of(leaf.color, &state.pose),
-                    state,
-                    cursor,
-                    Transform::from_xyz(at.x as f32, at.y as f32, index as f32 * 1e-3),
-                ))
-                .id();
+            let mut spawning = commands.spawn((
+                Leaf {
+                    index,
+                    group: emitter.group,
+                },
+                LeafShade::of(leaf.color, &state.pose),
+                state,
+                cursor,
+            ));
+            if *transforms == LeafTransforms::Follow {
+                spawning.insert(Transform::from_xyz(at.x as f32, at.y as f32, index as f32 * 1e-3));
+            }
+            let entity = spawning.id();
             spawned.write(LeafSpawned { entity, index });
         }
     }
@@ -380,7 +399,7 @@ fn animate_leaves(
         &mut LeafState,
         &mut LeafCursor,
         &mut LeafShade,
-        &mut Transform,
+        Option<&mut Transform>,
     )>,
 ) {
     let points = *detail == PoseDetail::Points;
@@ -408,8 +427,10 @@ fn animate_leaves(
                 }
                 state.pose.origin += drift;
             }
-            transform.translation.x = state.pose.origin.x as f32;
-            transform.translation.y = state.pose.origin.y as f32;
+            if let Some(transform) = transform.as_mut() {
+                transform.translation.x = state.pose.origin.x as f32;
+                transform.translation.y = state.pose.origin.y as f32;
+            }
             shade.set_if_neq(LeafShade::of(instance.color, &state.pose));
             // Its life: the accents this update crossed, landing and fading.
             let mut crossed = false;
