@@ -2,7 +2,7 @@
 //! against a real solver.
 
 use glam::{DAffine2, DMat2, DVec2};
-use leafsong::example::{DetailKind, ExampleClip, Sketch, builtin};
+use leafsong::example::{DetailKind, ExampleClip, Sketch, builtin, builtin_names};
 use leafsong::posture::fit::{blend, centred_frame};
 use leafsong::posture::qp::{simplex_qp, simplex_qp_from};
 use leafsong::posture::{FitModel, KeyChoice, PostureFit, Retarget};
@@ -241,6 +241,54 @@ fn constraints_hold_on_every_frame_of_every_clip() {
             }
         }
     }
+}
+
+/// The side between two frames from the fit's derived terms is the sum over the interpolated keys (as a pose
+/// interpolates them: the products w_m A_m), on every frame of every library clip and sketch, at shares across each
+/// interval.
+#[test]
+fn the_side_between_frames_is_the_sum_over_the_interpolated_keys() {
+    let mut compared = 0;
+    let library = builtin_names().map(|name| (name.to_string(), builtin(name).expect("a library clip")));
+    let sketches = DetailKind::ALL
+        .into_iter()
+        .map(|kind| (format!("{kind:?} sketch"), Sketch::of_kind(kind).build().clip));
+    for (name, clip) in library.chain(sketches) {
+        for model in [FitModel::Paper, FitModel::Shared] {
+            let fit = PostureFit::fit(&clip, &KeyChoice::default(), model).unwrap();
+            let last = fit.frames.len() - 1;
+            for k in 0..last.max(1) {
+                let (a, b) = (&fit.frames[k], &fit.frames[(k + 1).min(last)]);
+                for u in [0.0, 1e-9, 0.125, 0.3, 0.5, 0.77, 0.999_999] {
+                    let keys = (0..a.weights.len()).map(|j| {
+                        let w = a.weights[j] + (b.weights[j] - a.weights[j]) * u;
+                        let (p, q) = (a.affines[j].matrix2, b.affines[j].matrix2);
+                        if u == 0.0 || w <= 1e-12 {
+                            return (w, p);
+                        }
+                        let (sp, sq) = (a.weights[j] * (1.0 - u) / w, b.weights[j] * u / w);
+                        (
+                            w,
+                            DMat2::from_cols(p.x_axis * sp + q.x_axis * sq, p.y_axis * sp + q.y_axis * sq),
+                        )
+                    });
+                    let expected = fit.side_of(keys);
+                    let got = fit
+                        .side_between(k, u)
+                        .expect("every frame has one weight and affine per key");
+                    // The same sum in another order of operations: equal to rounding, so the same side.
+                    let scale = fit.key_sides.iter().map(|s| s.abs()).sum::<f64>().max(1.0);
+                    assert!(
+                        (got - expected).abs() <= 1e-12 * scale * (1.0 + expected.abs()),
+                        "{name} {model:?} frame {k} u {u}: {got} vs {expected}"
+                    );
+                    compared += 1;
+                }
+            }
+            assert_eq!(fit.side_between(fit.frames.len(), 0.0), None);
+        }
+    }
+    assert!(compared > 1000, "{compared} sides compared");
 }
 
 #[test]

@@ -209,7 +209,10 @@ impl Animation {
         };
         if !points {
             // A placement needs only the side: each key's weight and linear part, not its affine whole.
-            let det = self.posture.side_of((0..m).map(|j| (weight(j), linear(j, shares(j)))));
+            let det = self
+                .posture
+                .side_between(k, u)
+                .unwrap_or_else(|| self.posture.side_of((0..m).map(|j| (weight(j), linear(j, shares(j))))));
             self.place(t, origin, mirrored, det, out, blend, None);
             return;
         }

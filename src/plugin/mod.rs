@@ -327,8 +327,7 @@ fn start_emitters(scene: Res<ActiveScene>, old: Query<Entity, SceneEntities>, mu
 fn emit_leaves(
     scene: Res<ActiveScene>,
     clock: Res<MusicClock>,
-    detail: Res<PoseDetail>,
-    transforms: Res<LeafTransforms>,
+    (detail, transforms): (Res<PoseDetail>, Res<LeafTransforms>),
     mut emitters: Query<&mut Emitter>,
     alive: Query<(Entity, &Leaf)>,
     mut spawned: MessageWriter<LeafSpawned>,
@@ -387,20 +386,23 @@ fn emit_leaves(
 #[derive(Resource, Default)]
 struct LeafFindings(bevy::utils::Parallel<LeafEvents>);
 
+/// What the Animate step reads and writes of a leaf.
+type AnimatedLeaf = (
+    Entity,
+    &'static Leaf,
+    &'static mut LeafState,
+    &'static mut LeafCursor,
+    &'static mut LeafShade,
+    Option<&'static mut Transform>,
+);
+
 fn animate_leaves(
     scene: Res<ActiveScene>,
     clock: Res<MusicClock>,
     wind: Res<WindHistory>,
     detail: Res<PoseDetail>,
     findings: ResMut<LeafFindings>,
-    mut leaves: Query<(
-        Entity,
-        &Leaf,
-        &mut LeafState,
-        &mut LeafCursor,
-        &mut LeafShade,
-        Option<&mut Transform>,
-    )>,
+    mut leaves: Query<AnimatedLeaf>,
 ) {
     let points = *detail == PoseDetail::Points;
     let now = clock.now();

@@ -813,6 +813,9 @@ fn units_per_pixel(canvas: &Canvas, window: Option<&Window>) -> f64 {
 /// What `draw_leaves` reads of a leaf entity.
 type DrawnLeaf = (&'static Leaf, &'static LeafState, &'static LeafShade);
 
+/// One thread's share of a frame's leaves: each leaf's rank and `GpuLeaf`, and the largest scale among them.
+type DrawBatch = (Vec<(u32, GpuLeaf)>, f64);
+
 /// A chunk of leaf slots: `MeshTag` holds its first slot.
 #[derive(Component, Debug, Clone, Copy)]
 pub struct LeafChunk;
@@ -829,7 +832,7 @@ pub(super) fn draw_leaves(
     mut meshes: ResMut<Assets<Mesh>>,
     mut buffers: ResMut<Assets<ShaderBuffer>>,
     mut materials: ResMut<Assets<LeafMaterial>>,
-    mut batches: Local<Parallel<Vec<(u32, GpuLeaf, f64)>>>,
+    mut batches: Local<Parallel<DrawBatch>>,
     mut commands: Commands,
 ) {
     let gpu = &mut *gpu;
@@ -847,16 +850,19 @@ pub(super) fn draw_leaves(
                 return;
             };
             let written = gpu_leaf(leaf, slot.scale, state, shade, slot.kind);
-            batches.scope(|batch| batch.push((slot.rank, written, slot.scale)));
+            batches.scope(|(batch, max_scale)| {
+                batch.push((slot.rank, written));
+                *max_scale = max_scale.max(slot.scale);
+            });
         });
     }
     let (frame, mut drawn, mut max_scale) = (gpu.frame, 0u32, 1e-9f64);
-    for batch in batches.iter_mut() {
-        for (rank, written, scale) in batch.drain(..) {
+    for (batch, batch_max) in batches.iter_mut() {
+        max_scale = max_scale.max(std::mem::take(batch_max));
+        drawn += batch.len() as u32;
+        for (rank, written) in batch.drain(..) {
             gpu.staged[rank as usize] = written;
             gpu.stamp[rank as usize] = frame;
-            drawn += 1;
-            max_scale = max_scale.max(scale);
         }
     }
     let unit = units_per_pixel(&scene.canvas, windows.single().ok());
@@ -882,8 +888,13 @@ pub(super) fn draw_leaves(
     // The buffer's bytes, written once: the drawn leaves in drawing order, then zeros (an empty slot).
     let size = std::mem::size_of::<GpuLeaf>();
     let mut data: Vec<u8> = Vec::with_capacity(gpu.capacity as usize * size);
-    for (leaf, _) in gpu.staged.iter().zip(&gpu.stamp).filter(|(_, stamp)| **stamp == frame) {
-        data.extend_from_slice(bytemuck::bytes_of(leaf));
+    // Each run of ranks drawn this frame in one copy (with every leaf out, one run).
+    let mut rank = 0;
+    while rank < gpu.stamp.len() {
+        let start = rank + gpu.stamp[rank..].iter().take_while(|s| **s != frame).count();
+        let end = start + gpu.stamp[start..].iter().take_while(|s| **s == frame).count();
+        data.extend_from_slice(bytemuck::cast_slice(&gpu.staged[start..end]));
+        rank = end;
     }
     data.resize(gpu.capacity as usize * size, 0);
     if let Some(mut buffer) = buffers.get_mut(&gpu.leaves) {

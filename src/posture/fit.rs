@@ -5,6 +5,7 @@ use glam::{DAffine2, DMat2, DVec2};
 use nalgebra::{DMatrix, DVector, Matrix2x3, Matrix3, Matrix3x2, Vector3};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
+use std::sync::OnceLock;
 
 use super::PostureError;
 use super::canonical::canonical;
@@ -78,6 +79,56 @@ pub struct PostureFit {
     /// sum_m w_m det(A_m) side_m is negative.
     #[serde(default)]
     pub key_sides: Vec<f64>,
+    /// The side's terms per frame and key, derived from `frames` and `key_sides` on first use (see
+    /// [`PostureFit::side_between`]): a fit is not edited once posed.
+    #[serde(skip)]
+    side_terms: Derived<SideTerms>,
+}
+
+/// Data derived from the fields beside it on first use: not compared, since it follows from them.
+#[derive(Debug, Clone, Default)]
+struct Derived<T>(OnceLock<T>);
+
+impl<T> PartialEq for Derived<T> {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+
+/// What [`PostureFit::side_between`] reads for frame k and key m (at `k * keys + m`): det(A_m(k)) s_m and the
+/// mixed term of det(x A_m(k) + y A_m(k + 1)) times s_m (for the last frame, with itself).
+#[derive(Debug, Clone, PartialEq, Default)]
+struct SideTerms {
+    keys: usize,
+    terms: Vec<[f64; 2]>,
+}
+
+impl SideTerms {
+    fn of(frames: &[FramePosture], key_sides: &[f64]) -> Self {
+        let keys = frames.first().map_or(0, |f| f.weights.len());
+        let even = frames
+            .iter()
+            .all(|f| f.weights.len() == keys && f.affines.len() == keys);
+        if !even || keys == 0 {
+            return Self::default();
+        }
+        let last = frames.len() - 1;
+        let terms = (0..=last)
+            .flat_map(|k| {
+                let (a, b) = (&frames[k], &frames[(k + 1).min(last)]);
+                (0..keys).map(move |m| {
+                    let side = key_sides.get(m).copied().unwrap_or(1.0);
+                    let (p, q) = (a.affines[m].matrix2, b.affines[m].matrix2);
+                    // det(x P + y Q) = x^2 det P + y^2 det Q + x y (P00 Q11 + Q00 P11 - P10 Q01 - Q10 P01).
+                    let mixed = p.x_axis.x * q.y_axis.y + q.x_axis.x * p.y_axis.y
+                        - p.y_axis.x * q.x_axis.y
+                        - q.y_axis.x * p.x_axis.y;
+                    [p.determinant() * side, mixed * side]
+                })
+            })
+            .collect();
+        Self { keys, terms }
+    }
 }
 
 fn one() -> f64 {
@@ -702,6 +753,7 @@ impl PostureFit {
             leaf_length,
             own_growth,
             key_sides,
+            side_terms: Derived::default(),
         }
     }
 
@@ -767,6 +819,39 @@ impl PostureFit {
     /// Which side a pose with these weights and affines shows: negative for the leaf's back.
     pub fn side(&self, weights: &[f64], affines: &[DAffine2]) -> f64 {
         self.side_of(weights.iter().zip(affines).map(|(w, a)| (*w, a.matrix2)))
+    }
+
+    /// [`PostureFit::side`] between frames `k` and `k + 1` at share `u` in 0..1, as a pose there interpolates them
+    /// (the products w_m A_m interpolate, so A_m = (x P + y Q) / w with x = w_m(k) (1 - u), y = w_m(k + 1) u and w
+    /// their interpolated weight), from terms derived once per fit: w det(A_m) = det(x P + y Q) / w, a quadratic in
+    /// x and y whose three coefficients are the table's. The same sum as [`PostureFit::side_of`] over the
+    /// interpolated keys, up to rounding, for a placement that needs only the side. `None` where the frames do not
+    /// all have one weight and affine per key, or `k` is past the last frame.
+    #[inline]
+    pub fn side_between(&self, k: usize, u: f64) -> Option<f64> {
+        let t = self
+            .side_terms
+            .0
+            .get_or_init(|| SideTerms::of(&self.frames, &self.key_sides));
+        let last = self.frames.len().checked_sub(1)?;
+        let (a, b) = (self.frames.get(k)?, &self.frames[(k + 1).min(last)]);
+        let m = t.keys;
+        let here = t.terms.get(k * m..(k + 1) * m)?;
+        let next = t.terms.get((k + 1).min(last) * m..((k + 1).min(last) + 1) * m)?;
+        let mut sum = 0.0;
+        for j in 0..m {
+            let (wa, wb) = (a.weights[j], b.weights[j]);
+            let w = wa + (wb - wa) * u;
+            let [dp, mixed] = here[j];
+            sum += if u != 0.0 && w > 1e-12 {
+                let (x, y) = (wa * (1.0 - u), wb * u);
+                (x * (x * dp + y * mixed) + y * y * next[j][0]) / w
+            } else {
+                // Frame k's own affine, as the interpolation takes it where the weight vanishes.
+                w * dp
+            };
+        }
+        Some(sum)
     }
 
     /// [`PostureFit::side`] from each key's weight and linear part, in key order (a placement needs no more).

@@ -85,11 +85,16 @@ pub struct UnitCache {
     start: f64,
     end: f64,
     mirrored: bool,
-    /// The example trend's arc length at `lo` and `hi`.
-    trend_arc: (f64, f64),
-    /// The unit's arc start and length along D.
+    /// The example trend's arc length at `lo`, and whether it grows across the unit (then D's arc follows it;
+    /// otherwise D's arc follows the frames).
+    trend_arc_start: f64,
+    by_trend: bool,
+    /// The unit's arc start along D, and D's arc per unit of the example trend's arc (or per frame): the unit's
+    /// arc length over the example trend's across it (or over its frames), divided once when the leaf enters it.
     arc_start: f64,
-    arc_len: f64,
+    arc_scale: f64,
+    /// One over the unit's frames (at least one): the share of the unit a frame position has reached.
+    per_frame: f64,
     /// [`UnitSpan::shift`].
     shift: DVec2,
     /// Rigid placement: T at the unit's start.
@@ -131,9 +136,11 @@ impl UnitCache {
         start: 0.0,
         end: 0.0,
         mirrored: false,
-        trend_arc: (0.0, 0.0),
+        trend_arc_start: 0.0,
+        by_trend: false,
         arc_start: 0.0,
-        arc_len: 0.0,
+        arc_scale: 0.0,
+        per_frame: 1.0,
         shift: DVec2::ZERO,
         rigid_start: DVec2::ZERO,
         gain: (1.0, 1.0),
@@ -520,7 +527,7 @@ impl Plan {
         // The gain scales the detail about D at the arc length reached (see `rhythm::intensity`); a gust pushes
         // along x. Both are taken at the unit's ends (its accents) and eased between them with a smoothstep, so
         // they change mid-swing and never move a turning point off its beat.
-        let w = smoothstep((f - c.lo as f64) / (c.hi - c.lo).max(1) as f64);
+        let w = smoothstep((f - c.lo as f64) * c.per_frame);
         let ease = |(a, b): (f64, f64)| a + (b - a) * w;
         let (g, push) = (ease(c.gain), ease(c.gust) * lib.leaf_length());
         (i, f, d + g * (o - d) + DVec2::new(push, 0.0))
@@ -563,6 +570,13 @@ impl Plan {
                 self.trend.piece(a - h - margin, b + h + margin)
             }
         };
+        let (trend_arc_start, trend_arc_end) = (lib.trend_arc_at(lo as f64), lib.trend_arc_at(hi as f64));
+        let by_trend = trend_arc_end - trend_arc_start > 1e-12;
+        let arc_scale = if by_trend {
+            arc_len / (trend_arc_end - trend_arc_start)
+        } else {
+            arc_len / ((hi - lo) as f64).max(1e-12)
+        };
         UnitCache {
             plan: self.units.as_ptr() as usize,
             lib: lib as *const UnitLibrary as usize,
@@ -576,9 +590,11 @@ impl Plan {
                 f64::INFINITY
             },
             mirrored: cand.mirrored,
-            trend_arc: (lib.trend_arc_at(lo as f64), lib.trend_arc_at(hi as f64)),
+            trend_arc_start,
+            by_trend,
             arc_start,
-            arc_len,
+            arc_scale,
+            per_frame: 1.0 / (hi - lo).max(1) as f64,
             shift: self.shift(lib, i),
             rigid_start: self.rigid_starts.get(i).copied().unwrap_or(DVec2::ZERO),
             gain,
@@ -597,13 +613,12 @@ impl Plan {
     fn arc_in(lib: &UnitLibrary, c: &UnitCache, f: f64) -> f64 {
         let (lo, hi) = (c.lo as f64, c.hi as f64);
         let f = f.clamp(lo, hi);
-        let (a0, a1) = c.trend_arc;
-        let share = if a1 - a0 > 1e-12 {
-            (lib.trend_arc_at(f) - a0) / (a1 - a0)
+        let covered = if c.by_trend {
+            lib.trend_arc_at(f) - c.trend_arc_start
         } else {
-            (f - lo) / (hi - lo).max(1e-12)
+            f - lo
         };
-        c.arc_start + c.arc_len * share
+        c.arc_start + covered * c.arc_scale
     }
 
     /// D at the arc length reached and T, for unit `i` at example frame position `f` (which may be the unit's
@@ -628,7 +643,7 @@ impl Plan {
                 )
             }
             placement => {
-                let w = smoothstep((f - c.lo as f64) / (c.hi - c.lo).max(1) as f64);
+                let w = smoothstep((f - c.lo as f64) * c.per_frame);
                 let detail = lib.detail_at(f, c.mirrored, placement) + c.shift * (1.0 - w);
                 let offset = if placement == Placement::Trend {
                     // Inside one segment the window's chord is the segment's direction.
