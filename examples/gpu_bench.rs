@@ -188,6 +188,14 @@ fn run(scene: &Scene, leaves: &SceneLeaves, hidden: bool, frames: usize) -> AppE
                 .in_set(RenderSystems::Render)
                 .before(bevy::render::renderer::render_system),
             render_mark::<1>.in_set(RenderSystems::Cleanup),
+            // Around `prepare_windows`, whose swapchain image waits for the previous frame's present: on lavapipe,
+            // for the software rasterizer on the same cores.
+            render_mark::<2>
+                .in_set(RenderSystems::PrepareViews)
+                .before(bevy::render::view::window::prepare_windows),
+            render_mark::<3>
+                .in_set(RenderSystems::PrepareViews)
+                .after(bevy::render::view::window::prepare_windows),
         ),
     );
     app.run()
@@ -200,15 +208,20 @@ fn run(scene: &Scene, leaves: &SceneLeaves, hidden: bool, frames: usize) -> AppE
 struct RenderMarks {
     main_started: Option<Instant>,
     graph_started: Option<Instant>,
+    acquire_started: Option<Instant>,
     game_ms: Vec<f64>,
     graph_ms: Vec<f64>,
+    /// Per timed frame: `prepare_windows`, mostly the wait for a swapchain image.
+    acquire_ms: Vec<f64>,
 }
 
 static RENDER_MARKS: Mutex<RenderMarks> = Mutex::new(RenderMarks {
     main_started: None,
     graph_started: None,
+    acquire_started: None,
     game_ms: Vec::new(),
     graph_ms: Vec::new(),
+    acquire_ms: Vec::new(),
 });
 
 fn render_mark<const K: usize>() {
@@ -216,13 +229,25 @@ fn render_mark<const K: usize>() {
     let Ok(mut marks) = RENDER_MARKS.lock() else {
         return;
     };
-    if K == 0 {
-        if let Some(started) = marks.main_started.take() {
-            marks.game_ms.push(now.duration_since(started).as_secs_f64() * 1e3);
-            marks.graph_started = Some(now);
+    let since = |t: Instant| now.duration_since(t).as_secs_f64() * 1e3;
+    match K {
+        0 => {
+            if let Some(started) = marks.main_started.take() {
+                marks.game_ms.push(since(started));
+                marks.graph_started = Some(now);
+            }
         }
-    } else if let Some(started) = marks.graph_started.take() {
-        marks.graph_ms.push(now.duration_since(started).as_secs_f64() * 1e3);
+        1 => {
+            if let Some(started) = marks.graph_started.take() {
+                marks.graph_ms.push(since(started));
+            }
+        }
+        2 => marks.acquire_started = marks.main_started.map(|_| now),
+        _ => {
+            if let Some(started) = marks.acquire_started.take() {
+                marks.acquire_ms.push(since(started));
+            }
+        }
     }
 }
 
@@ -296,6 +321,10 @@ fn end_frame(
             println!(
                 "gpu_bench:   game side: main schedule, extraction, preparation and queueing {}",
                 summary(&mut marks.game_ms)
+            );
+            println!(
+                "gpu_bench:     of which waiting for the swapchain image (prepare_windows) {}",
+                summary(&mut marks.acquire_ms)
             );
             println!("gpu_bench:   render graph and present {}", summary(&mut marks.graph_ms));
         }
