@@ -38,8 +38,11 @@ use bevy::camera::{CompositingSpace, ScalingMode};
 use bevy::core_pipeline::tonemapping::DebandDither;
 use bevy::mesh::{MeshTag, PrimitiveTopology};
 use bevy::prelude::*;
+use bevy::render::render_asset::RenderAssets;
 use bevy::render::render_resource::{AsBindGroup, ShaderType};
-use bevy::render::storage::ShaderBuffer;
+use bevy::render::renderer::RenderQueue;
+use bevy::render::storage::{GpuShaderBuffer, ShaderBuffer};
+use bevy::render::{ExtractSchedule, MainWorld, Render, RenderApp, RenderSystems};
 use bevy::shader::{ShaderRef, load_shader_library};
 use bevy::sprite_render::{AlphaMode2d, Material2d, Material2dPlugin};
 use bevy::utils::Parallel;
@@ -262,6 +265,45 @@ pub(super) struct LeafGpu {
     staged: Vec<GpuLeaf>,
     stamp: Vec<u32>,
     frame: u32,
+    /// This frame's bytes for the leaf buffer (the drawn chunks' slots, in drawing order), and whether they are
+    /// new since the render world last took them ([`LeafUpload`]).
+    upload: Vec<u8>,
+    upload_ready: bool,
+}
+
+/// The render world's side of the leaf buffer: the bytes handed over at extraction and the buffer they go to. The
+/// two worlds swap their byte buffers, so neither allocates a frame, and only the slots of the chunks drawn are
+/// written (the buffer grows by doubling; the rest of it is never drawn).
+#[derive(Resource, Default)]
+struct LeafUpload {
+    buffer: AssetId<ShaderBuffer>,
+    bytes: Vec<u8>,
+}
+
+/// Takes this frame's leaf bytes from the main world (and gives it last frame's buffer to fill next).
+fn extract_leaf_upload(mut main: ResMut<MainWorld>, mut upload: ResMut<LeafUpload>) {
+    let upload = &mut *upload;
+    match main.get_resource_mut::<LeafGpu>() {
+        Some(mut gpu) if gpu.upload_ready => {
+            gpu.upload_ready = false;
+            upload.buffer = gpu.leaves.id();
+            std::mem::swap(&mut gpu.upload, &mut upload.bytes);
+        }
+        _ => upload.bytes.clear(),
+    }
+}
+
+/// Writes the leaf bytes into the leaf buffer, once its asset is on the GPU (the frame it is made, after the
+/// render assets are prepared).
+fn write_leaf_upload(upload: Res<LeafUpload>, buffers: Res<RenderAssets<GpuShaderBuffer>>, queue: Res<RenderQueue>) {
+    if upload.bytes.is_empty() {
+        return;
+    }
+    if let Some(gpu) = buffers.get(upload.buffer)
+        && upload.bytes.len() as u64 <= gpu.buffer.size()
+    {
+        queue.write_buffer(&gpu.buffer, 0, &upload.bytes);
+    }
 }
 
 /// A drawn scene leaf's fixed part: its kind, its place in the drawing order (`render::raster`'s: far, small leaves
@@ -357,6 +399,12 @@ impl Plugin for LeafSongWindowPlugin {
                     .before(LeafSongSet::Clock)
                     .run_if(resource_exists_and_changed::<ActiveScene>),
             );
+        }
+        if let Some(render_app) = app.get_sub_app_mut(RenderApp) {
+            render_app
+                .init_resource::<LeafUpload>()
+                .add_systems(ExtractSchedule, extract_leaf_upload)
+                .add_systems(Render, write_leaf_upload.in_set(RenderSystems::PrepareResources));
         }
     }
 }
@@ -881,14 +929,16 @@ pub(super) fn draw_leaves(
     let chunks = drawn.div_ceil(CHUNK_LEAVES);
     if chunks * CHUNK_LEAVES > gpu.capacity {
         gpu.capacity = (chunks * CHUNK_LEAVES).next_power_of_two().max(CHUNK_LEAVES);
-        let zeros = vec![GpuLeaf::default(); gpu.capacity as usize];
-        gpu.leaves = buffers.add(storage(&zeros, RenderAssetUsages::RENDER_WORLD));
+        // Zeroed on the GPU (wgpu clears new buffers): an empty slot.
+        let size = gpu.capacity as usize * std::mem::size_of::<GpuLeaf>();
+        gpu.leaves = buffers.add(ShaderBuffer::with_size(size, RenderAssetUsages::RENDER_WORLD));
         new_material = true;
     }
-    // The buffer's bytes, written once: the drawn leaves in drawing order, then zeros (an empty slot).
     let size = std::mem::size_of::<GpuLeaf>();
-    let mut data: Vec<u8> = Vec::with_capacity(gpu.capacity as usize * size);
+    // The drawn chunks' slots: the drawn leaves in drawing order, then zeros (an empty slot) to the chunk's end.
     // Each run of ranks drawn this frame in one copy (with every leaf out, one run).
+    let data = &mut gpu.upload;
+    data.clear();
     let mut rank = 0;
     while rank < gpu.stamp.len() {
         let start = rank + gpu.stamp[rank..].iter().take_while(|s| **s != frame).count();
@@ -896,12 +946,8 @@ pub(super) fn draw_leaves(
         data.extend_from_slice(bytemuck::cast_slice(&gpu.staged[start..end]));
         rank = end;
     }
-    data.resize(gpu.capacity as usize * size, 0);
-    if let Some(mut buffer) = buffers.get_mut(&gpu.leaves) {
-        // The same size every frame: the render world writes it into the same GPU buffer, so the material's bind
-        // group stays valid.
-        buffer.data = Some(data);
-    }
+    data.resize((chunks * CHUNK_LEAVES) as usize * size, 0);
+    gpu.upload_ready = true;
     gpu.drawn_chunks = chunks;
     gpu.unit = unit;
     if new_material {
