@@ -183,7 +183,7 @@ impl UniformPath {
             from: points[i],
             to: points[i + 1],
             s0,
-            s1,
+            per_arc: 1.0 / (s1 - s0),
             direction: (points[i + 1] - points[i]).normalize_or(DVec2::NEG_Y),
         })
     }
@@ -217,17 +217,19 @@ impl UniformPath {
 pub struct PathPiece {
     from: DVec2,
     to: DVec2,
+    /// The segment's start along the path, and one over its length (divided once, when the piece is made).
     s0: f64,
-    s1: f64,
+    per_arc: f64,
     direction: DVec2,
 }
 
 impl PathPiece {
-    /// The point at arc length `s` of the path, for `s` in the span the piece was made for: the same bits as
-    /// [`UniformPath::at`] inside the path, [`UniformPath::at_extended`]'s point to rounding past its ends.
+    /// The point at arc length `s` of the path, for `s` in the span the piece was made for: [`UniformPath::at`]'s
+    /// inside the path and [`UniformPath::at_extended`]'s past its ends, to rounding (the segment's share is a
+    /// product with its reciprocal length, not a quotient).
     #[inline]
     pub fn at(&self, s: f64) -> DVec2 {
-        self.from.lerp(self.to, (s - self.s0) / (self.s1 - self.s0))
+        self.from.lerp(self.to, (s - self.s0) * self.per_arc)
     }
 
     /// The segment's unit direction.
@@ -342,7 +344,7 @@ mod tests {
                     for q in 0..=20 {
                         let s = lo + (hi - lo) * q as f64 / 20.0;
                         if (0.0..len).contains(&s) {
-                            assert_eq!(p.at(s), u.at(s), "at s = {s}");
+                            assert!(p.at(s).distance(u.at(s)) < 1e-12 * (1.0 + len), "at s = {s}");
                         } else {
                             assert!(p.at(s).distance(u.at_extended(s)) < 1e-9, "at s = {s}");
                         }
@@ -361,7 +363,7 @@ mod tests {
         let p = line.piece(-3.0, 80.0).expect("one segment");
         assert!(p.at(-3.0).distance(line.at_extended(-3.0)) < 1e-9);
         assert!(p.at(80.0).distance(line.at_extended(80.0)) < 1e-9);
-        assert_eq!(p.at(10.0), line.at(10.0));
+        assert!(p.at(10.0).distance(line.at(10.0)) < 1e-12);
     }
 
     #[test]

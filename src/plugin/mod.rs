@@ -433,7 +433,11 @@ fn animate_leaves(
                 transform.translation.x = state.pose.origin.x as f32;
                 transform.translation.y = state.pose.origin.y as f32;
             }
-            shade.set_if_neq(LeafShade::of(instance.color, &state.pose));
+            // The shade changes only with the side (the colour is the instance's, fixed): its colour is not read
+            // (another cache line of the instance) while the leaf shows the same side.
+            if shade.side != LeafSide::of(&state.pose) {
+                *shade = LeafShade::of(instance.color, &state.pose);
+            }
             // Its life: the accents this update crossed, landing and fading.
             let mut crossed = false;
             cursor.accents(anim, after, upto, |accent, time| {
