@@ -1,4 +1,4 @@
-//! Inspection charts drawn with tiny-skia: the paper's Figure 5 panels ([`figure5`]), the music sync chart
+//! Inspection charts drawn with tiny-skia: the paper's Figure 5 panels ([`figure5()`]), the music sync chart
 //! ([`sync_chart`]), the music analysis chart ([`analysis`]) and contact sheets of leaves ([`sheets`]). Each composes
 //! the chart kit ([`kit`]): titles, axes with labelled ticks in data units, legends, text in an embedded font.
 

@@ -100,10 +100,10 @@ pub struct GpuLeaf {
     pub origin: [f32; 2],
     /// 1 while falling, down to 0 while fading.
     pub opacity: f32,
-    /// Where in its posture fit's frames the leaf is ([`KeyBlend::frame`]): the shader interpolates the products
+    /// Where in its posture fit's frames the leaf is ([`KeyBlend::frame`](crate::anim::KeyBlend::frame)): the shader interpolates the products
     /// w_m A_m of the frames either side, as `Animation::pose_at` does.
     pub frame: f32,
-    /// M's columns ([`KeyBlend::placement`]): the squash times the scale times the unit's mirror.
+    /// M's columns ([`KeyBlend::placement`](crate::anim::KeyBlend::placement)): the squash times the scale times the unit's mirror.
     pub place: [f32; 4],
     /// Index into the kinds table ([`GpuKind`]: its drawing with its example's keys).
     pub kind: u32,

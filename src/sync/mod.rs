@@ -61,7 +61,7 @@ impl MusicSync {
     }
 
     /// Plans a leaf of `lib` along `trend` that starts at music time `music_start`, in time with the music: its
-    /// accents land on the beats (see [`rhythm`]) and its swing and gusts follow the dynamics (see [`intensity`]).
+    /// accents land on the beats (see [`crate::rhythm`]) and its swing and gusts follow the dynamics (see [`crate::rhythm::intensity`]).
     pub fn plan(
         &self,
         lib: &UnitLibrary,

@@ -74,7 +74,7 @@ impl Axes {
         (self.x_px(p.x), self.y_px(p.y))
     }
 
-    /// Ticks for the x axis, about one per [`TICK_SPACING_X`] pixels.
+    /// Ticks for the x axis, about one per `TICK_SPACING_X` pixels.
     pub fn x_ticks(&self) -> Ticks {
         Ticks::nice(
             self.lo.x,
@@ -83,7 +83,7 @@ impl Axes {
         )
     }
 
-    /// Ticks for the y axis, about one per [`TICK_SPACING_Y`] pixels.
+    /// Ticks for the y axis, about one per `TICK_SPACING_Y` pixels.
     pub fn y_ticks(&self) -> Ticks {
         Ticks::nice(
             self.lo.y,
