@@ -833,11 +833,15 @@ impl PostureFit {
             .side_terms
             .0
             .get_or_init(|| SideTerms::of(&self.frames, &self.key_sides));
-        let last = self.frames.len().checked_sub(1)?;
-        let (a, b) = (self.frames.get(k)?, &self.frames[(k + 1).min(last)]);
         let m = t.keys;
+        if m == 0 {
+            // No table: the frames do not all have one weight and affine per key.
+            return None;
+        }
+        let k1 = (k + 1).min(self.frames.len().checked_sub(1)?);
+        let (a, b) = (self.frames.get(k)?, &self.frames[k1]);
         let here = t.terms.get(k * m..(k + 1) * m)?;
-        let next = t.terms.get((k + 1).min(last) * m..((k + 1).min(last) + 1) * m)?;
+        let next = t.terms.get(k1 * m..(k1 + 1) * m)?;
         let mut sum = 0.0;
         for j in 0..m {
             let (wa, wb) = (a.weights[j], b.weights[j]);
