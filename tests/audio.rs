@@ -203,6 +203,51 @@ fn hard_generated_songs_keep_the_beat_in_every_window() {
     }
 }
 
+/// Where the song is steady noise alone (before its first note and after its last has died away), nothing is
+/// found: no onset and no beat, so the last 15 s window keeps F >= 0.9. Each of these songs (seeds chosen after the
+/// tracker was written) had a "rise" in its noise picked as an onset, which kept the music "playing" and added
+/// beats past its end, before onsets were held to the noise floor (`PeakParams::floor_margin_db`).
+#[test]
+fn nothing_is_found_where_only_noise_sounds() {
+    use leafsong::audio::testsong::Meter;
+    for (name, plan) in [
+        ("soft 116 BPM, seed 271828", testsong::soft_plan(271_828, 116.0)),
+        ("soft 84 BPM, seed 8675309", testsong::soft_plan(8_675_309, 84.0)),
+        (
+            "3/4 132 BPM, seed 65537",
+            testsong::meter_plan(65_537, Meter::ThreeFour, 132.0, true),
+        ),
+        ("hard 128 BPM, seed 8191", testsong::hard_plan(8191, 128.0)),
+    ] {
+        let (song, a, overall, windows) = beat_scores(&plan);
+        let (first, last) = (song.beats[0], song.beats[song.beats.len() - 1]);
+        let outside: Vec<&f64> = a
+            .beats
+            .iter()
+            .filter(|b| **b < first - eval::BEAT_WINDOW || **b > last + eval::BEAT_WINDOW)
+            .collect();
+        assert!(
+            outside.is_empty(),
+            "{name}: beats outside the music ({first:.3}-{last:.3} s): {outside:?}"
+        );
+        let (first, last) = (song.onsets[0], song.onsets[song.onsets.len() - 1]);
+        let stray: Vec<f64> = a
+            .onsets
+            .iter()
+            .map(|o| o.time)
+            .filter(|t| *t < first - eval::ONSET_WINDOW || *t > last + eval::ONSET_WINDOW)
+            .collect();
+        assert!(
+            stray.is_empty(),
+            "{name}: onsets outside the music ({first:.3}-{last:.3} s): {stray:?}"
+        );
+        assert!(overall.f_measure >= 0.97, "{name}: beat F {:.3}", overall.f_measure);
+        for (t, s) in &windows {
+            assert!(s.f_measure >= 0.9, "{name}: window at {t} s: {s:?}");
+        }
+    }
+}
+
 /// Soft attacks (issue 16's onset goal): the soft-voice songs (legato strings and flute with vibrato and 80-200 ms or
 /// 40-100 ms attacks, swelling pads, a bowed bass, drums in some sections only, +-15 ms jitter, noise), written as
 /// 16-bit WAV files and decoded: onset F(50 ms) >= 0.85. Seeds and tempi chosen after the slow flux was written.

@@ -48,6 +48,43 @@ pub struct Waveform {
     pub rms: Vec<f32>,
 }
 
+impl Waveform {
+    /// The level of steady noise alone, where the song has some: the 1st percentile of the buckets' RMS in dBFS
+    /// (digital silence, below -100 dBFS, aside), if half a second of consecutive buckets stays within 1.5 dB of
+    /// it. A song without such a stretch (music everywhere, or digital silence between) has `None`: its quietest
+    /// buckets are music, and a floor there would cut its softest notes.
+    fn noise_floor_db(&self) -> Option<f32> {
+        let db: Vec<f32> = self.rms.iter().map(|&r| db_of(r)).collect();
+        let mut sounding: Vec<f32> = db.iter().copied().filter(|&d| d > -100.0).collect();
+        if sounding.is_empty() {
+            return None;
+        }
+        let k = sounding.len() / 100;
+        let floor = *sounding.select_nth_unstable_by(k, f32::total_cmp).1;
+        let steady = (0.5 * self.rate).ceil() as usize;
+        let (mut run, mut longest) = (0usize, 0usize);
+        for &d in &db {
+            run = if d > -100.0 && d <= floor + 1.5 { run + 1 } else { 0 };
+            longest = longest.max(run);
+        }
+        (longest >= steady).then_some(floor)
+    }
+
+    /// The loudest bucket (RMS, dBFS) that overlaps `[from, to]` seconds; -120 for none.
+    fn loudest_db(&self, from: f64, to: f64) -> f32 {
+        let first = (from * self.rate).floor().max(0.0) as usize;
+        let last = ((to * self.rate).floor().max(0.0) as usize).min(self.rms.len().saturating_sub(1));
+        self.rms
+            .get(first..=last)
+            .map_or(-120.0, |b| b.iter().map(|&r| db_of(r)).fold(-120.0, f32::max))
+    }
+}
+
+/// RMS to dBFS, -120 for (near) digital silence.
+fn db_of(rms: f32) -> f32 {
+    if rms > 1e-6 { 20.0 * rms.log10() } else { -120.0 }
+}
+
 /// What the music analysis found in one piece of audio. Times are in seconds from the first sample.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct MusicAnalysis {
@@ -127,11 +164,7 @@ impl MusicAnalysis {
 
     /// Loudness per waveform bucket (1 / `waveform.rate` s), dBFS (-120 for silence).
     pub fn loudness_db(&self) -> Vec<f32> {
-        self.waveform
-            .rms
-            .iter()
-            .map(|r| if *r > 1e-6 { 20.0 * r.log10() } else { -120.0 })
-            .collect()
+        self.waveform.rms.iter().map(|&r| db_of(r)).collect()
     }
 }
 
@@ -289,6 +322,12 @@ impl Pipeline {
             })
             .collect();
         onsets.dedup_by(|b, a| b.time <= a.time);
+        if params.peaks.floor_margin_db > 0.0
+            && let Some(floor) = self.waveform.noise_floor_db()
+        {
+            let least = floor + params.peaks.floor_margin_db;
+            onsets.retain(|o| self.waveform.loudest_db(o.time - 0.02, o.time + 0.25) >= least);
+        }
         // The beats keep SuperFlux's envelope (the tempo, beats and downbeats follow it).
         let (beats, tempo): (Vec<f64>, Vec<TempoPoint>) = match (onsets.first(), onsets.last()) {
             (Some(first), Some(last)) => {

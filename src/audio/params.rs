@@ -112,6 +112,12 @@ pub struct PeakParams {
     pub noise_floor: f32,
     /// Half the width of the median's window, seconds (0.5).
     pub noise_window: f64,
+    /// In a song with stretches of steady noise alone (a noise floor: half a second or more within 1.5 dB of its
+    /// 1st-percentile level), an onset is dropped unless the sound rises this many dB above that floor within
+    /// 250 ms of it: a "rise" in the noise, as the last notes have died away, is not a note, and a note, however
+    /// soft, sounds above the noise it starts in. 3 dB is far above the bucket-to-bucket spread of steady noise (a
+    /// fraction of a dB). Songs without such a stretch keep every onset. 0: off.
+    pub floor_margin_db: f32,
 }
 
 impl Default for PeakParams {
@@ -125,6 +131,7 @@ impl Default for PeakParams {
             combine: 0.03,
             noise_floor: 1.0,
             noise_window: 0.5,
+            floor_margin_db: 3.0,
         }
     }
 }
@@ -244,7 +251,7 @@ impl AnalysisParams {
         let p = &self.peaks;
         let t = &self.tempo;
         let b = &self.beats;
-        let checks: [(bool, &str); 23] = [
+        let checks: [(bool, &str); 24] = [
             (
                 s.fps.is_finite() && (10.0..=1000.0).contains(&s.fps),
                 "spectrum.fps must be 10-1000",
@@ -284,6 +291,10 @@ impl AnalysisParams {
                     && p.noise_window.is_finite()
                     && (0.0..=30.0).contains(&p.noise_window),
                 "peaks.noise_floor must be >= 0 and peaks.noise_window 0-30 s",
+            ),
+            (
+                p.floor_margin_db.is_finite() && (0.0..=60.0).contains(&p.floor_margin_db),
+                "peaks.floor_margin_db must be 0-60",
             ),
             (
                 s.slow_diff_s.is_finite() && (0.0..=0.5).contains(&s.slow_diff_s),
