@@ -893,16 +893,18 @@ pub(super) fn draw_leaves(
     // Each leaf's GpuLeaf in parallel batches, then put in drawing order by rank.
     {
         let slots = &gpu.slots;
-        leaves.par_iter().for_each(|(leaf, state, shade)| {
-            let Some(&Some(slot)) = slots.get(leaf.index) else {
-                return;
-            };
-            let written = gpu_leaf(leaf, slot.scale, state, shade, slot.kind);
-            batches.scope(|(batch, max_scale)| {
-                batch.push((slot.rank, written));
+        // The thread's batch is looked up once per batch of leaves, not once a leaf.
+        leaves.par_iter().for_each_init(
+            || batches.borrow_local_mut(),
+            |batch, (leaf, state, shade)| {
+                let Some(&Some(slot)) = slots.get(leaf.index) else {
+                    return;
+                };
+                let (batch, max_scale) = &mut **batch;
+                batch.push((slot.rank, gpu_leaf(leaf, slot.scale, state, shade, slot.kind)));
                 *max_scale = max_scale.max(slot.scale);
-            });
-        });
+            },
+        );
     }
     let (frame, mut drawn, mut max_scale) = (gpu.frame, 0u32, 1e-9f64);
     for (batch, batch_max) in batches.iter_mut() {
