@@ -271,7 +271,7 @@ fn soft_attacks_are_found_on_generated_songs() {
 
 /// Downbeats and metre on generated songs in 3/4, 4/4 and 6/8, with accented downbeats and with downbeats that are
 /// no louder than the other beats (only the chord changes): downbeat F(70 ms) >= 0.9 and the right metre. Also the
-/// hard songs (tempo steps, a break, texture changes). Seeds chosen after the code was written.
+/// hard songs (tempo steps, a break, texture changes) and a soft one. Seeds chosen after the code was written.
 #[test]
 fn downbeats_and_meter_on_generated_songs() {
     use testsong::Meter as M;
@@ -290,6 +290,9 @@ fn downbeats_and_meter_on_generated_songs() {
         }
     }
     cases.push(("hard seed 31".into(), testsong::hard_plan(31, 100.0), "4/4"));
+    // Legato strings whose chords barely move while the kick falls on beats 1 and 3: bars of two beats for its first
+    // 23 s until the bar length was made the piece's (downbeat F 0.682 before).
+    cases.push(("soft seed 8191".into(), testsong::soft_plan(8191, 84.0), "4/4"));
     // Chords anticipated by half a beat (the change before the bar line), no accents.
     for (seed, meter, name, bpm) in [(612, M::FourFour, "4/4", 112.0), (8080, M::ThreeFour, "3/4", 120.0)] {
         let plan = testsong::SongPlan {

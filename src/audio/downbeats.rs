@@ -20,8 +20,9 @@
 //! idea of Krebs, Böck & Widmer (ISMIR 2015) at beat rather than frame level, as in Krebs, Böck & Widmer,
 //! "Downbeat tracking using beat-synchronous features and recurrent neural networks" (ISMIR 2016).
 //!
-//! The metre is the most frequent bar length on the path and the beat's subdivision: ternary (6/8, 9/8, 12/8)
-//! where the onset envelope at 1/3 and 2/3 of the beats is stronger than at 1/2.
+//! The metre is the most frequent bar length on that path, with the beat's subdivision: ternary (6/8, 9/8, 12/8)
+//! where the onset envelope at 1/3 and 2/3 of the beats is stronger than at 1/2. The downbeats are then placed by a
+//! second path of that bar length alone: a metre is the piece's, not a passage's.
 
 use serde::{Deserialize, Serialize};
 
@@ -150,9 +151,37 @@ pub(crate) fn track(x: &Inputs, p: &DownbeatParams) -> (Vec<f64>, Option<Meter>)
         }
     }
 
-    // Viterbi over (bar length, position).
+    // The bar length is the piece's: the most frequent length along a first path free to change it, then the bars
+    // are placed by a path of that length alone (a jump in phase, a lost beat, still costs `reset_cost`). A free
+    // path takes a passage whose kick falls on beats 1 and 3 and whose harmony barely moves for bars of two beats.
+    let free = bar_path(&evidence, &lengths, p.reset_cost);
+    let beats_per_bar = lengths
+        .iter()
+        .copied()
+        .max_by_key(|&m| free.iter().filter(|&&(len, _)| len == m).count())
+        .unwrap_or(4);
+    let path = if lengths.len() > 1 {
+        bar_path(&evidence, &[beats_per_bar], p.reset_cost)
+    } else {
+        free
+    };
+    let downbeats: Vec<f64> = (0..n).filter(|&i| path[i].1 == 0).map(|i| x.beats[i]).collect();
+    let meter = Meter {
+        beats_per_bar: beats_per_bar.min(u8::MAX as usize) as u8,
+        subdivision: subdivision(x),
+    };
+    (downbeats, Some(meter))
+}
+
+/// The Viterbi path over (bar length, position in the bar) that collects `evidence` at every bar start: positions
+/// advance one a beat, and a jump to any bar start costs `reset_cost`. One state per beat.
+fn bar_path(evidence: &[f64], lengths: &[usize], reset_cost: f64) -> Vec<(usize, usize)> {
+    let n = evidence.len();
     let states: Vec<(usize, usize)> = lengths.iter().flat_map(|&m| (0..m).map(move |k| (m, k))).collect();
     let s = states.len();
+    if n == 0 || s == 0 {
+        return vec![];
+    }
     let mut score: Vec<f64> = states
         .iter()
         .map(|&(_, k)| if k == 0 { evidence[0] } else { 0.0 })
@@ -168,8 +197,8 @@ pub(crate) fn track(x: &Inputs, p: &DownbeatParams) -> (Vec<f64>, Option<Meter>)
                 .position(|&(m2, k2)| m2 == m && k2 == (k + m - 1) % m)
                 .unwrap_or(to);
             let (mut v, mut arg) = (score[from], from);
-            if k == 0 && best_any - p.reset_cost > v {
-                (v, arg) = (best_any - p.reset_cost, arg_any);
+            if k == 0 && best_any - reset_cost > v {
+                (v, arg) = (best_any - reset_cost, arg_any);
             }
             next[to] = v + if k == 0 { evidence[i] } else { 0.0 };
             back[i * s + to] = arg as u16;
@@ -177,23 +206,12 @@ pub(crate) fn track(x: &Inputs, p: &DownbeatParams) -> (Vec<f64>, Option<Meter>)
         score = next;
     }
     let (_, mut state) = argmax(&score);
-    let mut path = vec![0usize; n];
+    let mut path = vec![(0, 0); n];
     for i in (0..n).rev() {
-        path[i] = state;
+        path[i] = states[state];
         state = back[i * s + state] as usize;
     }
-    let downbeats: Vec<f64> = (0..n).filter(|&i| states[path[i]].1 == 0).map(|i| x.beats[i]).collect();
-    // The most frequent bar length along the path.
-    let beats_per_bar = lengths
-        .iter()
-        .copied()
-        .max_by_key(|&m| path.iter().filter(|&&st| states[st].0 == m).count())
-        .unwrap_or(4);
-    let meter = Meter {
-        beats_per_bar: beats_per_bar.min(u8::MAX as usize) as u8,
-        subdivision: subdivision(x),
-    };
-    (downbeats, Some(meter))
+    path
 }
 
 /// 3 where the onset envelope at 1/3 and 2/3 of the beats (median over the song) outweighs that at 1/2, else 2.
