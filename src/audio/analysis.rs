@@ -389,3 +389,54 @@ impl Pipeline {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// 50 buckets a second of the given RMS levels, dBFS.
+    fn waveform(levels_db: &[f32]) -> Waveform {
+        Waveform {
+            rate: 50.0,
+            rms: levels_db.iter().map(|d| 10f32.powf(d / 20.0)).collect(),
+            ..Waveform::default()
+        }
+    }
+
+    /// A level that sways by `depth` dB around `centre` every few buckets, as music does.
+    fn music(buckets: usize, centre: f32, depth: f32) -> Vec<f32> {
+        (0..buckets)
+            .map(|i| centre + depth * ((i as f32) * 0.9).sin())
+            .collect()
+    }
+
+    #[test]
+    fn only_steady_noise_alone_is_a_noise_floor() {
+        // Music alone, its quietest buckets well below its median: no floor (they are music).
+        assert_eq!(waveform(&music(1000, -25.0, 8.0)).noise_floor_db(), None);
+        // The same with 0.4 s of steady noise: too short to be a floor.
+        let mut short = music(1000, -25.0, 8.0);
+        short.extend(std::iter::repeat_n(-50.0, 20));
+        assert_eq!(waveform(&short).noise_floor_db(), None);
+        // With 2 s of noise at -50 dBFS (a tail) and digital silence after it: the floor is the noise's level.
+        let mut tail = music(1000, -25.0, 8.0);
+        tail.extend((0..100).map(|i| -50.0 + 0.2 * ((i as f32) * 2.3).sin()));
+        tail.extend(std::iter::repeat_n(-140.0, 100));
+        let floor = waveform(&tail).noise_floor_db().expect("a floor");
+        assert!((floor + 50.0).abs() < 0.5, "floor {floor} dBFS");
+        // Digital silence alone is no floor, and nothing at all neither.
+        assert_eq!(waveform(&[-140.0; 200]).noise_floor_db(), None);
+        assert_eq!(waveform(&[]).noise_floor_db(), None);
+    }
+
+    #[test]
+    fn the_loudest_bucket_is_taken_over_the_span() {
+        let w = waveform(&[-40.0, -30.0, -20.0, -35.0]);
+        // Buckets 1 and 2 (0.02-0.06 s) overlap [0.03, 0.05].
+        assert!((w.loudest_db(0.03, 0.05) + 20.0).abs() < 1e-3);
+        // Before the start and past the end: clamped to the buckets there are.
+        assert!((w.loudest_db(-1.0, 0.01) + 40.0).abs() < 1e-3);
+        assert!((w.loudest_db(0.07, 9.0) + 35.0).abs() < 1e-3);
+        assert_eq!(Waveform::default().loudest_db(0.0, 1.0), -120.0);
+    }
+}
