@@ -10,7 +10,8 @@
 //! `--generated` renders the generated songs of `audio::testsong` with each seed instead (the hard songs with tempo
 //! steps, rubato, a break and texture changes, and steady songs in 3/4, 4/4 and 6/8 with and without accented
 //! downbeats, and the soft-onset songs of legato strings, flute and pads; `AUDIO_EVAL_SOFT_ONLY=1` for those
-//! alone, `AUDIO_EVAL_NOISE=0.03` to change their noise) and prints, per song, onset F, beat F overall and its lowest 15 s window, and downbeat F.
+//! alone, `AUDIO_EVAL_NOISE=0.03` to change their noise; `AUDIO_EVAL_FLOOR_MARGIN=0` for the onsets before the
+//! noise-floor margin) and prints, per song, onset F, beat F overall and its lowest 15 s window, and downbeat F.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -38,6 +39,7 @@ fn main() -> ExitCode {
     if std::env::var("AUDIO_EVAL_ONSETS").as_deref() == Ok("superflux") {
         params = superflux_onsets(params);
     }
+    params = floor_margin(params);
     let mut scores = Vec::new();
     if !json {
         println!(
@@ -115,6 +117,19 @@ fn main() -> ExitCode {
 fn superflux_onsets(mut params: AnalysisParams) -> AnalysisParams {
     params.spectrum.slow_diff_s = 2.0 / params.spectrum.fps;
     params.peaks.noise_floor = 0.0;
+    params.peaks.floor_margin_db = 0.0;
+    params
+}
+
+/// `AUDIO_EVAL_FLOOR_MARGIN=DB`: the noise-floor margin of the onsets (`PeakParams::floor_margin_db`; 0 is the
+/// analysis before it).
+fn floor_margin(mut params: AnalysisParams) -> AnalysisParams {
+    if let Some(db) = std::env::var("AUDIO_EVAL_FLOOR_MARGIN")
+        .ok()
+        .and_then(|v| v.parse().ok())
+    {
+        params.peaks.floor_margin_db = db;
+    }
     params
 }
 
@@ -128,6 +143,7 @@ fn generated(seeds: &[u64]) -> ExitCode {
     if std::env::var("AUDIO_EVAL_ONSETS").as_deref() == Ok("superflux") {
         params = superflux_onsets(params);
     }
+    params = floor_margin(params);
     println!(
         "{:<28} {:>6} {:>7} {:>7} {:>8} {:>7} {:>6} {:>8}",
         "song", "seed", "on F", "beat F", "min 15s", "down F", "meter", "analysis"

@@ -51,8 +51,9 @@ pub struct Waveform {
 impl Waveform {
     /// The level of steady noise alone, where the song has some: the 1st percentile of the buckets' RMS in dBFS
     /// (digital silence, below -100 dBFS, aside), if half a second of consecutive buckets stays within 1.5 dB of
-    /// it. A song without such a stretch (music everywhere, or digital silence between) has `None`: its quietest
-    /// buckets are music, and a floor there would cut its softest notes.
+    /// it, above and below (a fade passes through that band in a moment). A song without such a stretch (music
+    /// everywhere, fades into digital silence) has `None`: its quietest buckets are music, and a floor there would
+    /// cut its softest notes.
     fn noise_floor_db(&self) -> Option<f32> {
         let db: Vec<f32> = self.rms.iter().map(|&r| db_of(r)).collect();
         let mut sounding: Vec<f32> = db.iter().copied().filter(|&d| d > -100.0).collect();
@@ -64,19 +65,39 @@ impl Waveform {
         let steady = (0.5 * self.rate).ceil() as usize;
         let (mut run, mut longest) = (0usize, 0usize);
         for &d in &db {
-            run = if d > -100.0 && d <= floor + 1.5 { run + 1 } else { 0 };
+            run = if d > -100.0 && (d - floor).abs() <= 1.5 {
+                run + 1
+            } else {
+                0
+            };
             longest = longest.max(run);
         }
         (longest >= steady).then_some(floor)
     }
 
-    /// The loudest bucket (RMS, dBFS) that overlaps `[from, to]` seconds; -120 for none.
-    fn loudest_db(&self, from: f64, to: f64) -> f32 {
+    /// The buckets' RMS in dBFS over those that overlap `[from, to]` seconds.
+    fn levels_db(&self, from: f64, to: f64) -> impl Iterator<Item = f32> + '_ {
         let first = (from * self.rate).floor().max(0.0) as usize;
         let last = ((to * self.rate).floor().max(0.0) as usize).min(self.rms.len().saturating_sub(1));
-        self.rms
-            .get(first..=last)
-            .map_or(-120.0, |b| b.iter().map(|&r| db_of(r)).fold(-120.0, f32::max))
+        self.rms.get(first..=last).unwrap_or(&[]).iter().map(|&r| db_of(r))
+    }
+
+    /// The loudest bucket (RMS, dBFS) that overlaps `[from, to]` seconds; -120 for none.
+    fn loudest_db(&self, from: f64, to: f64) -> f32 {
+        self.levels_db(from, to).fold(-120.0, f32::max)
+    }
+
+    /// The quietest bucket (RMS, dBFS) that overlaps `[from, to]` seconds; `None` for none.
+    fn quietest_db(&self, from: f64, to: f64) -> Option<f32> {
+        self.levels_db(from, to).reduce(f32::min)
+    }
+
+    /// Whether an onset at `t` is a rise in noise alone: the sound within 250 ms of it stays below `floor +
+    /// margin` dB, and it does not come out of anything quieter than the floor (a steady tone that starts from
+    /// digital silence, itself the song's quietest sound, is a note).
+    fn in_noise_alone(&self, t: f64, floor: f32, margin: f32) -> bool {
+        let rises_from_below = self.quietest_db(t - 0.25, t - 0.02).is_some_and(|d| d < floor - margin);
+        self.loudest_db(t - 0.02, t + 0.25) < floor + margin && !rises_from_below
     }
 }
 
@@ -325,8 +346,8 @@ impl Pipeline {
         if params.peaks.floor_margin_db > 0.0
             && let Some(floor) = self.waveform.noise_floor_db()
         {
-            let least = floor + params.peaks.floor_margin_db;
-            onsets.retain(|o| self.waveform.loudest_db(o.time - 0.02, o.time + 0.25) >= least);
+            let margin = params.peaks.floor_margin_db;
+            onsets.retain(|o| !self.waveform.in_noise_alone(o.time, floor, margin));
         }
         // The beats keep SuperFlux's envelope (the tempo, beats and downbeats follow it).
         let (beats, tempo): (Vec<f64>, Vec<TempoPoint>) = match (onsets.first(), onsets.last()) {
@@ -438,5 +459,37 @@ mod tests {
         assert!((w.loudest_db(-1.0, 0.01) + 40.0).abs() < 1e-3);
         assert!((w.loudest_db(0.07, 9.0) + 35.0).abs() < 1e-3);
         assert_eq!(Waveform::default().loudest_db(0.0, 1.0), -120.0);
+        assert_eq!(Waveform::default().quietest_db(0.0, 1.0), None);
+        assert_eq!(w.quietest_db(0.0, 0.05), Some(-40.0));
+    }
+
+    #[test]
+    fn a_rise_in_noise_is_noise_and_a_tone_from_silence_is_not() {
+        // Music, then 2 s of steady noise at -50 dBFS.
+        let mut tail = music(1000, -25.0, 8.0);
+        tail.extend(std::iter::repeat_n(-50.0, 100));
+        let w = waveform(&tail);
+        let floor = w.noise_floor_db().expect("a floor");
+        assert!(w.in_noise_alone(21.0, floor, 3.0), "a rise 1 s into the noise");
+        assert!(!w.in_noise_alone(10.0, floor, 3.0), "an onset in the music");
+        // Just after the last note: the noise is what follows, so it is noise (the note's own onset came before).
+        assert!(w.in_noise_alone(20.05, floor, 3.0));
+        // Digital silence, then a steady quiet tone (the song's quietest sound, so its level is the "floor"), then
+        // louder music: the tone's onset rises out of the silence and is kept.
+        let mut tone = vec![-140.0; 50];
+        tone.extend(std::iter::repeat_n(-45.0, 100));
+        tone.extend(music(1000, -20.0, 6.0));
+        let w = waveform(&tone);
+        let floor = w.noise_floor_db().expect("the tone is steady for 2 s");
+        assert!((floor + 45.0).abs() < 0.5);
+        assert!(!w.in_noise_alone(1.0, floor, 3.0), "the tone's onset");
+    }
+
+    #[test]
+    fn a_fade_is_no_floor() {
+        // Music fading out from -25 to -90 dBFS over 3 s: every bucket passes through the floor's band quickly.
+        let mut fade = music(1000, -25.0, 8.0);
+        fade.extend((0..150).map(|i| -25.0 - 65.0 * i as f32 / 150.0));
+        assert_eq!(waveform(&fade).noise_floor_db(), None);
     }
 }

@@ -113,10 +113,11 @@ pub struct PeakParams {
     /// Half the width of the median's window, seconds (0.5).
     pub noise_window: f64,
     /// In a song with stretches of steady noise alone (a noise floor: half a second or more within 1.5 dB of its
-    /// 1st-percentile level), an onset is dropped unless the sound rises this many dB above that floor within
-    /// 250 ms of it: a "rise" in the noise, as the last notes have died away, is not a note, and a note, however
-    /// soft, sounds above the noise it starts in. 3 dB is far above the bucket-to-bucket spread of steady noise (a
-    /// fraction of a dB). Songs without such a stretch keep every onset. 0: off.
+    /// 1st-percentile level, above and below), an onset is dropped where the sound within 250 ms of it stays below
+    /// that floor plus this many dB and it does not rise out of anything quieter than the floor: a "rise" in the
+    /// noise, as the last notes have died away, is not a note, and a note, however soft, sounds above the noise it
+    /// starts in. 3 dB is far above the bucket-to-bucket spread of steady noise (a fraction of a dB). Songs without
+    /// such a stretch keep every onset. 0: off.
     pub floor_margin_db: f32,
 }
 
@@ -384,6 +385,14 @@ mod tests {
         let mut p = AnalysisParams::default();
         (p.spectrum.fps, p.tempo.min_bpm) = (1000.0, 10.0);
         assert!(p.validate().unwrap_err().to_string().contains("too wide"));
+        for margin in [f32::NAN, -1.0, 61.0] {
+            let mut p = AnalysisParams::default();
+            p.peaks.floor_margin_db = margin;
+            assert!(
+                p.validate().unwrap_err().to_string().contains("floor_margin_db"),
+                "{margin}"
+            );
+        }
     }
 
     #[test]
