@@ -625,6 +625,14 @@ fn bad_input_is_an_error_or_an_empty_result_never_a_panic() {
         let json = serde_json::to_vec(&a).unwrap();
         assert_eq!(serde_json::from_slice::<MusicAnalysis>(&json).unwrap(), a);
     }
+    // A WAV header whose sample rate is 0 (as the fuzzer found: symphonia panics on it, and the decoder's panic
+    // must come out as an error).
+    let zero = d.join("rate0.wav");
+    write_wav(&zero, 8_000, &[vec![0.1f32; 800]], Format::F32);
+    let mut bytes = std::fs::read(&zero).unwrap();
+    bytes[24..28].copy_from_slice(&0u32.to_le_bytes());
+    std::fs::write(&zero, &bytes).unwrap();
+    assert!(no_cache(&zero).is_err());
     // No samples at all, in memory.
     let a = audio::analyze_samples(&[], 44_100, &AnalysisParams::default()).unwrap();
     assert!(a.onset_envelope.is_empty() && a.beats.is_empty());

@@ -31,7 +31,14 @@ fn check(a: &MusicAnalysis) {
     assert_eq!(&back, a);
 }
 
+/// libfuzzer-sys's panic hook aborts on every panic, even one that is caught. The decoder's panics are caught
+/// inside `leafsong::audio` by design (symphonia on a hostile file, e.g. a WAV whose sample rate is 0, comes out as
+/// an `AudioError`), so the default hook comes back once: a caught panic is then a message, and a panic that leaves
+/// the target still aborts (libfuzzer-sys's wrapper catches it and aborts itself).
+static DEFAULT_HOOK: std::sync::Once = std::sync::Once::new();
+
 fuzz_target!(|data: &[u8]| {
+    DEFAULT_HOOK.call_once(|| drop(std::panic::take_hook()));
     let params = AnalysisParams::default();
     let Some((&mode, rest)) = data.split_first() else {
         return;
