@@ -32,6 +32,19 @@ pub fn robust_half_range(v: &[f64]) -> f64 {
     0.5 * (at(0.95) - at(0.05))
 }
 
+/// The offset in [-0.5, 0.5] of the vertex of the parabola through three equally spaced samples `a`, `b`, `c`
+/// around an extreme at `b` (a maximum or a minimum): where between the samples the sampled curve turns. 0 where
+/// the three lie on a line.
+#[inline]
+pub fn vertex_offset(a: f64, b: f64, c: f64) -> f64 {
+    let den = a - 2.0 * b + c;
+    if den.abs() > 1e-15 {
+        (0.5 * (a - c) / den).clamp(-0.5, 0.5)
+    } else {
+        0.0
+    }
+}
+
 /// Frame `k` below fractional frame position `f` in `0..=last` and the fraction past it: `f` clamped to
 /// `[0, last]`, `k` at most `last - 1` (so frame `k + 1` exists), the fraction in `[0, 1]`. The one rule every
 /// per-frame curve is interpolated by. (A clamped `f` is not negative, so truncation is its floor, without libm's

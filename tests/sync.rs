@@ -348,3 +348,64 @@ fn loud_music_swings_wider_than_quiet_music_within_the_bounds() {
     let ratio = (l1 / q1) / (l0 / q0);
     assert!(ratio > 1.1 && ratio < 1.15 / 0.85 + 0.05, "gain ratio {ratio}");
 }
+
+/// Every planned accent (where the warp puts a beat and where `LeafAccent` fires) is where its leaf visibly turns:
+/// the output of every swinging example, sampled at eight times its frame rate, turns within the goal's tolerance
+/// (one example frame + 10 ms) of each planned accent that has a turn within three frames of it. A planned accent
+/// outside it could never count as on its beat; one a frame off spends the whole tolerance (a turn that stays flat
+/// for a few frames, where the seam's easing decides which frame shows, did before the accents were settled).
+#[test]
+fn every_planned_accent_is_where_its_leaf_turns() {
+    use leafsong::example::DetailKind;
+    let songs = leafsong::sync::sweep::tempo_sweep(15, 24.0);
+    let mut failures = Vec::new();
+    let (mut counted, mut within_half, mut worst) = (0, 0, 0.0f64);
+    for name in leafsong::example::builtin_names() {
+        let lib = library(name);
+        if lib.clip.kind == DetailKind::None {
+            continue;
+        }
+        let fps = lib.trajectory.fps;
+        for t in leafsong::synth::eval::trend_set(lib.leaf_length(), 40.0, 15)
+            .iter()
+            .filter(|t| t.name == "vertical" || t.name == "slant")
+        {
+            let drawn = t.curve.to_path().expect("valid");
+            let track = TrendTrack::new(&drawn, &lib);
+            for song in songs.iter().filter(|s| s.name.starts_with("steady")) {
+                let sync = MusicSync::new(song.rhythm.clone(), SyncOptions::default());
+                for k in 0..3u64 {
+                    let o = SynthOptions {
+                        seed: 15 + k,
+                        ..SynthOptions::default()
+                    };
+                    let plan = sync
+                        .plan(&lib, &track, &o, &Edits::default(), 2.0 * k as f64)
+                        .expect("plans");
+                    let turns = output_accents(&lib, &plan, 8.0 * fps);
+                    for a in detect::planned_accents(&lib, &plan) {
+                        let Some(gap) = turns.iter().map(|v| v - a).min_by(|x, y| x.abs().total_cmp(&y.abs())) else {
+                            continue;
+                        };
+                        let frames = gap * fps;
+                        if frames.abs() > 3.0 {
+                            continue;
+                        }
+                        counted += 1;
+                        worst = worst.max(frames.abs());
+                        within_half += (frames.abs() <= 0.5) as usize;
+                        if gap.abs() > 1.0 / fps + detect::TOLERANCE_EXTRA {
+                            failures.push(format!(
+                                "{name} on {} along {}, leaf {k}: the turn at {a:.3} s shows {frames:+.2} frames off",
+                                song.name, t.name
+                            ));
+                        }
+                    }
+                }
+            }
+        }
+    }
+    eprintln!("{counted} accents, {within_half} within half a frame of their turn, worst {worst:.3} frames");
+    assert!(counted > 1000, "only {counted} planned accents had a turn near them");
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}

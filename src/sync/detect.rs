@@ -7,6 +7,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::path::project_onto_polyline;
+use crate::signal::vertex_offset;
 use crate::synth::{Plan, UnitLibrary};
 use crate::trajectory::units::visible_turns;
 
@@ -19,17 +20,8 @@ pub fn output_accents(lib: &UnitLibrary, plan: &Plan, fps: f64) -> Vec<f64> {
     visible_turns(&offsets)
         .into_iter()
         .filter(|&i| i > 0 && i + 1 < offsets.len())
-        .map(|i| {
-            // Sub-frame: the vertex of the parabola through the three samples around the extreme.
-            let (a, b, c) = (offsets[i - 1], offsets[i], offsets[i + 1]);
-            let den = a - 2.0 * b + c;
-            let delta = if den.abs() > 1e-15 {
-                (0.5 * (a - c) / den).clamp(-0.5, 0.5)
-            } else {
-                0.0
-            };
-            (i as f64 + delta) / fps
-        })
+        // Sub-frame: the vertex of the parabola through the three samples around the extreme.
+        .map(|i| (i as f64 + vertex_offset(offsets[i - 1], offsets[i], offsets[i + 1])) / fps)
         .collect()
 }
 

@@ -368,16 +368,29 @@ impl UnitLibrary {
         };
         let picks = self.picks(trend, &o, edits, Some(rhythm))?;
         let mut plan = Plan::chain(self, &picks, trend, options.placement);
+        // Each grid point takes the accent where the placed path turns, not the example's frame of it.
+        plan.settle_accents(self);
         let fps = self.trajectory.fps;
+        let (lo, hi) = rhythm.options().rate;
         let mut knots = vec![(0.0, 0.0)];
-        for (u, p) in plan.units(self).zip(&picks) {
+        // The knot before's nominal time as the match planned it (the accent's example frame).
+        let mut planned_before = 0.0;
+        for (i, p) in picks.iter().enumerate() {
             // A unit cut short where the leaf comes to rest (the last, along the trend) may end before its accent.
-            if let Some(j) = p.landed
-                && self.candidates[p.candidate].accent_frames <= u.example_frames
-            {
-                let nominal = u.nominal_start + rhythm.accent_offset(p.candidate);
-                knots.push((rhythm.grid()[j].time, nominal));
-            }
+            let (Some(j), Some(nominal)) = (p.landed, plan.accent_nominal(self, i)) else {
+                continue;
+            };
+            let (t, c) = (rhythm.grid()[j].time, &self.candidates[p.candidate]);
+            // The match chose this landing for the accent's example frame; the nudged accent may not take the mean
+            // rate from the knot before outside the bounds where the match's own plan stayed inside them.
+            let planned = plan.nominal_start(i) + c.accent_frames as f64 / fps;
+            let &(t0, u0) = knots.last().unwrap_or(&(0.0, 0.0));
+            // (A hair inside the bounds: a mean at a bound, rounded, would leave it.)
+            let mean = (planned - planned_before) / (t - t0);
+            let (lo, hi) = (lo * (1.0 + 1e-6), hi * (1.0 - 1e-6));
+            let (min, max) = (u0 + lo.min(mean) * (t - t0), u0 + hi.max(mean) * (t - t0));
+            knots.push((t, nominal.max(min).min(max)));
+            planned_before = planned;
         }
         // After the last landed accent the rest plays at rate 1, so leaves leave the music's grid gently.
         if let Some(&(t, u)) = knots.last() {

@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use super::library::{Placement, UnitLibrary};
 use super::matching::{Pick, TrendTrack};
-use crate::path::PathPiece;
+use crate::path::{PathPiece, project_onto_polyline};
 use crate::rhythm::intensity::LeafIntensity;
 use crate::rhythm::warp::TimeWarp;
 use crate::trajectory::UniformPath;
@@ -161,6 +161,10 @@ pub struct Plan {
     /// Rigid placement only: T at each unit's start, where the example's start point is placed (empty otherwise).
     #[serde(default)]
     rigid_starts: Vec<DVec2>,
+    /// Per unit, in 1/[`NUDGE_STEPS`] example frames: how far from its example accent frame the unit's accent shows
+    /// in the chain as placed ([`Plan::settle_accents`]); empty for none (a plan made without music).
+    #[serde(default, skip_serializing_if = "no_nudges")]
+    accent_nudges: Box<[i8]>,
     /// Frames per second of the example the units come from.
     pub example_fps: f64,
     /// Total output duration, seconds.
@@ -179,6 +183,16 @@ pub struct Plan {
     /// The drawn trend D the plan was made along (shared, not serialized).
     #[serde(skip)]
     pub trend: Arc<UniformPath>,
+}
+
+/// Steps per example frame of an accent's nudge ([`Plan::settle_accents`]): 1/16 frame, 2 ms at 30 fps.
+const NUDGE_STEPS: f64 = 16.0;
+
+/// Example frames either side of an accent searched for where the placed path turns.
+const NUDGE_REACH: i32 = 3;
+
+fn no_nudges(n: &[i8]) -> bool {
+    n.is_empty()
 }
 
 /// Smoothstep 3s^2 - 2s^3 on [0, 1]: eases with zero slope at both ends.
@@ -262,6 +276,7 @@ impl Plan {
             total_frames: frames_before as u32,
             arc_end: arc,
             rigid_starts,
+            accent_nudges: Box::default(),
             example_fps: fps,
             duration: frames_before as f64 / fps,
             nominal_duration: frames_before as f64 / fps,
@@ -297,6 +312,7 @@ impl Plan {
     pub fn heap_bytes(&self) -> usize {
         self.units.capacity() * std::mem::size_of::<PlannedUnit>()
             + self.rigid_starts.capacity() * std::mem::size_of::<DVec2>()
+            + self.accent_nudges.len()
             + self
                 .warp
                 .as_ref()
@@ -373,9 +389,78 @@ impl Plan {
     /// unit cut short before it (the last, where the leaf comes to rest along the trend) or past the last unit.
     /// Increasing in `i`.
     pub fn accent_time(&self, lib: &UnitLibrary, i: usize) -> Option<f64> {
+        self.accent_nominal(lib, i).map(|u| self.output_time(u))
+    }
+
+    /// Nominal time of unit `i`'s accent: its example accent frame, nudged to where the chain as placed turns
+    /// ([`Plan::settle_accents`]); `None` as for [`Plan::accent_time`].
+    pub fn accent_nominal(&self, lib: &UnitLibrary, i: usize) -> Option<f64> {
         let c = &lib.candidates[self.units.get(i)?.candidate as usize];
+        let nudge = self.accent_nudges.get(i).map_or(0.0, |&n| n as f64 / NUDGE_STEPS);
         self.has_accent(lib, i)
-            .then(|| self.output_time(self.nominal_start(i) + c.accent_frames as f64 / self.example_fps))
+            .then(|| self.nominal_start(i) + (c.accent_frames as f64 + nudge) / self.example_fps)
+    }
+
+    /// Moves each unit's accent to where the path as placed visibly turns: the extreme of T's signed distance
+    /// from D (as `sync::detect` finds turns) within [`NUDGE_REACH`] example frames of the example's accent frame,
+    /// refined between frames by a parabola. An example's turn can be flat for a few frames (a leaf that hovers
+    /// before it swings back), and then the seam's easing and the next unit's start decide which of those frames
+    /// shows as the turn: on a 30 fps clip the eye's tolerance (one frame + 10 ms) is smaller than that spread.
+    /// An accent with no extreme inside the reach keeps its frame. Call it before the plan is retimed.
+    pub(crate) fn settle_accents(&mut self, lib: &UnitLibrary) {
+        debug_assert!(self.warp.is_none(), "accents settle on nominal time");
+        let fps = self.example_fps;
+        let d = self.trend.points();
+        // Samples go forward through a unit or two, so the cache holds their unit most of the time.
+        let (mut cache, mut hint) = (UnitCache::default(), 0);
+        let mut offset = |u: f64| {
+            let (i, _, o) = self.place_cached(lib, u.clamp(0.0, self.nominal_duration), hint, &mut cache);
+            hint = i;
+            project_onto_polyline(d, o).1
+        };
+        let mut nudges = vec![0i8; self.units.len()];
+        for (i, nudge) in nudges.iter_mut().enumerate() {
+            let Some(a) = self.accent_nominal(lib, i) else {
+                continue;
+            };
+            let o: Vec<f64> = (-NUDGE_REACH..=NUDGE_REACH)
+                .map(|k| offset(a + k as f64 / fps))
+                .collect();
+            let last = o.len() - 1;
+            // A maximum if the accent stands above the window's ends, else a minimum.
+            let sign = if o[last / 2] >= 0.5 * (o[0] + o[last]) {
+                1.0
+            } else {
+                -1.0
+            };
+            let best = (0..=last)
+                .max_by(|&x, &y| (sign * o[x]).total_cmp(&(sign * o[y])))
+                .unwrap_or(last / 2);
+            if best == 0 || best == last {
+                continue;
+            }
+            // Between frames the path is an interpolation with kinks at the example's frames, where a parabola
+            // through three frames can miss the turn by half a frame: halving steps either side of the best frame
+            // find it to a nudge step.
+            let (mut x, mut v) = (best as f64 - (last / 2) as f64, sign * o[best]);
+            let mut step = 0.5;
+            while step >= 0.5 / NUDGE_STEPS {
+                for y in [x - step, x + step] {
+                    let w = sign * offset(a + y / fps);
+                    if w > v {
+                        (x, v) = (y, w);
+                        break;
+                    }
+                }
+                step *= 0.5;
+            }
+            *nudge = (x * NUDGE_STEPS).round() as i8;
+        }
+        self.accent_nudges = if nudges.iter().all(|&n| n == 0) {
+            Box::default()
+        } else {
+            nudges.into_boxed_slice()
+        };
     }
 
     /// Whether unit `i` reaches its accent (see [`accent_time`](Self::accent_time)).
