@@ -203,6 +203,35 @@ fn hard_generated_songs_keep_the_beat_in_every_window() {
     }
 }
 
+/// Slow songs in 4/4 keep their own tempo rather than their eighths': kick and bass on every beat, hi-hats and a
+/// melody on eighths (steady, and the hard song's steps, break and textures), and the soft voices with their bowed
+/// bass. Each was tracked at twice its tempo (beat F about 0.67-0.76) before the bass register had its say in the
+/// tempogram (`TempoParams::bass_weight`). Beat F(70 ms) >= 0.97 overall and >= 0.9 in every 15 s window; seeds
+/// and tempi chosen after the change.
+#[test]
+fn slow_songs_are_tracked_at_their_own_tempo() {
+    let cases = [
+        ("hard 72 BPM, seed 4242", testsong::hard_plan(4242, 72.0)),
+        (
+            "steady 4/4 76 BPM, seed 4243",
+            testsong::meter_plan(4243, testsong::Meter::FourFour, 76.0, true),
+        ),
+        ("soft 64 BPM, seed 4244", testsong::soft_plan(4244, 64.0)),
+    ];
+    for (name, plan) in cases {
+        let (_, _, overall, windows) = beat_scores(&plan);
+        let report: Vec<String> = windows
+            .iter()
+            .map(|(t, s)| format!("{t:.0}s {:.3}", s.f_measure))
+            .collect();
+        eprintln!("{name}: beat F {:.3}; windows {report:?}", overall.f_measure);
+        assert!(overall.f_measure >= 0.97, "{name}: beat F {:.3}", overall.f_measure);
+        for (t, s) in &windows {
+            assert!(s.f_measure >= 0.9, "{name}: window at {t} s: {s:?}");
+        }
+    }
+}
+
 /// Where the song is steady noise alone (before its first note and after its last has died away), nothing is
 /// found: no onset and no beat, so the last 15 s window keeps F >= 0.9. Each of these songs (seeds chosen after the
 /// tracker was written) had a "rise" in its noise picked as an onset, which kept the music "playing" and added

@@ -352,7 +352,10 @@ impl Pipeline {
         // The beats keep SuperFlux's envelope (the tempo, beats and downbeats follow it).
         let (beats, tempo): (Vec<f64>, Vec<TempoPoint>) = match (onsets.first(), onsets.last()) {
             (Some(first), Some(last)) => {
-                let curve = tempo::tempo_curve(&envelope, fps, &params.tempo);
+                // The metrical level from the spectrum and the bass register together; the beats' timing from
+                // SuperFlux's envelope alone.
+                let pulse = tempo::register_weighted(&envelope, &self.features.bass_flux, params.tempo.bass_weight);
+                let curve = tempo::tempo_curve(&pulse, fps, &params.tempo);
                 let frames = match params.beats.tracker {
                     BeatTracker::Dbn => dbn::track(&envelope, fps, &curve, &params.beats, &params.tempo),
                     BeatTracker::Dp => beats::track(&envelope, &curve, &params.beats),

@@ -69,7 +69,7 @@ pub use params::{AnalysisParams, BeatParams, BeatTracker, DownbeatParams, PeakPa
 
 /// Bumped whenever a change to the code changes what an analysis contains, so cached results of older code are
 /// not reused (it is part of the cache key, with the parameters).
-pub const ANALYSER_VERSION: u32 = 6;
+pub const ANALYSER_VERSION: u32 = 7;
 
 /// Lowest sample rate analysed, in Hz.
 pub const MIN_SAMPLE_RATE: u32 = 8_000;

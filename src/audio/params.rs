@@ -156,6 +156,15 @@ pub struct TempoParams {
     pub hop_s: f64,
     /// Standard deviation of the tempo change per step, octaves (0.1: about 7% per half second).
     pub change_octaves: f64,
+    /// Weight of the bass register (30-250 Hz: kick and bass notes) in the envelope the tempogram reads, against
+    /// the whole spectrum's SuperFlux at 1, each scaled to its mean over the song (see [`super::tempo::register_weighted`]).
+    /// 0 for the spectrum alone.
+    #[serde(default = "default_bass_weight")]
+    pub bass_weight: f64,
+}
+
+fn default_bass_weight() -> f64 {
+    1.0
 }
 
 impl Default for TempoParams {
@@ -168,6 +177,7 @@ impl Default for TempoParams {
             window_s: 8.0,
             hop_s: 0.5,
             change_octaves: 0.1,
+            bass_weight: default_bass_weight(),
         }
     }
 }
@@ -252,7 +262,7 @@ impl AnalysisParams {
         let p = &self.peaks;
         let t = &self.tempo;
         let b = &self.beats;
-        let checks: [(bool, &str); 24] = [
+        let checks: [(bool, &str); 25] = [
             (
                 s.fps.is_finite() && (10.0..=1000.0).contains(&s.fps),
                 "spectrum.fps must be 10-1000",
@@ -339,6 +349,10 @@ impl AnalysisParams {
             (
                 t.change_octaves.is_finite() && t.change_octaves > 0.0,
                 "tempo.change_octaves must be positive",
+            ),
+            (
+                t.bass_weight.is_finite() && t.bass_weight >= 0.0,
+                "tempo.bass_weight must be 0 or more",
             ),
             (
                 b.tightness.is_finite() && b.tightness >= 0.0 && b.edge_s.is_finite() && b.edge_s >= 0.0,

@@ -100,6 +100,33 @@ impl Autocorrelation {
     }
 }
 
+/// The envelope the tempogram reads: SuperFlux's `envelope` plus the bass band's flux `bass` (30-250 Hz, the
+/// same frames) times `weight`, each scaled to its mean over the song so the weight is a share, whatever the
+/// levels.
+///
+/// SuperFlux sums 141 quarter-tone bands of which about a dozen lie below 250 Hz, so hi-hats and a melody on every
+/// eighth weigh as much as the kick and bass on every beat. At slow tempos their pulse then wins the tempogram:
+/// generated 4/4 songs at 70-78 BPM (kick and bass on every beat, hi-hats and melody on eighths) were tracked at
+/// twice their tempo, where madmom's tracker keeps it. By convention the beat is where the kick and the bass fall
+/// (Goto, JNMR 30(2), 2001, chooses beat hypotheses by the drum pattern; Klapuri, Eronen & Astola, IEEE TASLP
+/// 14(1), 2006, weigh accents register by register rather than summed over the spectrum), as the beats' phase
+/// already follows the bass ([`super::phase`]). Weight 1 gives the bass register the whole spectrum's say; music
+/// without a bass pulse (pads, strings) adds little to the mean-scaled sum, and a song with no bass energy at all
+/// keeps SuperFlux's envelope.
+pub fn register_weighted(envelope: &[f32], bass: &[f32], weight: f64) -> Vec<f32> {
+    let mean = |v: &[f32]| v.iter().map(|&x| x as f64).sum::<f64>() / v.len().max(1) as f64;
+    let (me, mb) = (mean(envelope), mean(bass));
+    if weight <= 0.0 || mb <= 0.0 || me <= 0.0 {
+        return envelope.to_vec();
+    }
+    let scale = (weight * me / mb) as f32;
+    envelope
+        .iter()
+        .enumerate()
+        .map(|(i, &e)| e + scale * bass.get(i).copied().unwrap_or(0.0))
+        .collect()
+}
+
 /// The tempo curve of an onset envelope at `fps` frames per second. Empty for an empty envelope.
 pub fn tempo_curve(envelope: &[f32], fps: f64, p: &TempoParams) -> TempoCurve {
     let n = envelope.len();
@@ -216,6 +243,24 @@ fn parabolic_offset(v: &[f64], k: usize) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_bass_register_adds_its_mean_scaled_share() {
+        let env = [1.0f32, 3.0, 1.0, 3.0];
+        let bass = [4.0f32, 0.0, 4.0, 0.0];
+        // Both means are 2, so at weight 1 the bass adds as it is, at 0.5 half of it.
+        assert_eq!(register_weighted(&env, &bass, 1.0), vec![5.0, 3.0, 5.0, 3.0]);
+        assert_eq!(register_weighted(&env, &bass, 0.5), vec![3.0, 3.0, 3.0, 3.0]);
+        // Louder bass, same share: the scale follows the means.
+        let loud: Vec<f32> = bass.iter().map(|b| 10.0 * b).collect();
+        assert_eq!(register_weighted(&env, &loud, 1.0), vec![5.0, 3.0, 5.0, 3.0]);
+        // No weight, no bass energy, or no envelope: the envelope as it is.
+        assert_eq!(register_weighted(&env, &bass, 0.0), env.to_vec());
+        assert_eq!(register_weighted(&env, &[0.0; 4], 1.0), env.to_vec());
+        assert_eq!(register_weighted(&[0.0; 4], &bass, 1.0), vec![0.0; 4]);
+        // A shorter bass track (it never is, but the envelope sets the length).
+        assert_eq!(register_weighted(&env, &bass[..2], 1.0).len(), 4);
+    }
 
     fn clicks(period_s: impl Fn(f64) -> f64, seconds: f64, fps: f64) -> Vec<f32> {
         let mut env = vec![0.0f32; (seconds * fps) as usize];
