@@ -205,8 +205,9 @@ fn hard_generated_songs_keep_the_beat_in_every_window() {
 
 /// Slow songs in 4/4 keep their own tempo rather than their eighths': kick and bass on every beat, hi-hats and a
 /// melody on eighths (steady, and the hard song's steps, break and textures), and the soft voices with their bowed
-/// bass. Each was tracked at twice its tempo (beat F about 0.67-0.76) before the bass register had its say in the
-/// tempogram (`TempoParams::bass_weight`). Beat F(70 ms) >= 0.97 overall and >= 0.9 in every 15 s window; seeds
+/// bass. Songs like these (hard 70-74, steady 74-78, soft 62 BPM) were tracked at twice their tempo (beat F
+/// 0.65-0.76) before the bass register had its say in the tempogram (`TempoParams::bass_weight`); hard 72 here
+/// scored 0.763. Beat F(70 ms) >= 0.97 overall and >= 0.9 in every 15 s window; seeds
 /// and tempi chosen after the change.
 #[test]
 fn slow_songs_are_tracked_at_their_own_tempo() {

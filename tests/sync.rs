@@ -383,7 +383,14 @@ fn every_planned_accent_is_where_its_leaf_turns() {
                         .plan(&lib, &track, &o, &Edits::default(), 2.0 * k as f64)
                         .expect("plans");
                     let turns = output_accents(&lib, &plan, 8.0 * fps);
-                    for a in detect::planned_accents(&lib, &plan) {
+                    let planned = detect::planned_accents(&lib, &plan);
+                    // The accent cursor bisects them: they must increase.
+                    assert!(
+                        planned.windows(2).all(|w| w[0] < w[1]),
+                        "{name} on {}, leaf {k}: planned accents do not increase",
+                        song.name
+                    );
+                    for a in planned {
                         let Some(gap) = turns.iter().map(|v| v - a).min_by(|x, y| x.abs().total_cmp(&y.abs())) else {
                             continue;
                         };

@@ -349,7 +349,7 @@ impl Pipeline {
             let margin = params.peaks.floor_margin_db;
             onsets.retain(|o| !self.waveform.in_noise_alone(o.time, floor, margin));
         }
-        // The beats keep SuperFlux's envelope (the tempo, beats and downbeats follow it).
+        // The beats and downbeats keep SuperFlux's envelope; the tempo curve reads it with the bass register added.
         let (beats, tempo): (Vec<f64>, Vec<TempoPoint>) = match (onsets.first(), onsets.last()) {
             (Some(first), Some(last)) => {
                 // The metrical level from the spectrum and the bass register together; the beats' timing from

@@ -110,9 +110,10 @@ impl Autocorrelation {
 /// twice their tempo, where madmom's tracker keeps it. By convention the beat is where the kick and the bass fall
 /// (Goto, JNMR 30(2), 2001, chooses beat hypotheses by the drum pattern; Klapuri, Eronen & Astola, IEEE TASLP
 /// 14(1), 2006, weigh accents register by register rather than summed over the spectrum), as the beats' phase
-/// already follows the bass ([`super::phase`]). Weight 1 gives the bass register the whole spectrum's say; music
-/// without a bass pulse (pads, strings) adds little to the mean-scaled sum, and a song with no bass energy at all
-/// keeps SuperFlux's envelope.
+/// already follows the bass ([`super::phase`]). Weight 1 gives the bass register the whole spectrum's say. The
+/// scaling is by means, not by how much bass there is: in music without a bass pulse (pads, strings) whatever the
+/// band holds, down to its noise, gets that same say (two orchestral recordings moved, `docs/audio.md`); only a
+/// song with no bass energy at all keeps SuperFlux's envelope.
 pub fn register_weighted(envelope: &[f32], bass: &[f32], weight: f64) -> Vec<f32> {
     let mean = |v: &[f32]| v.iter().map(|&x| x as f64).sum::<f64>() / v.len().max(1) as f64;
     let (me, mb) = (mean(envelope), mean(bass));

@@ -188,8 +188,12 @@ pub struct Plan {
 /// Steps per example frame of an accent's nudge ([`Plan::settle_accents`]): 1/16 frame, 2 ms at 30 fps.
 const NUDGE_STEPS: f64 = 16.0;
 
-/// Example frames either side of an accent searched for where the placed path turns.
+/// Whole example frames either side of an accent sampled for where the placed path turns (the turn itself must
+/// lie inside them, so at most `NUDGE_REACH - 1` frames away before the sub-frame refinement).
 const NUDGE_REACH: i32 = 3;
+
+// A nudge fits its byte: `NUDGE_REACH` frames of `NUDGE_STEPS` steps, with room to spare.
+const _: () = assert!((NUDGE_REACH as f64) * NUDGE_STEPS < i8::MAX as f64);
 
 fn no_nudges(n: &[i8]) -> bool {
     n.is_empty()
@@ -307,8 +311,8 @@ impl Plan {
         &self.units
     }
 
-    /// Heap bytes the plan itself holds (its units, rigid starts and warp; the trend and intensity are shared or
-    /// counted apart), for memory reports.
+    /// Heap bytes the plan itself holds (its units, rigid starts, accent nudges and warp; the trend and intensity
+    /// are shared or counted apart), for memory reports.
     pub fn heap_bytes(&self) -> usize {
         self.units.capacity() * std::mem::size_of::<PlannedUnit>()
             + self.rigid_starts.capacity() * std::mem::size_of::<DVec2>()
@@ -401,14 +405,22 @@ impl Plan {
             .then(|| self.nominal_start(i) + (c.accent_frames as f64 + nudge) / self.example_fps)
     }
 
-    /// Moves each unit's accent to where the path as placed visibly turns: the extreme of T's signed distance
-    /// from D (as `sync::detect` finds turns) within [`NUDGE_REACH`] example frames of the example's accent frame,
-    /// refined between frames by a parabola. An example's turn can be flat for a few frames (a leaf that hovers
-    /// before it swings back), and then the seam's easing and the next unit's start decide which of those frames
-    /// shows as the turn: on a 30 fps clip the eye's tolerance (one frame + 10 ms) is smaller than that spread.
-    /// An accent with no extreme inside the reach keeps its frame. Call it before the plan is retimed.
+    /// Moves each unit's accent to where the path as placed visibly turns: the extreme of T's signed distance from D
+    /// (as `sync::detect` finds turns) at most 2 example frames from the example's accent frame, refined to a
+    /// [`NUDGE_STEPS`]th of a frame by halving steps (so at most 3 frames off in all). An example's turn can be flat
+    /// for a few frames (a leaf that hovers before it swings back), and then the seam's easing and the next unit's
+    /// start decide which of those frames shows as the turn: on a 30 fps clip the eye's tolerance (one frame plus 10
+    /// ms) is smaller than that spread. Every kind is settled alike, a tumble's flip and an accent set by hand too:
+    /// what is seen, and counted, is where the path turns against the trend. An accent with no such extreme inside the
+    /// reach keeps its frame, and none moves onto or past the accent before it (accent times stay increasing). Call it
+    /// before the plan is retimed and given its intensity.
     pub(crate) fn settle_accents(&mut self, lib: &UnitLibrary) {
-        debug_assert!(self.warp.is_none(), "accents settle on nominal time");
+        debug_assert!(
+            self.warp.is_none() && self.intensity.is_none(),
+            "accents settle on nominal time, before the music shapes the path"
+        );
+        // Measured from the example's frames, not from an earlier settling.
+        self.accent_nudges = Box::default();
         let fps = self.example_fps;
         let d = self.trend.points();
         // Samples go forward through a unit or two, so the cache holds their unit most of the time.
@@ -418,35 +430,37 @@ impl Plan {
             hint = i;
             project_onto_polyline(d, o).1
         };
+        let inside = |u: f64| (0.0..=self.nominal_duration).contains(&u);
         let mut nudges = vec![0i8; self.units.len()];
+        let mut before = f64::NEG_INFINITY;
         for (i, nudge) in nudges.iter_mut().enumerate() {
             let Some(a) = self.accent_nominal(lib, i) else {
                 continue;
             };
-            let o: Vec<f64> = (-NUDGE_REACH..=NUDGE_REACH)
-                .map(|k| offset(a + k as f64 / fps))
-                .collect();
-            let last = o.len() - 1;
-            // A maximum if the accent stands above the window's ends, else a minimum.
-            let sign = if o[last / 2] >= 0.5 * (o[0] + o[last]) {
-                1.0
-            } else {
-                -1.0
+            // Which way the swing ends: a maximum where the accent stands above the swing's middle (half the way
+            // back to the unit's start), else a minimum.
+            let frames = lib.candidates[self.candidate(i)].accent_frames as f64;
+            let middle = offset(a - 0.5 * frames / fps);
+            let sign = if offset(a) >= middle { 1.0 } else { -1.0 };
+            // Samples outside the plan never count as its turn.
+            let mut value = |x: f64| {
+                let u = a + x / fps;
+                if inside(u) { sign * offset(u) } else { f64::NEG_INFINITY }
             };
-            let best = (0..=last)
-                .max_by(|&x, &y| (sign * o[x]).total_cmp(&(sign * o[y])))
-                .unwrap_or(last / 2);
+            let o: Vec<f64> = (-NUDGE_REACH..=NUDGE_REACH).map(|k| value(k as f64)).collect();
+            let last = o.len() - 1;
+            let best = (0..=last).max_by(|&x, &y| o[x].total_cmp(&o[y])).unwrap_or(last / 2);
             if best == 0 || best == last {
                 continue;
             }
             // Between frames the path is an interpolation with kinks at the example's frames, where a parabola
             // through three frames can miss the turn by half a frame: halving steps either side of the best frame
             // find it to a nudge step.
-            let (mut x, mut v) = (best as f64 - (last / 2) as f64, sign * o[best]);
+            let (mut x, mut v) = (best as f64 - (last / 2) as f64, o[best]);
             let mut step = 0.5;
             while step >= 0.5 / NUDGE_STEPS {
                 for y in [x - step, x + step] {
-                    let w = sign * offset(a + y / fps);
+                    let w = value(y);
                     if w > v {
                         (x, v) = (y, w);
                         break;
@@ -454,13 +468,15 @@ impl Plan {
                 }
                 step *= 0.5;
             }
-            *nudge = (x * NUDGE_STEPS).round() as i8;
+            // Strictly after the accent before, by a nudge step at least.
+            let floor = ((before - a) * fps * NUDGE_STEPS).floor() + 1.0;
+            let steps = (x * NUDGE_STEPS).round().max(floor);
+            *nudge = steps as i8;
+            before = a + steps / NUDGE_STEPS / fps;
         }
-        self.accent_nudges = if nudges.iter().all(|&n| n == 0) {
-            Box::default()
-        } else {
-            nudges.into_boxed_slice()
-        };
+        if nudges.iter().any(|&n| n != 0) {
+            self.accent_nudges = nudges.into_boxed_slice();
+        }
     }
 
     /// Whether unit `i` reaches its accent (see [`accent_time`](Self::accent_time)).
