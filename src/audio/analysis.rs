@@ -352,8 +352,6 @@ impl Pipeline {
         // The beats and downbeats keep SuperFlux's envelope; the tempo curve reads it with the bass register added.
         let (beats, tempo): (Vec<f64>, Vec<TempoPoint>) = match (onsets.first(), onsets.last()) {
             (Some(first), Some(last)) => {
-                // The metrical level from the spectrum and the bass register together; the beats' timing from
-                // SuperFlux's envelope alone.
                 let pulse = tempo::register_weighted(&envelope, &self.features.bass_flux, params.tempo.bass_weight);
                 let curve = tempo::tempo_curve(&pulse, fps, &params.tempo);
                 let frames = match params.beats.tracker {

@@ -371,7 +371,9 @@ impl UnitLibrary {
         // Each grid point takes the accent where the placed path turns, not the example's frame of it.
         plan.settle_accents(self);
         let fps = self.trajectory.fps;
+        // (A hair inside the rate bounds: a mean at a bound, rounded, would leave it.)
         let (lo, hi) = rhythm.options().rate;
+        let (lo, hi) = (lo * (1.0 + 1e-6), hi * (1.0 - 1e-6));
         let mut knots = vec![(0.0, 0.0)];
         // The knot before's nominal time as the match planned it (the accent's example frame).
         let mut planned_before = 0.0;
@@ -385,9 +387,7 @@ impl UnitLibrary {
             // rate from the knot before outside the bounds where the match's own plan stayed inside them.
             let planned = plan.nominal_start(i) + c.accent_frames as f64 / fps;
             let &(t0, u0) = knots.last().unwrap_or(&(0.0, 0.0));
-            // (A hair inside the bounds: a mean at a bound, rounded, would leave it.)
             let mean = (planned - planned_before) / (t - t0);
-            let (lo, hi) = (lo * (1.0 + 1e-6), hi * (1.0 - 1e-6));
             let (min, max) = (u0 + lo.min(mean) * (t - t0), u0 + hi.max(mean) * (t - t0));
             knots.push((t, nominal.max(min).min(max)));
             planned_before = planned;

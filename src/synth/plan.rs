@@ -441,13 +441,17 @@ impl Plan {
             // back to the unit's start), else a minimum.
             let frames = lib.candidates[self.candidate(i)].accent_frames as f64;
             let middle = offset(a - 0.5 * frames / fps);
-            let sign = if offset(a) >= middle { 1.0 } else { -1.0 };
+            let at_accent = offset(a);
+            let sign = if at_accent >= middle { 1.0 } else { -1.0 };
             // Samples outside the plan never count as its turn.
             let mut value = |x: f64| {
                 let u = a + x / fps;
                 if inside(u) { sign * offset(u) } else { f64::NEG_INFINITY }
             };
-            let o: Vec<f64> = (-NUDGE_REACH..=NUDGE_REACH).map(|k| value(k as f64)).collect();
+            // (The accent itself, inside the plan, is already sampled.)
+            let o: Vec<f64> = (-NUDGE_REACH..=NUDGE_REACH)
+                .map(|k| if k == 0 { sign * at_accent } else { value(k as f64) })
+                .collect();
             let last = o.len() - 1;
             let best = (0..=last).max_by(|&x, &y| o[x].total_cmp(&o[y])).unwrap_or(last / 2);
             if best == 0 || best == last {
