@@ -151,15 +151,43 @@ impl UniformPath {
         if s >= self.length() {
             return points[n - 1];
         }
+        let i = self.segment_holding(s);
+        let (s0, s1) = (cumulative[i], cumulative[i + 1]);
+        let u = if s1 > s0 { (s - s0) / (s1 - s0) } else { 0.0 };
+        points[i].lerp(points[i + 1], u)
+    }
+
+    /// The segment (its first vertex) holding arc length `s >= 0`, found through the index; the last one for `s`
+    /// at or past the end. The path has two points at least.
+    #[inline]
+    fn segment_holding(&self, s: f64) -> usize {
+        let (n, cumulative) = (self.path.points.len(), &self.path.cumulative);
         let k = ((s / self.step) as usize).min(self.index.len() - 1);
         let mut i = self.index[k] as usize;
         // A bucket spans a mean segment: a step or two past its entry at most, unless segments differ widely.
         while i + 2 < n && cumulative[i + 1] <= s {
             i += 1;
         }
-        let (s0, s1) = (cumulative[i], cumulative[i + 1]);
-        let u = if s1 > s0 { (s - s0) / (s1 - s0) } else { 0.0 };
-        points[i].lerp(points[i + 1], u)
+        i
+    }
+
+    /// [`project_onto_polyline`] restricted to the part of the path near arc length `s`: the arc length and signed
+    /// distance of `p`'s nearest point among the segments that reach within `reach` of `s` along the path (and one
+    /// more either side, so a nearest vertex is met from both its segments, as the whole search meets it). Where
+    /// the path's nearest point overall lies in that stretch the answer is the same distance and side; the arc
+    /// length is the same to rounding (summed from the stretch's start). A point `r` from D(s) has its nearest
+    /// point within `2 r` of D(s), which is within `pi r` of arc while D's radius of curvature is at least `r`, so
+    /// `reach = 4 r` finds the overall nearest except where D comes back near itself, and there the stretch's own
+    /// nearest point is the meaningful one.
+    pub fn project_near(&self, p: DVec2, s: f64, reach: f64) -> (f64, f64) {
+        let points = &self.path.points;
+        let n = points.len();
+        if n < 2 {
+            return project_onto_polyline(points, p);
+        }
+        let lo = self.segment_holding((s - reach).max(0.0)).saturating_sub(1);
+        let hi = (self.segment_holding((s + reach).max(0.0)) + 1).min(n - 2);
+        project_onto_segments(&points[lo..=hi + 1], self.path.cumulative[lo], p)
     }
 
     /// The one segment holding every arc length in `[lo, hi]`, where the first and last segments run on past the
@@ -172,12 +200,7 @@ impl UniformPath {
             return None;
         }
         // The segment holding the span's start (the first one before the path, the last one past it).
-        let from = lo.max(0.0);
-        let k = ((from / self.step) as usize).min(self.index.len() - 1);
-        let mut i = self.index[k] as usize;
-        while i + 2 < n && cumulative[i + 1] <= from {
-            i += 1;
-        }
+        let i = self.segment_holding(lo.max(0.0));
         let (s0, s1) = (cumulative[i], cumulative[i + 1]);
         (s1 > s0 && (hi < s1 || i + 2 == n)).then(|| PathPiece {
             from: points[i],
@@ -251,8 +274,12 @@ pub fn project_onto_polyline(points: &[DVec2], p: DVec2) -> (f64, f64) {
     if points.len() < 2 {
         return (0.0, points.first().map_or(f64::INFINITY, |q| q.distance(p)));
     }
+    project_onto_segments(points, 0.0, p)
+}
+
+/// [`project_onto_polyline`] over a polyline of two points or more whose first vertex lies at arc length `arc`.
+fn project_onto_segments(points: &[DVec2], mut arc: f64, p: DVec2) -> (f64, f64) {
     let mut best = (f64::INFINITY, 0.0, 0.0);
-    let mut arc = 0.0;
     for w in points.windows(2) {
         let d = w[1] - w[0];
         let len = d.length();
@@ -382,5 +409,66 @@ mod tests {
             let s = len * (j as f64 / 4000.0) * 1.01 - 0.005 * len;
             assert_eq!(u.at(s), p.at(s), "at s = {s}");
         }
+    }
+
+    #[test]
+    fn the_near_projection_is_the_whole_one_where_the_path_does_not_come_back() {
+        // A gently winding path of uneven segments (radius of curvature well above the offsets below).
+        let pts: Vec<DVec2> = (0..60)
+            .scan(0.0, |a: &mut f64, k| {
+                *a += 0.3 + 1.2 * (k as f64 * 0.9).sin().abs();
+                Some(DVec2::new(4.0 * (*a * 0.08).sin(), -*a))
+            })
+            .collect();
+        let u = ArcPath::new(&pts).indexed();
+        let len = u.length();
+        let (mut sides, mut off_ends) = ([0, 0], 0);
+        for j in 0..3000 {
+            let s = len * (j as f64 / 3000.0) * 1.1 - 0.05 * len;
+            let r = 0.05 + 1.5 * ((j * 7 % 13) as f64 / 13.0);
+            // A point r from D(s), across D and along it by turns (and past the ends, where D is continued).
+            let normal = u.tangent_at(s, 0.5).perp();
+            let along = u.tangent_at(s, 0.5) * 0.3 * r * ((j % 5) as f64 - 2.0);
+            let sign = if j % 2 == 0 { 1.0 } else { -1.0 };
+            let p = u.at_extended(s) + normal * r * sign + along;
+            let whole = project_onto_polyline(u.points(), p);
+            let near = u.project_near(p, s, 4.0 * p.distance(u.at_extended(s)));
+            assert_eq!(near.1, whole.1, "signed distance at s = {s}, r = {r}");
+            assert!(
+                (near.0 - whole.0).abs() < 1e-9 * (1.0 + len),
+                "arc at s = {s}: {near:?} vs {whole:?}"
+            );
+            sides[usize::from(whole.1 > 0.0)] += 1;
+            off_ends += usize::from(!(0.0..=len).contains(&s));
+        }
+        assert!(
+            sides[0] > 1000 && sides[1] > 1000 && off_ends > 100,
+            "{sides:?} {off_ends}"
+        );
+        // A hairpin: a point beside the way down is nearer the way back up, which the near stretch leaves out.
+        let hairpin = ArcPath::new(&[
+            DVec2::new(0.0, 0.0),
+            DVec2::new(0.0, -20.0),
+            DVec2::new(1.0, -20.0),
+            DVec2::new(1.0, 0.0),
+        ])
+        .indexed();
+        let p = DVec2::new(0.6, -5.0);
+        let whole = project_onto_polyline(hairpin.points(), p);
+        let near = hairpin.project_near(p, 5.0, 4.0 * 0.6);
+        assert!(
+            (whole.1.abs() - 0.4).abs() < 1e-12 && (whole.0 - 36.0).abs() < 1e-9,
+            "{whole:?}"
+        );
+        assert!(
+            (near.1.abs() - 0.6).abs() < 1e-12 && (near.0 - 5.0).abs() < 1e-9,
+            "{near:?}"
+        );
+        // A path of one point has no stretch to search: the whole answer.
+        let dot = ArcPath::new(&[DVec2::new(1.0, 1.0)]).indexed();
+        assert_eq!(
+            dot.project_near(DVec2::ZERO, 0.0, 1.0),
+            project_onto_polyline(dot.points(), DVec2::ZERO)
+        );
     }
 }

@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use super::library::{Placement, UnitLibrary};
 use super::matching::{Pick, TrendTrack};
-use crate::path::{PathPiece, project_onto_polyline};
+use crate::path::PathPiece;
 use crate::rhythm::intensity::LeafIntensity;
 use crate::rhythm::warp::TimeWarp;
 use crate::trajectory::UniformPath;
@@ -422,13 +422,13 @@ impl Plan {
         // Measured from the example's frames, not from an earlier settling.
         self.accent_nudges = Box::default();
         let fps = self.example_fps;
-        let d = self.trend.points();
         // Samples go forward through a unit or two, so the cache holds their unit most of the time.
         let (mut cache, mut hint) = (UnitCache::default(), 0);
         let mut offset = |u: f64| {
-            let (i, _, o) = self.place_cached(lib, u.clamp(0.0, self.nominal_duration), hint, &mut cache);
+            let (i, _, s, d, o) = self.placed(lib, u.clamp(0.0, self.nominal_duration), hint, &mut cache);
             hint = i;
-            project_onto_polyline(d, o).1
+            // T's nearest point on D lies near D(s): only that stretch is searched (see `project_near`).
+            self.trend.project_near(o, s, 4.0 * o.distance(d)).1
         };
         let inside = |u: f64| (0.0..=self.nominal_duration).contains(&u);
         let mut nudges = vec![0i8; self.units.len()];
@@ -616,6 +616,24 @@ impl Plan {
     /// [`Plan::place_near`], keeping in `cache` what stays the same across the unit found (a leaf stepped forward in
     /// time stays in one unit for many frames). The same bits as without the cache.
     pub fn place_cached(&self, lib: &UnitLibrary, t: f64, hint: usize, cache: &mut UnitCache) -> (usize, f64, DVec2) {
+        let (i, f, _, d, o) = self.placed(lib, t, hint, cache);
+        if self.intensity.is_none() {
+            return (i, f, o);
+        }
+        // The gain scales the detail about D at the arc length reached (see `rhythm::intensity`); a gust pushes
+        // along x. Both are taken at the unit's ends (its accents) and eased between them with a smoothstep, so
+        // they change mid-swing and never move a turning point off its beat.
+        let c = &*cache;
+        let w = smoothstep((f - c.lo as f64) * c.per_frame);
+        let ease = |(a, b): (f64, f64)| a + (b - a) * w;
+        let (g, push) = (ease(c.gain), ease(c.gust) * lib.leaf_length());
+        (i, f, d + g * (o - d) + DVec2::new(push, 0.0))
+    }
+
+    /// The unit playing at output time `t`, the example frame position there, the arc length of D reached, D there
+    /// and T before the music's intensity shapes it; `cache` holds the unit afterwards.
+    #[inline]
+    fn placed(&self, lib: &UnitLibrary, t: f64, hint: usize, cache: &mut UnitCache) -> (usize, f64, f64, DVec2, DVec2) {
         let u = self.nominal_clamped(t);
         // Still in the unit the cache holds (a leaf stepped forward almost always is): no look at the units.
         let c = if cache.holds(self, lib) && cache.unit == hint && cache.start <= u && u < cache.end {
@@ -625,17 +643,8 @@ impl Plan {
             self.cached(lib, i, cache)
         };
         let (i, f) = (c.unit, self.frame_in(c.lo, c.start, c.hi - c.lo, u));
-        let (d, o) = self.point_in(lib, c, f);
-        if self.intensity.is_none() {
-            return (i, f, o);
-        }
-        // The gain scales the detail about D at the arc length reached (see `rhythm::intensity`); a gust pushes
-        // along x. Both are taken at the unit's ends (its accents) and eased between them with a smoothstep, so
-        // they change mid-swing and never move a turning point off its beat.
-        let w = smoothstep((f - c.lo as f64) * c.per_frame);
-        let ease = |(a, b): (f64, f64)| a + (b - a) * w;
-        let (g, push) = (ease(c.gain), ease(c.gust) * lib.leaf_length());
-        (i, f, d + g * (o - d) + DVec2::new(push, 0.0))
+        let (s, d, o) = self.point_in(lib, c, f);
+        (i, f, s, d, o)
     }
 
     /// `cache`, holding unit `i` of this plan (found again if it held another).
@@ -729,11 +738,12 @@ impl Plan {
     /// D at the arc length reached and T, for unit `i` at example frame position `f` (which may be the unit's
     /// last frame, shared with the next unit).
     pub fn unit_point(&self, lib: &UnitLibrary, i: usize, f: f64) -> (DVec2, DVec2) {
-        self.point_in(lib, &self.unit_cache(lib, i, false), f)
+        let (_, d, o) = self.point_in(lib, &self.unit_cache(lib, i, false), f);
+        (d, o)
     }
 
-    /// [`Plan::unit_point`] in the unit `c` holds.
-    fn point_in(&self, lib: &UnitLibrary, c: &UnitCache, f: f64) -> (DVec2, DVec2) {
+    /// [`Plan::unit_point`] in the unit `c` holds, after the arc length of D it is taken at.
+    fn point_in(&self, lib: &UnitLibrary, c: &UnitCache, f: f64) -> (f64, DVec2, DVec2) {
         let s = Self::arc_in(lib, c, f);
         let d = match &c.piece {
             Some(piece) => piece.at(s),
@@ -743,6 +753,7 @@ impl Plan {
             Placement::Rigid => {
                 let start = lib.trajectory.origins[c.lo];
                 (
+                    s,
                     d,
                     c.rigid_start + mirror(lib.origin_at(f, c.lo, c.hi) - start, c.mirrored),
                 )
@@ -757,7 +768,7 @@ impl Plan {
                 } else {
                     detail
                 };
-                (d, d + offset)
+                (s, d, d + offset)
             }
         }
     }
