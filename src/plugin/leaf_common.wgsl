@@ -18,7 +18,18 @@ const STALK: u32 = 3u;
 const MIDRIB: u32 = 4u;
 const VEIN: u32 = 5u;
 
-// window.rs `GpuLeaf`.
+// window.rs `GpuLeaf`, as written: 32 bytes.
+struct PackedLeaf {
+    // M's columns.
+    place: vec4<f32>,
+    origin: vec2<f32>,
+    // Position in the posture fit's frames.
+    frame: f32,
+    // Bits 0-23: the look; 24-31: the opacity (0-255).
+    look_opacity: u32,
+};
+
+// A slot's leaf, unpacked, with what its look holds of its scene leaf (`unpack_leaf`).
 struct Leaf {
     origin: vec2<f32>,
     opacity: f32,
@@ -58,11 +69,16 @@ struct Look {
     stalk: vec4<f32>,
     midrib: vec4<f32>,
     vein: vec4<f32>,
+    // Its scene leaf's kind (u32 max for none), scene group and lift in 1/16ths of LIFT_STEP (window.rs `GpuLook::ids`).
+    ids: vec4<u32>,
 };
+
+// window.rs `LIFT_STEP`.
+const LIFT_STEP: f32 = 2e-3;
 
 // x: scene units per pixel of the 2D view.
 @group(#{MATERIAL_BIND_GROUP}) @binding(100) var<uniform> scene_view: vec4<f32>;
-@group(#{MATERIAL_BIND_GROUP}) @binding(101) var<storage, read> leaves: array<Leaf>;
+@group(#{MATERIAL_BIND_GROUP}) @binding(101) var<storage, read> leaves: array<PackedLeaf>;
 @group(#{MATERIAL_BIND_GROUP}) @binding(102) var<storage, read> looks: array<Look>;
 @group(#{MATERIAL_BIND_GROUP}) @binding(103) var<storage, read> kinds: array<Kind>;
 @group(#{MATERIAL_BIND_GROUP}) @binding(104) var<storage, read> templates: array<vec4<f32>>;
@@ -102,6 +118,27 @@ fn stroke(look: Look, kind: u32) -> vec4<f32> {
     return look.vein;
 }
 
+// The leaf in slot `slot` (which exists), unpacked; its kind, plane and lift from its look.
+fn unpack_leaf(slot: u32) -> Leaf {
+    let p = leaves[slot];
+    var leaf: Leaf;
+    leaf.origin = p.origin;
+    leaf.opacity = f32(p.look_opacity >> 24u) / 255.0;
+    leaf.frame = p.frame;
+    leaf.place = p.place;
+    leaf.look = p.look_opacity & 0xffffffu;
+    leaf.kind = 0xffffffffu;
+    leaf.plane = 0u;
+    leaf.lift = 0.0;
+    if leaf.look < arrayLength(&looks) {
+        let ids = looks[leaf.look].ids;
+        leaf.kind = ids.x;
+        leaf.plane = ids.y;
+        leaf.lift = f32(ids.z) * LIFT_STEP;
+    }
+    return leaf;
+}
+
 // A slot's leaf and the vertex of its template, found.
 struct Slot {
     // Whether the vertex draws anything (a slot past the last leaf, a faded leaf or a vertex past its template's
@@ -120,7 +157,7 @@ fn slot_vertex(slot: u32, j: u32) -> Slot {
     if slot >= arrayLength(&leaves) {
         return out;
     }
-    out.leaf = leaves[slot];
+    out.leaf = unpack_leaf(slot);
     if out.leaf.opacity <= 0.0 || out.leaf.kind >= arrayLength(&kinds) {
         return out;
     }

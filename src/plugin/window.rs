@@ -8,9 +8,10 @@
 //! changes, the tables every leaf shares go up once: each drawing's template (the rest outline ear-clipped, then a
 //! quad per segment of the edge, stalk, midrib and veins; each vertex names points of the drawing, not positions),
 //! the retargeted key postures KL*_m, and each posture fit's products w_m A_m for every example frame. Each frame the
-//! CPU writes only a [`GpuLeaf`] per drawn leaf (48 bytes, in drawing order): origin, opacity, its place in its
-//! clip's frames ([`KeyBlend::frame`](crate::anim::KeyBlend::frame)), the placement M (mirror, scale, squash),
-//! which kind and side-look it is, and (for 3D) its fall plane and lift. The vertex shader (`leaf.wgsl`, embedded
+//! CPU writes only a [`GpuLeaf`] per drawn leaf (32 bytes, in drawing order): origin, its place in its clip's frames
+//! ([`KeyBlend::frame`](crate::anim::KeyBlend::frame)), the placement M (mirror, scale, squash), which side-look it
+//! shows and its opacity; the look holds what stays the same for its scene leaf (its kind, and for 3D its fall
+//! plane and lift). The vertex shader (`leaf.wgsl`, embedded
 //! in the crate) interpolates the products and blends the keys into the posed points (eq. 7). The fragment shader
 //! draws what `render::raster` draws: the base-to-tip gradient, the edge, stalk, midrib and veins, the back side's
 //! colour, the haze of far leaves and the fade, with the colours and widths of [`crate::frame::look`] ([`GpuLook`],
@@ -91,29 +92,35 @@ struct Playback {
     seeks: u64,
 }
 
-/// One leaf's data for `leaf.wgsl`, written every frame (48 bytes): what changes per leaf. Slots past the last
+/// One leaf's data for `leaf.wgsl`, written every frame (32 bytes): what changes per leaf. What stays the same for a
+/// scene leaf (its kind, its fall plane and its lift off it) is in its looks ([`GpuLook::ids`]). Slots past the last
 /// leaf are zero, and a zero opacity draws nothing.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, Pod, Zeroable)]
 pub struct GpuLeaf {
+    /// M's columns ([`KeyBlend::placement`](crate::anim::KeyBlend::placement)): the squash times the scale times the unit's mirror.
+    pub place: [f32; 4],
     /// The origin (x, y, scene units, with the wind's drift).
     pub origin: [f32; 2],
-    /// 1 while falling, down to 0 while fading.
-    pub opacity: f32,
     /// Where in its posture fit's frames the leaf is ([`KeyBlend::frame`](crate::anim::KeyBlend::frame)): the shader interpolates the products
     /// w_m A_m of the frames either side, as `Animation::pose_at` does.
     pub frame: f32,
-    /// M's columns ([`KeyBlend::placement`](crate::anim::KeyBlend::placement)): the squash times the scale times the unit's mirror.
-    pub place: [f32; 4],
-    /// Index into the kinds table ([`GpuKind`]: its drawing with its example's keys).
-    pub kind: u32,
-    /// Index into the looks table: its scene leaf's front (2 i) or back (2 i + 1) side.
+    /// Bits 0-23: index into the looks table, its scene leaf's front (2 i) or back (2 i + 1) side; bits 24-31: the
+    /// opacity, 255 while falling, down to 0 while fading ([`GpuLeaf::look_and_opacity`]).
     pub look: u32,
-    /// Its scene group, the fall plane the 3D runtime ([`super::world3d`]) lays it in; unused in 2D.
-    pub plane: u32,
-    /// How far off its fall plane the 3D runtime lays it, along the plane's normal (world units), so no leaf lies
-    /// exactly in opaque geometry set in its plane; unused in 2D.
-    pub lift: f32,
+}
+
+/// Scene leaves a [`GpuLeaf`]'s look can name: two looks each in 24 bits.
+pub const GPU_LEAF_LIMIT: usize = 1 << 23;
+
+impl GpuLeaf {
+    /// The look (front 2 i, back 2 i + 1) and the opacity (0 to 1, in 255 steps, rounded) packed as `look`.
+    pub fn look_and_opacity(look: u32, opacity: f64) -> u32 {
+        debug_assert!((look as usize) < 2 * GPU_LEAF_LIMIT, "look {look} past the limit");
+        // Adding a half and truncating rounds (the value is not negative); `as` saturates.
+        let alpha = (opacity.clamp(0.0, 1.0) * 255.0 + 0.5) as u32;
+        (look & 0x00ff_ffff) | (alpha.min(255) << 24)
+    }
 }
 
 /// What the leaves of one drawing with one example's keys share, as `leaf.wgsl` reads it: where its mesh template,
@@ -163,7 +170,15 @@ pub struct GpuLook {
     pub midrib: [f32; 4],
     /// The veins' colour and half width.
     pub vein: [f32; 4],
+    /// What stays the same for its scene leaf: its kind (index into the kinds table, `u32::MAX` for one not drawn),
+    /// its scene group (the fall plane the 3D runtime, [`super::world3d`], lays it in), and how far off that plane
+    /// it lies along the normal, in [`LIFT_STEP`]s (`index % 16`, so no leaf lies exactly in opaque geometry set in
+    /// its plane); the last unused. 2D reads only the kind.
+    pub ids: [u32; 4],
 }
+
+/// The 3D runtime's lift step off a fall plane (world units): a leaf lies `(index % 16) * LIFT_STEP` off it.
+pub const LIFT_STEP: f32 = 2e-3;
 
 /// The one material every leaf chunk draws with: the per-frame leaves, and the tables they index. Its bindings are
 /// `leaf_common.wgsl`'s, 100 to 106, shared with the 3D material ([`super::world3d::LeafExtension3d`]).
@@ -767,25 +782,20 @@ impl TableData {
 }
 
 /// What a leaf writes each frame: its state and side as the GPU reads them.
-fn gpu_leaf(leaf: &Leaf, scale: f64, state: &LeafState, shade: &LeafShade, kind: u32) -> GpuLeaf {
-    let index = leaf.index;
+fn gpu_leaf(leaf: &Leaf, scale: f64, state: &LeafState, shade: &LeafShade) -> GpuLeaf {
     let place = state.blend.placement(scale);
     let origin = state.pose.origin;
+    let look = 2 * leaf.index as u32 + u32::from(shade.side == super::LeafSide::Back);
     GpuLeaf {
-        origin: [origin.x as f32, origin.y as f32],
-        opacity: state.opacity.clamp(0.0, 1.0) as f32,
-        frame: state.blend.frame as f32,
         place: [
             place.x_axis.x as f32,
             place.x_axis.y as f32,
             place.y_axis.x as f32,
             place.y_axis.y as f32,
         ],
-        kind,
-        look: 2 * index as u32 + u32::from(shade.side == super::LeafSide::Back),
-        plane: leaf.group as u32,
-        // 16 steps of 0.2 % of a unit.
-        lift: (index % 16) as f32 * 2e-3,
+        origin: [origin.x as f32, origin.y as f32],
+        frame: state.blend.frame as f32,
+        look: GpuLeaf::look_and_opacity(look, state.opacity),
     }
 }
 
@@ -822,11 +832,18 @@ impl LeafGpu {
 
     /// Both sides' looks of every scene leaf, for `unit` scene units per pixel and the largest scale drawn; with
     /// `hazed` false none is hazed by its scale (in 3D distance is the world's: every leaf is as near as the largest).
-    fn looks(scene: &ActiveScene, unit: f64, max_scale: f64, hazed: bool) -> Vec<GpuLook> {
+    fn looks(&self, scene: &ActiveScene, unit: f64, max_scale: f64, hazed: bool) -> Vec<GpuLook> {
         let haze = Sky::new(scene.canvas.background).bottom;
         let half = |px: f32| px * 0.5 * unit as f32;
         let mut looks = Vec::with_capacity(2 * scene.leaves.leaves.len());
-        for instance in &scene.leaves.leaves {
+        for (index, instance) in scene.leaves.leaves.iter().enumerate() {
+            let kind = self
+                .slots
+                .get(index)
+                .copied()
+                .flatten()
+                .map_or(u32::MAX, |slot| slot.kind);
+            let ids = [kind, instance.group as u32, (index % 16) as u32, 0];
             let scale = instance.animation.scale;
             let lines = LeafLines::new(1.0 / unit, scale);
             for flipped in [false, true] {
@@ -845,6 +862,7 @@ impl LeafGpu {
                     stalk: srgb(look.stalk, half(lines.stalk)).to_array(),
                     midrib: srgb(look.midrib, half(lines.midrib)).to_array(),
                     vein: srgb(look.vein, half(lines.vein)).to_array(),
+                    ids,
                 });
             }
         }
@@ -901,7 +919,7 @@ pub(super) fn draw_leaves(
                     return;
                 };
                 let (batch, max_scale) = &mut **batch;
-                batch.push((slot.rank, gpu_leaf(leaf, slot.scale, state, shade, slot.kind)));
+                batch.push((slot.rank, gpu_leaf(leaf, slot.scale, state, shade)));
                 *max_scale = max_scale.max(slot.scale);
             },
         );
@@ -923,7 +941,7 @@ pub(super) fn draw_leaves(
     let looks_for = (unit, if hazed { max_scale } else { 0.0 });
     if gpu.looks_for != Some(looks_for) {
         gpu.looks_for = Some(looks_for);
-        let looks = LeafGpu::looks(&scene, unit, max_scale, hazed);
+        let looks = gpu.looks(&scene, unit, max_scale, hazed);
         gpu.looks = buffers.add(storage(&looks, RenderAssetUsages::RENDER_WORLD));
         new_material = true;
     }
@@ -1006,8 +1024,8 @@ mod tests {
     use crate::scene::Scene;
 
     /// `leaf.wgsl`'s `posed`, in the same f32 arithmetic: point `i` of a slot's leaf from the tables.
-    fn shader_point(t: &TableData, leaf: &GpuLeaf, i: u32) -> Vec2 {
-        let kind = t.kinds[leaf.kind as usize];
+    fn shader_point(t: &TableData, kind: u32, leaf: &GpuLeaf, i: u32) -> Vec2 {
+        let kind = t.kinds[kind as usize];
         let last = kind.frames.max(1) - 1;
         let f = leaf.frame.clamp(0.0, last as f32);
         let k = (f.floor() as u32).min(last.max(1) - 1);
@@ -1054,14 +1072,14 @@ mod tests {
                 for time in [0.37, 2.9, 7.77, animation.end() - 0.01] {
                     let state = LeafState::posed(animation, time, true);
                     let shade = LeafShade::of(instance.color, &state.pose);
-                    let leaf = gpu_leaf(&Leaf { index, group: 0 }, animation.scale, &state, &shade, kind);
+                    let leaf = gpu_leaf(&Leaf { index, group: 0 }, animation.scale, &state, &shade);
                     let size = animation.scale as f32;
                     for v in &t.templates[k.template_at as usize..(k.template_at + k.vertices) as usize] {
                         for i in [v[0], v[1]] {
                             let i = i as u32;
                             assert!(i < k.points, "{name}: a template names point {i} of {}", k.points);
                             let core = state.pose.points[i as usize].as_vec2();
-                            let gpu = shader_point(&t, &leaf, i);
+                            let gpu = shader_point(&t, kind, &leaf, i);
                             worst = worst.max((gpu - core).length() / size);
                             checked += 1;
                         }

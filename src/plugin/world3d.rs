@@ -4,14 +4,15 @@
 //!
 //! It draws from the very buffers the 2D runtime ([`LeafSongWindowPlugin`](super::window::LeafSongWindowPlugin))
 //! builds: the tables uploaded once per scene (kinds, templates, retargeted key postures KL*_m, products w_m A_m),
-//! the looks, and the 48-byte [`GpuLeaf`](super::window::GpuLeaf) per leaf written every frame in drawing order;
+//! the looks, and the 32-byte [`GpuLeaf`](super::window::GpuLeaf) per leaf written every frame in drawing order;
 //! with this plugin the window plugin spawns no 2D chunks. This plugin keeps its own chunk entities
 //! ([`LeafChunk3d`], each [`CHUNK_LEAVES`] slots of the one shared chunk mesh, its first slot in its `MeshTag`)
 //! drawing with one [`LeafMaterial3d`]: a `StandardMaterial` (white, rough, double-sided, blended for the fade)
 //! extended by [`LeafExtension3d`] with `leaf3d.wgsl` (embedded in the crate). Its vertex shader poses a template
 //! vertex in scene coordinates with eq. 7 (`posed`, in `leaf_common.wgsl`, the library `leaf.wgsl` imports too),
-//! lays it into its group's plane (a storage buffer of [`GpuPlane`]s, one per group, and the leaf's `plane` and
-//! `lift`: a hair off the plane, `(index % 16) * 2e-3`, so no leaf lies exactly in opaque geometry set in its plane) and projects
+//! lays it into its group's plane (a storage buffer of [`GpuPlane`]s, one per group; the leaf's group and lift are in
+//! its look, [`GpuLook::ids`](super::window::GpuLook::ids): a hair off the plane, `(index % 16) * 2e-3`, so no leaf
+//! lies exactly in opaque geometry set in its plane) and projects
 //! it with the view; its normal is the plane's. The fragment shader computes the 2D colour (the base-to-tip
 //! gradient, the edge, stalk, midrib and veins, anti-aliased over a pixel measured from screen derivatives) as the
 //! albedo, with the coverage times the leaf's opacity as alpha, and lights it with bevy_pbr
