@@ -632,7 +632,7 @@ impl Plan {
 
     /// The unit playing at output time `t`, the example frame position there, the arc length of D reached, D there
     /// and T before the music's intensity shapes it; `cache` holds the unit afterwards.
-    #[inline]
+    #[inline(always)]
     fn placed(&self, lib: &UnitLibrary, t: f64, hint: usize, cache: &mut UnitCache) -> (usize, f64, f64, DVec2, DVec2) {
         let u = self.nominal_clamped(t);
         // Still in the unit the cache holds (a leaf stepped forward almost always is): no look at the units.
