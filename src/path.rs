@@ -174,19 +174,23 @@ impl UniformPath {
     /// [`project_onto_polyline`] restricted to the part of the path near arc length `s`: the arc length and signed
     /// distance of `p`'s nearest point among the segments that reach within `reach` of `s` along the path (and one
     /// more either side, so a nearest vertex is met from both its segments, as the whole search meets it). Where
-    /// the path's nearest point overall lies in that stretch the answer is the same distance and side; the arc
-    /// length is the same to rounding (summed from the stretch's start). A point `r` from D(s) has its nearest
-    /// point within `2 r` of D(s), which is within `pi r` of arc while D's radius of curvature is at least `r`, so
-    /// `reach = 4 r` finds the overall nearest except where D comes back near itself, and there the stretch's own
-    /// nearest point is the meaningful one.
+    /// the path's nearest point overall lies in that stretch the answer is the same: distance, side and arc length
+    /// (the arc is summed in the same order). A point `r` from D(s) has its nearest point within `2 r` of D(s),
+    /// which is within `pi r` of arc while D's radius of curvature is at least `r`, so `reach = 4 r` finds the
+    /// overall nearest except where D comes back near itself, and there the stretch's own nearest point is the
+    /// meaningful one. Past an end (`s` outside `[0, length]`, D continued along its end tangent) the point is at
+    /// most `r + e` from D's end, `e` being how far past it `s` is, so the search is about the end and `4 e`
+    /// wider. A NaN `s` searches the whole path; a negative `reach` counts as 0.
     pub fn project_near(&self, p: DVec2, s: f64, reach: f64) -> (f64, f64) {
         let points = &self.path.points;
         let n = points.len();
-        if n < 2 {
+        if n < 2 || s.is_nan() {
             return project_onto_polyline(points, p);
         }
-        let lo = self.segment_holding((s - reach).max(0.0)).saturating_sub(1);
-        let hi = (self.segment_holding((s + reach).max(0.0)) + 1).min(n - 2);
+        let on = s.clamp(0.0, self.length());
+        let reach = reach.max(0.0) + 4.0 * (s - on).abs();
+        let lo = self.segment_holding((on - reach).max(0.0)).saturating_sub(1);
+        let hi = (self.segment_holding((on + reach).max(0.0)) + 1).min(n - 2);
         project_onto_segments(&points[lo..=hi + 1], self.path.cumulative[lo], p)
     }
 
@@ -464,6 +468,27 @@ mod tests {
             (near.1.abs() - 0.6).abs() < 1e-12 && (near.0 - 5.0).abs() < 1e-9,
             "{near:?}"
         );
+        // Past an end the point can be nearest a part of D farther along than 4 r from the end: here the way back up
+        // from a corner, 7.5 along, for a point 3.2 from D(-3) (on D's continuation above its start).
+        let corner = ArcPath::new(&[
+            DVec2::new(0.0, 0.0),
+            DVec2::new(0.0, -1.0),
+            DVec2::new(2.5, -1.0),
+            DVec2::new(2.5, -0.5),
+            DVec2::new(2.5, 10.0),
+        ])
+        .indexed();
+        let p = DVec2::new(1.0, 3.0);
+        let whole = project_onto_polyline(corner.points(), p);
+        assert!(
+            (whole.0 - 7.5).abs() < 1e-12 && (whole.1.abs() - 1.5).abs() < 1e-12,
+            "{whole:?}"
+        );
+        let r = p.distance(corner.at_extended(-3.0));
+        assert_eq!(corner.project_near(p, -3.0, 4.0 * r), whole);
+        // A NaN arc length searches the whole path, and a negative reach is no reach.
+        assert_eq!(corner.project_near(p, f64::NAN, 1.0), whole);
+        assert!((corner.project_near(DVec2::new(0.3, -0.5), 0.5, -2.0).1 - 0.3).abs() < 1e-12);
         // A path of one point has no stretch to search: the whole answer.
         let dot = ArcPath::new(&[DVec2::new(1.0, 1.0)]).indexed();
         assert_eq!(

@@ -5,8 +5,8 @@
 //
 // Every chunk entity draws the same mesh: CHUNK_LEAVES slots, each as many vertices as the largest template, a
 // vertex's position only its (slot, vertex) numbers. The chunk's MeshTag is its first slot. A slot's leaf
-// (`leaves`, written every frame in drawing order) names its kind (`kinds`: its drawing with its example's keys)
-// and look; the vertex is read from the kind's template, which names points of the drawing, and posed with eq. 7
+// (`leaves`, written every frame in drawing order) names its look, and the look its kind (`kinds`: its drawing
+// with its example's keys); the vertex is read from the kind's template, which names points of the drawing, and posed with eq. 7
 // of the paper: p_i = origin + M sum_m (w_m A_m) KL*_m[i], the retargeted key postures KL*_m in `keys`, the
 // products w_m A_m of the leaf's frame interpolated from its posture fit's frames in `products` (uploaded once),
 // the placement M (mirror, scale, squash) and the origin in the leaf's slot. A template shorter than the slot, and

@@ -2,7 +2,7 @@
 // The same chunks, tables and per-frame leaves as the 2D shader (leaf.wgsl; both import leaf_common.wgsl): a
 // vertex's position is only its (slot, vertex) numbers, its chunk's MeshTag the first slot; the vertex is posed in
 // scene coordinates with eq. 7 (leaf_common.wgsl `posed`), then laid into its leaf's group's fall plane
-// (`planes`: origin, right, up and normal per group; the leaf names its plane and its lift off the plane).
+// (`planes`: origin, right, up and normal per group; the leaf's look names its plane and its lift off the plane).
 //
 // The fragment shader takes the 2D shader's colour (gradient, strokes; anti-aliased over a pixel measured with
 // the scene point's screen derivatives) as the albedo, its coverage times the leaf's opacity as the alpha, and

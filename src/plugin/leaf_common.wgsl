@@ -69,7 +69,8 @@ struct Look {
     stalk: vec4<f32>,
     midrib: vec4<f32>,
     vein: vec4<f32>,
-    // Its scene leaf's kind (u32 max for none), scene group and lift in 1/16ths of LIFT_STEP (window.rs `GpuLook::ids`).
+    // Its scene leaf's kind (u32 max for none), scene group, and lift off its plane in LIFT_STEPs (0-15; window.rs
+    // `GpuLook::ids`).
     ids: vec4<u32>,
 };
 
@@ -130,7 +131,8 @@ fn unpack_leaf(slot: u32) -> Leaf {
     leaf.kind = 0xffffffffu;
     leaf.plane = 0u;
     leaf.lift = 0.0;
-    if leaf.look < arrayLength(&looks) {
+    // A faded leaf or an empty slot (opacity 0) draws nothing: its look is not read.
+    if (p.look_opacity >> 24u) != 0u && leaf.look < arrayLength(&looks) {
         let ids = looks[leaf.look].ids;
         leaf.kind = ids.x;
         leaf.plane = ids.y;

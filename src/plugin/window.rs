@@ -110,8 +110,12 @@ pub struct GpuLeaf {
     pub look: u32,
 }
 
-/// Scene leaves a [`GpuLeaf`]'s look can name: two looks each in 24 bits.
+/// Scene leaves a [`GpuLeaf`]'s look can name: two looks each in 24 bits. Leaves past it are not drawn (a warning
+/// says so once).
 pub const GPU_LEAF_LIMIT: usize = 1 << 23;
+
+// The layouts `leaf_common.wgsl` reads (`PackedLeaf`: vec4, vec2, f32, u32; `Look`: seven vec4<f32>, a vec4<u32>).
+const _: () = assert!(std::mem::size_of::<GpuLeaf>() == 32 && std::mem::size_of::<GpuLook>() == 128);
 
 impl GpuLeaf {
     /// The look (front 2 i, back 2 i + 1) and the opacity (0 to 1, in 255 steps, rounded) packed as `look`.
@@ -151,7 +155,7 @@ pub struct GpuKind {
     _pad: [u32; 2],
 }
 
-/// One side of one leaf as `leaf.wgsl` shades it (112 bytes): the colours of [`LeafLook`] (sRGB, 0 to 1) and the
+/// One side of one leaf as `leaf.wgsl` shades it (128 bytes): the colours of [`LeafLook`] (sRGB, 0 to 1) and the
 /// half widths of [`LeafLines`] in scene units.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, Pod, Zeroable)]
@@ -705,7 +709,7 @@ impl TableData {
         // Kinds by (retarget, posture fit), and fits by posture fit: shared by pointer, as the scene shares them.
         let mut kind_index: HashMap<(usize, usize), Option<u32>> = HashMap::new();
         let mut fit_at: HashMap<usize, (u32, u32, u32)> = HashMap::new();
-        for instance in leaves {
+        for (index, instance) in leaves.iter().enumerate() {
             let animation = &instance.animation;
             let id = (
                 Arc::as_ptr(&animation.leaf) as usize,
@@ -763,7 +767,11 @@ impl TableData {
                     .extend(retarget.keys.iter().flatten().map(|p| [p.x as f32, p.y as f32]));
                 Some(t.kinds.len() as u32 - 1)
             });
-            t.kind_of.push(kind);
+            // A GpuLeaf's look names at most GPU_LEAF_LIMIT scene leaves: the rest are not drawn (said once).
+            if index == GPU_LEAF_LIMIT {
+                warn_once!("leafsong: the window draws at most {GPU_LEAF_LIMIT} scene leaves; the rest are not drawn");
+            }
+            t.kind_of.push(kind.filter(|_| index < GPU_LEAF_LIMIT));
         }
         let mut order: Vec<usize> = (0..leaves.len()).collect();
         order.sort_by(|&a, &b| {
@@ -815,8 +823,16 @@ impl LeafGpu {
             keys: buffers.add(storage(&t.keys, statics)),
             products: buffers.add(storage(&t.products, statics)),
         });
+        self.slots = LeafGpu::slots_of(&t, scene);
+        self.mesh = meshes.add(chunk_mesh(slot_vertices));
+        self.looks_for = None;
+        self.capacity = 0;
+    }
+
+    /// Each scene leaf's slot: its kind, rank and scale (`None` where it is not drawn).
+    fn slots_of(t: &TableData, scene: &ActiveScene) -> Vec<Option<LeafSlot>> {
         let leaves = &scene.leaves.leaves;
-        self.slots = (0..n)
+        (0..leaves.len())
             .map(|i| {
                 t.kind_of[i].map(|kind| LeafSlot {
                     kind,
@@ -824,10 +840,7 @@ impl LeafGpu {
                     scale: leaves[i].animation.scale,
                 })
             })
-            .collect();
-        self.mesh = meshes.add(chunk_mesh(slot_vertices));
-        self.looks_for = None;
-        self.capacity = 0;
+            .collect()
     }
 
     /// Both sides' looks of every scene leaf, for `unit` scene units per pixel and the largest scale drawn; with
@@ -1047,6 +1060,44 @@ mod tests {
         Vec2::from(leaf.origin) + Vec2::new(pl[0] * s.x + pl[2] * s.y, pl[1] * s.x + pl[3] * s.y)
     }
 
+    /// `leaf_common.wgsl`'s `unpack_leaf`: the leaf's look, opacity and its look's kind, group and lift.
+    fn unpack(leaf: &GpuLeaf, looks: &[GpuLook]) -> (u32, f32, Option<(u32, u32, f32)>) {
+        let (look, opacity) = (leaf.look & 0xff_ffff, (leaf.look >> 24) as f32 / 255.0);
+        let ids = (opacity > 0.0)
+            .then(|| looks.get(look as usize))
+            .flatten()
+            .map(|l| (l.ids[0], l.ids[1], l.ids[2] as f32 * LIFT_STEP));
+        (look, opacity, ids)
+    }
+
+    #[test]
+    fn a_leaf_packs_its_look_with_its_opacity() {
+        for look in [0u32, 1, 2, 77, 199_999, (2 * GPU_LEAF_LIMIT - 1) as u32] {
+            for k in 0..=1000 {
+                let opacity = k as f64 / 1000.0;
+                let packed = GpuLeaf::look_and_opacity(look, opacity);
+                assert_eq!(packed & 0xff_ffff, look);
+                let back = (packed >> 24) as f64 / 255.0;
+                assert!(
+                    (back - opacity).abs() <= 0.5 / 255.0 + 1e-12,
+                    "{opacity} came back as {back}"
+                );
+                // Only a leaf faded all but out draws nothing.
+                assert_eq!(packed >> 24 == 0, opacity < 0.5 / 255.0, "{opacity}");
+            }
+            assert_eq!(GpuLeaf::look_and_opacity(look, 7.0) >> 24, 255);
+            assert_eq!(GpuLeaf::look_and_opacity(look, -1.0) >> 24, 0);
+            assert_eq!(GpuLeaf::look_and_opacity(look, f64::NAN) >> 24, 0);
+        }
+        // The shader's lift step is this one.
+        let shader = include_str!("leaf_common.wgsl");
+        assert_eq!(LIFT_STEP, 2e-3);
+        assert!(
+            shader.contains("const LIFT_STEP: f32 = 2e-3;"),
+            "leaf_common.wgsl's LIFT_STEP"
+        );
+    }
+
     fn handle(text: &str, name: &str) -> ActiveScene {
         let scene = Scene::parse(text, Path::new(name)).expect("scene parses");
         ActiveScene::build(&scene, Path::new("scenes")).expect("scene builds")
@@ -1063,6 +1114,11 @@ mod tests {
             let scene = handle(&text, name);
             let t = TableData::of(&scene);
             assert_eq!(t.kinds.len(), 3, "{name}: one kind per drawing with its example's keys");
+            let gpu = LeafGpu {
+                slots: LeafGpu::slots_of(&t, &scene),
+                ..default()
+            };
+            let looks = gpu.looks(&scene, 1.0 / 60.0, 1.2, true);
             let mut worst = 0.0f32;
             let mut checked = 0usize;
             for (index, instance) in scene.leaves.leaves.iter().enumerate() {
@@ -1073,6 +1129,16 @@ mod tests {
                     let state = LeafState::posed(animation, time, true);
                     let shade = LeafShade::of(instance.color, &state.pose);
                     let leaf = gpu_leaf(&Leaf { index, group: 0 }, animation.scale, &state, &shade);
+                    // The kind, group and lift the shader finds through the leaf's look.
+                    let (look, opacity, ids) = unpack(&leaf, &looks);
+                    let back = u32::from(shade.side == crate::plugin::LeafSide::Back);
+                    assert_eq!((look, opacity), (2 * index as u32 + back, 1.0), "{name}: leaf {index}");
+                    let lift = (index % 16) as f32 * LIFT_STEP;
+                    assert_eq!(
+                        ids,
+                        Some((kind, instance.group as u32, lift)),
+                        "{name}: leaf {index}'s look"
+                    );
                     let size = animation.scale as f32;
                     for v in &t.templates[k.template_at as usize..(k.template_at + k.vertices) as usize] {
                         for i in [v[0], v[1]] {
