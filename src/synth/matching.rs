@@ -244,11 +244,13 @@ impl UnitLibrary {
     /// Mean squared distance, in leaf lengths squared, between the candidate's trend placed after `head` and the
     /// drawn trend at equal arc lengths: d(D_i, D'_tj) of eq. (1). Also returns where T and the arc end. `None` as
     /// soon as the distance is known to exceed `bound`: the matchers only need candidates that can still win.
+    /// `d0` is D at the head's arc length, `track.at(head.arc)` (the same for every candidate after one head).
     #[inline]
     fn match_cost(
         &self,
         c: usize,
         head: &Head,
+        d0: DVec2,
         track: &TrendTrack,
         placement: Placement,
         bound: f64,
@@ -259,7 +261,7 @@ impl UnitLibrary {
         // so far is in the cost.
         let trend_start = match head.end {
             Some(end) if !placement.along_trend() => end - cand.start_detail,
-            _ => track.at(head.arc),
+            _ => d0,
         };
         let leaf = self.leaf_length();
         let norm = TREND_SAMPLES as f64 * leaf * leaf;
@@ -270,7 +272,12 @@ impl UnitLibrary {
         let step = len / (TREND_SAMPLES - 1) as f64;
         let mut err = 0.0;
         for (k, s) in cand.trend_samples.iter().enumerate() {
-            let d = trend_start + *s * stretch - track.at(head.arc + step * k as f64);
+            let on_d = if k == 0 {
+                d0
+            } else {
+                track.at(head.arc + step * k as f64)
+            };
+            let d = trend_start + *s * stretch - on_d;
             err += d.length_squared();
             if err > limit {
                 return None;
@@ -448,6 +455,7 @@ impl UnitLibrary {
             let allowed = self.allowed(step, edits)?;
             let jit = jitter.step(step);
             let mut best: Option<(f64, usize, DVec2, f64, GridState, Option<usize>)> = None;
+            let d0 = track.at(head.arc);
             for c in allowed.iter(self.candidates.len()) {
                 if matches!(allowed, Allowed::AllBut) && self.is_excluded(c, edits) {
                     continue;
@@ -456,7 +464,7 @@ impl UnitLibrary {
                     continue;
                 }
                 let bound = best.map_or(f64::INFINITY, |b| b.0 - jit[c]);
-                if let Some((cost, end, arc)) = self.match_cost(c, &head, track, o.placement, bound) {
+                if let Some((cost, end, arc)) = self.match_cost(c, &head, d0, track, o.placement, bound) {
                     for (rate, accent, grid, landed) in landings(self, rhythm, &head, c) {
                         let cost = cost + jit[c] + rate + accent + self.reuse_cost(o.placement, &head, c);
                         if best.is_none_or(|b| cost < b.0) {
@@ -523,6 +531,7 @@ impl UnitLibrary {
                 } else {
                     (arena[b].head, arena[b].cost)
                 };
+                let d0 = track.at(head.arc);
                 for c in allowed.iter(n) {
                     if matches!(allowed, Allowed::AllBut) && self.is_excluded(c, edits) {
                         continue;
@@ -542,7 +551,7 @@ impl UnitLibrary {
                         kept.iter().map(TopK::threshold).fold(0.0, f64::max) * arc_new.max(1e-9)
                     };
                     let bound = (budget - fixed) / weight - jit[c];
-                    let Some((m, end, arc)) = self.match_cost(c, &head, track, o.placement, bound) else {
+                    let Some((m, end, arc)) = self.match_cost(c, &head, d0, track, o.placement, bound) else {
                         continue;
                     };
                     // Match integrated over the arc length it covers, so sequences of different unit counts compare.
