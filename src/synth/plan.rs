@@ -397,7 +397,7 @@ impl Plan {
     }
 
     /// Nominal time of unit `i`'s accent: its example accent frame, nudged to where the chain as placed turns
-    /// ([`Plan::settle_accents`]); `None` as for [`Plan::accent_time`].
+    /// (`Plan::settle_accents`); `None` as for [`Plan::accent_time`].
     pub fn accent_nominal(&self, lib: &UnitLibrary, i: usize) -> Option<f64> {
         let c = &lib.candidates[self.units.get(i)?.candidate as usize];
         let nudge = self.accent_nudges.get(i).map_or(0.0, |&n| n as f64 / NUDGE_STEPS);
@@ -406,7 +406,8 @@ impl Plan {
     }
 
     /// Moves each unit's accent to where the path as placed visibly turns: the extreme of T's signed distance from D
-    /// (as `sync::detect` finds turns) at most 2 example frames from the example's accent frame, refined to a
+    /// (as `sync::detect` finds turns, measured against the stretch of D near D(s): [`UniformPath::project_near`]) at
+    /// most 2 example frames from the example's accent frame, refined to a
     /// [`NUDGE_STEPS`]th of a frame by halving steps (so at most 3 frames off in all). An example's turn can be flat
     /// for a few frames (a leaf that hovers before it swings back), and then the seam's easing and the next unit's
     /// start decide which of those frames shows as the turn: on a 30 fps clip the eye's tolerance (one frame plus 10
