@@ -197,10 +197,18 @@ impl RhythmTrack {
     /// The ways to land candidate `c`'s accent after `state`, cheapest first: up to a few grid points, and the free
     /// accent.
     pub fn landings(&self, state: &GridState, c: usize) -> Vec<Landing> {
+        let mut out = Vec::with_capacity(OPTIONS_KEPT + 1);
+        self.landings_into(state, c, &mut out);
+        out
+    }
+
+    /// [`RhythmTrack::landings`] written into `out` (cleared first): the beam asks once per candidate and head, and
+    /// reuses one list.
+    pub fn landings_into(&self, state: &GridState, c: usize, out: &mut Vec<Landing>) {
+        out.clear();
         let (a, len) = self.accents[c];
         let seg = state.pending + a;
         let (lo, hi) = self.options.rate;
-        let mut out: Vec<Landing> = Vec::with_capacity(OPTIONS_KEPT + 1);
         if seg > 0.0 {
             let earliest = state.time + seg / hi;
             let latest = state.time + seg / lo;
@@ -261,7 +269,6 @@ impl RhythmTrack {
             },
             point: None,
         });
-        out
     }
 }
 

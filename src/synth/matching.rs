@@ -18,7 +18,7 @@ use serde::{Deserialize, Serialize};
 use super::SynthError;
 use super::library::{Placement, TREND_SAMPLES, UnitLibrary};
 use super::plan::Plan;
-use crate::rhythm::track::{GridState, RhythmTrack};
+use crate::rhythm::track::{GridState, Landing, RhythmTrack};
 use crate::trajectory::{ArcPath, UniformPath};
 
 /// Which matcher to run.
@@ -187,16 +187,20 @@ pub(crate) struct Pick {
     pub(crate) landed: Option<usize>,
 }
 
-/// The landing choices for a candidate after `head`: one free choice without a rhythm track. Each is (the part of
-/// the weighted rhythm cost that prices the rate, the part paid per accent, the grid state after it, the grid point).
-fn landings(
-    lib: &UnitLibrary,
-    rhythm: Option<&RhythmTrack>,
-    head: &Head,
-    c: usize,
-) -> Vec<(f64, f64, GridState, Option<usize>)> {
+/// The landing choices for a candidate after `head`, written into `out` (cleared first; the matchers reuse one
+/// list): one free choice without a rhythm track. Each is (the part of the weighted rhythm cost that prices the
+/// rate, the part paid per accent, the grid state after it, the grid point).
+fn landings(lib: &UnitLibrary, rhythm: Option<&RhythmTrack>, head: &Head, c: usize, out: &mut Vec<Landing>) {
     match rhythm {
-        None => vec![(0.0, 0.0, head.grid, None)],
+        None => {
+            out.clear();
+            out.push(Landing {
+                cost: 0.0,
+                accent: 0.0,
+                state: head.grid,
+                point: None,
+            });
+        }
         Some(r) => {
             // A swing the same way as the one before leaves no turning point at the seam: the accent landed there
             // is lost to the eye, so it costs what a miss costs.
@@ -205,10 +209,11 @@ fn landings(
                 .is_some_and(|p| lib.swing_way(p) != 0.0 && lib.swing_way(p) == lib.swing_way(c));
             let extra = if lost { RhythmTrack::MISS } else { 0.0 };
             let w = r.options().weight;
-            r.landings(&head.grid, c)
-                .into_iter()
-                .map(|l| (w * (l.cost - l.accent), w * (l.accent + extra), l.state, l.point))
-                .collect()
+            r.landings_into(&head.grid, c, out);
+            for l in out.iter_mut() {
+                // Weighted: `cost` the part that prices the rate, `accent` the part paid per accent.
+                (l.cost, l.accent) = (w * (l.cost - l.accent), w * (l.accent + extra));
+            }
         }
     }
 }
@@ -451,6 +456,7 @@ impl UnitLibrary {
         let mut jitter = Jitter::new(o.seed, o.variety, self.candidates.len());
         let mut head = Head::START;
         let mut picks = Vec::new();
+        let mut choices = Vec::new();
         for step in 0..MAX_UNITS {
             let allowed = self.allowed(step, edits)?;
             let jit = jitter.step(step);
@@ -465,7 +471,14 @@ impl UnitLibrary {
                 }
                 let bound = best.map_or(f64::INFINITY, |b| b.0 - jit[c]);
                 if let Some((cost, end, arc)) = self.match_cost(c, &head, d0, track, o.placement, bound) {
-                    for (rate, accent, grid, landed) in landings(self, rhythm, &head, c) {
+                    landings(self, rhythm, &head, c, &mut choices);
+                    for &Landing {
+                        cost: rate,
+                        accent,
+                        state: grid,
+                        point: landed,
+                    } in &choices
+                    {
                         let cost = cost + jit[c] + rate + accent + self.reuse_cost(o.placement, &head, c);
                         if best.is_none_or(|b| cost < b.0) {
                             best = Some((cost, c, end, arc, grid, landed));
@@ -507,6 +520,7 @@ impl UnitLibrary {
         let mut jitter = Jitter::new(o.seed, o.variety, n);
         let typical = self.median_arc(o.placement) / leaf;
         let mut arena: Vec<Node> = Vec::new();
+        let mut choices = Vec::new();
         let mut beam: Vec<usize> = vec![ROOT];
         let mut best_done: Option<(f64, usize)> = None;
         // With music the beam keeps partial chains of both grid phases: those whose last accent landed on a beat
@@ -556,7 +570,14 @@ impl UnitLibrary {
                     };
                     // Match integrated over the arc length it covers, so sequences of different unit counts compare.
                     let matched = fixed + (m + jit[c] + self.reuse_cost(o.placement, &head, c)) * weight;
-                    for (rate, accent, grid, landed) in landings(self, rhythm, &head, c) {
+                    landings(self, rhythm, &head, c, &mut choices);
+                    for &Landing {
+                        cost: rate,
+                        accent,
+                        state: grid,
+                        point: landed,
+                    } in &choices
+                    {
                         // The rate is priced over the arc the unit covers (the goal weighs it by time); what is
                         // paid per accent is priced as if over a typical unit, so a short unit's miss costs what
                         // any miss costs (weighted by its own arc, a 0.2 s chaotic swing missed the grid cheaply).
