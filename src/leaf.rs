@@ -85,7 +85,7 @@ impl LeafDrawing {
         if let Some(i) = self
             .veins
             .iter()
-            .position(|v| v.0 < p.margin.1 || v.1 > self.points.len() || v.1 < v.0 + 2)
+            .position(|v| v.0 < p.margin.1 || v.1 > self.points.len() || v.0.checked_add(2).is_none_or(|end| v.1 < end))
         {
             return Err(DrawingError::BadVein(i));
         }

@@ -409,3 +409,122 @@ fn analyze_reads_aac_in_m4a_and_lists_sections() {
         );
     }
 }
+
+/// Inputs an adversarial run found (stop 30): each once panicked, aborted on a huge allocation, ran for minutes or
+/// passed `check`. Each now exits 2 with a message naming the file and the field or flag, and writes nothing.
+#[test]
+fn hostile_values_exit_2_naming_the_field() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let max = usize::MAX;
+    let song = d.join("song.wav");
+    common::write_wav(&song, &vec![0.0; 22_050], 22_050);
+    let song = song.to_str().unwrap().to_owned();
+    let scenes: Vec<(&str, String, &str)> = vec![
+        (
+            "parts.ron",
+            format!(
+                "(duration: 2.0, groups: [(count: 1, drawing: Some((name: \"x\", parts: (stalk: (0, 0), \
+                 midrib: (0, {max}), margin: ({max}, 3)), points: [(0.0, 0.0), (1.0, 0.0), (0.5, 0.2)], \
+                 veins: [], color: (10, 20, 30))))])"
+            ),
+            "groups[0].drawing",
+        ),
+        (
+            "vein.ron",
+            format!(
+                "(duration: 2.0, groups: [(count: 1, drawing: Some((name: \"x\", parts: (stalk: (0, 0), \
+                 midrib: (0, 2), margin: (2, 4)), points: [(0.0, 0.0), (0.0, 1.0), (0.2, 0.5), (-0.2, 0.5)], \
+                 veins: [({max}, 3)], color: (10, 20, 30))))])"
+            ),
+            "groups[0].drawing",
+        ),
+        (
+            "tempo.ron",
+            format!("(duration: 2.0, music: Some((path: \"{song}\", tempo: Some((1e12, 0.0)))), groups: [(count: 1)])"),
+            "music.tempo",
+        ),
+        (
+            "beam.ron",
+            format!(
+                "(duration: 2.0, music: Some((path: \"{song}\", settings: (rhythm: (max_span: {max}, \
+                 beam_width: {max})))), groups: [(count: 1)])"
+            ),
+            "music.settings.rhythm.max_span",
+        ),
+        (
+            "gust.ron",
+            format!(
+                "(duration: 2.0, music: Some((path: \"{song}\", settings: (intensity: (gust: 1e300)))), groups: [(count: 1)])"
+            ),
+            "music.settings.intensity.gust",
+        ),
+        (
+            "loop.ron",
+            "(duration: 86400.0, groups: [(count: 1, spawn: Rate(1000.0), looping: true)])".into(),
+            "groups",
+        ),
+        (
+            "late.ron",
+            "(duration: 2.0, groups: [(count: 1, spawn: Times([0.5, 100.5]))])".into(),
+            "groups[0].spawn",
+        ),
+        (
+            "beats.ron",
+            format!(
+                "(duration: 2.0, music: Some((path: \"{song}\")), groups: [(count: 1, spawn: Beats(every: 2, firts: 4))])"
+            ),
+            "firts",
+        ),
+    ];
+    for (name, text, field) in &scenes {
+        std::fs::write(d.join(name), text).unwrap();
+        let check: &[&str] = &["check", name];
+        let render: &[&str] = &["render", name, "--frames", "0..1", "-o", "out"];
+        for args in [check, render] {
+            let (command, out) = (args[0], leafsong(args, d));
+            let err = String::from_utf8_lossy(&out.stderr);
+            assert_eq!(out.status.code(), Some(2), "{command} {name}: {err}");
+            assert!(err.contains(name) && err.contains(field), "{command} {name}: {err}");
+            assert!(!err.contains("panicked"), "{command} {name}: {err}");
+        }
+        assert!(!d.join("out").exists(), "{name}: a failed render left its output");
+    }
+    // A WAV header with a sample rate of 0: an error, with no decoder panic printed.
+    let mut bytes = std::fs::read(d.join("song.wav")).unwrap();
+    bytes[24..28].copy_from_slice(&[0; 4]);
+    std::fs::write(d.join("zero.wav"), bytes).unwrap();
+    let empty = d.join("empty.csv");
+    std::fs::write(&empty, "frame,point,x,y\n").unwrap();
+    let flags: [(&[&str], &str); 6] = [
+        (&["analyze", "zero.wav"], "sample rate of 0"),
+        (&["synth", "--fps", "1e300"], "--fps"),
+        (&["render", "loop.ron", "--fps", "1e300", "-o", "out"], "--fps"),
+        (&["posture", "--keys", "421"], "--keys"),
+        (&["synth", "--music", "song.wav", "--tempo", "1e12"], "--tempo"),
+        (
+            &[
+                "examples",
+                "import",
+                "--csv",
+                "empty.csv",
+                "--fps",
+                "30",
+                "--stalk",
+                "1",
+                "--midrib",
+                "2",
+                "-o",
+                "c.ron",
+            ],
+            "empty.csv",
+        ),
+    ];
+    for (args, what) in flags {
+        let out = leafsong(args, d);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(what) && !err.contains("panicked"), "{args:?}: {err}");
+    }
+    assert!(!d.join("out").exists() && !d.join("c.ron").exists());
+}

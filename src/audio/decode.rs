@@ -80,6 +80,8 @@ where
     }
     check_flac_comments(&mut source)?;
     source.seek(SeekFrom::Start(0))?;
+    check_wav_rate(&mut source)?;
+    source.seek(SeekFrom::Start(0))?;
     let stream = MediaSourceStream::new(
         Box::new(Source {
             inner: source,
@@ -155,6 +157,36 @@ fn check_flac_comments<R: Read + Seek>(source: &mut R) -> Result<(), AudioError>
         if last {
             return Ok(());
         }
+    }
+}
+
+/// Checks a WAV file's sample rate before symphonia reads it: its WAV reader builds the track's time base from the
+/// `fmt ` chunk's rate, and a rate of 0 panics there (caught, but its message would reach the user's terminal).
+/// Files that are not RIFF WAVE, or have no `fmt ` chunk, are left to symphonia.
+fn check_wav_rate<R: Read + Seek>(source: &mut R) -> Result<(), AudioError> {
+    let mut riff = [0u8; 12];
+    if source.read_exact(&mut riff).is_err() || &riff[0..4] != b"RIFF" || &riff[8..12] != b"WAVE" {
+        return Ok(());
+    }
+    // Chunks: a 4-byte id, a little-endian u32 length, the data padded to an even length (RIFF, Microsoft 1991).
+    loop {
+        let mut header = [0u8; 8];
+        if source.read_exact(&mut header).is_err() {
+            return Ok(());
+        }
+        let len = u32::from_le_bytes([header[4], header[5], header[6], header[7]]) as i64;
+        if &header[0..4] == b"fmt " {
+            // WAVEFORMATEX: format tag (2 bytes), channels (2), then the sample rate (4).
+            let mut fmt = [0u8; 8];
+            if source.read_exact(&mut fmt).is_err() {
+                return Ok(());
+            }
+            if u32::from_le_bytes([fmt[4], fmt[5], fmt[6], fmt[7]]) == 0 {
+                return Err(AudioError::Decode("the WAV header gives a sample rate of 0".into()));
+            }
+            return Ok(());
+        }
+        source.seek(SeekFrom::Current(len + (len & 1)))?;
     }
 }
 

@@ -68,17 +68,31 @@ impl Parts {
         self.margin.1
     }
 
+    /// The ranges as a scene or clip file writes them, for messages.
+    pub fn describe(&self) -> String {
+        let (s, m, g) = (self.stalk, self.midrib, self.margin);
+        format!(
+            "stalk: ({}, {}), midrib: ({}, {}), margin: ({}, {})",
+            s.0, s.1, m.0, m.1, g.0, g.1
+        )
+    }
+
     /// Whether stalk, midrib and margin are consecutive ranges from 0, the midrib with 2+ points and the margin with
     /// `min_margin`+ points.
     pub fn tiles(&self, min_margin: usize) -> bool {
         self.stalk.0 == 0
             && self.stalk.1 >= self.stalk.0
             && self.midrib.0 == self.stalk.1
-            && self.midrib.1 >= self.midrib.0 + 2
+            // Checked: indices read from a file may be anything, and a wrapped sum would pass.
+            && self.midrib.0.checked_add(2).is_some_and(|end| self.midrib.1 >= end)
             && self.margin.0 == self.midrib.1
-            && self.margin.1 >= self.margin.0 + min_margin
+            && self.margin.0.checked_add(min_margin).is_some_and(|end| self.margin.1 >= end)
     }
 }
+
+/// Largest frame rate a clip, a scene or the command line may ask for: frames are resampled and sampled at it, and
+/// past it the frame counts of a long scene outgrow memory.
+pub const MAX_FPS: f64 = 1000.0;
 
 /// Why a clip cannot be used. Each message names the field it is about.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -87,7 +101,7 @@ pub enum ClipError {
     #[error("field `frames`: need at least 2 frames, got {0}")]
     TooFewFrames(usize),
     /// fps not a positive finite number.
-    #[error("field `fps`: must be a positive number, got {0}")]
+    #[error("field `fps`: must be a positive number up to {max}, got {0}", max = MAX_FPS)]
     BadFps(f64),
     /// Parts do not tile 0..N in the order stalk, midrib, margin.
     #[error(
@@ -173,7 +187,9 @@ pub const ORIGIN_FRACTION: f64 = 1.0 / 3.0;
 impl ExampleClip {
     /// Checks the structure and values; every later stage relies on it.
     pub fn validate(&self) -> Result<(), ClipError> {
-        if !(self.fps.is_finite() && self.fps > 0.0) {
+        // Bounded as a scene's frame rate is: a clip's frames are resampled to it, and 1e300 frames a second would
+        // ask for more memory than exists.
+        if !(self.fps.is_finite() && self.fps > 0.0 && self.fps <= MAX_FPS) {
             return Err(ClipError::BadFps(self.fps));
         }
         if self.frames.len() < 2 {
@@ -181,7 +197,7 @@ impl ExampleClip {
         }
         let p = self.parts;
         if !p.tiles(0) {
-            return Err(ClipError::BadParts(format!("{p:?}")));
+            return Err(ClipError::BadParts(p.describe()));
         }
         let n = p.point_count();
         if self.rest.len() != n {

@@ -113,14 +113,21 @@ fn located(path: &Path, line: usize, col: usize, message: String) -> FileError {
 
 /// Checks point counts, applies topology and orientation, and validates the clip.
 fn build(path: &Path, mut frames: Vec<Vec<DVec2>>, o: &ImportOptions) -> Result<ExampleClip, FileError> {
-    let n = frames[0].len();
+    let Some(n) = frames.first().map(Vec::len) else {
+        return Err(FileError::new(path, "no frames: the file holds no points"));
+    };
     if let Some((f, fr)) = frames.iter().enumerate().find(|(_, fr)| fr.len() != n) {
         return Err(FileError::new(
             path,
             format!("frame {f} has {} points, frame 0 has {n}", fr.len()),
         ));
     }
-    if o.stalk + o.midrib + 2 > n || o.midrib < 2 {
+    if o.stalk
+        .checked_add(o.midrib)
+        .and_then(|k| k.checked_add(2))
+        .is_none_or(|k| k > n)
+        || o.midrib < 2
+    {
         return Err(FileError::new(
             path,
             format!(

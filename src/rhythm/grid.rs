@@ -66,11 +66,18 @@ pub struct Rhythm {
     pub duration: f64,
 }
 
+/// The tempos a fixed tempo override (a scene's `music.tempo`, `synth --tempo`) may give, beats per minute.
+pub const TEMPO_RANGE: std::ops::RangeInclusive<f64> = 20.0..=400.0;
+
 /// Why a rhythm override is unusable.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum GridError {
-    /// A tempo that is not a positive number.
-    #[error("tempo: must be a positive number of beats per minute, got {0}")]
+    /// A tempo outside [`TEMPO_RANGE`].
+    #[error(
+        "tempo: must be {lo} to {hi} beats per minute, got {0}",
+        lo = TEMPO_RANGE.start(),
+        hi = TEMPO_RANGE.end()
+    )]
     BadTempo(f64),
     /// Fewer than two beats: no grid to land on.
     #[error("beats: need at least 2 beats, got {0}")]
@@ -112,7 +119,8 @@ impl Rhythm {
     /// Replaces the beats by a fixed tempo from `offset` to the end of the music (and forgets the analysed
     /// downbeats, which were indices into the old beats).
     pub fn with_tempo(mut self, bpm: f64, offset: f64) -> Result<Self, GridError> {
-        if !(bpm.is_finite() && bpm > 0.0) {
+        // Bounded: a tempo of 1e12 would ask for a beat list larger than memory, and 1e7 takes minutes to plan.
+        if !TEMPO_RANGE.contains(&bpm) || !offset.is_finite() {
             return Err(GridError::BadTempo(bpm));
         }
         let period = 60.0 / bpm;

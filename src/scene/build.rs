@@ -11,7 +11,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
-use super::{AtEnd, Problem, Rgb, Scene, Spawn};
+use super::{AtEnd, MAX_LEAVES, Problem, Rgb, Scene, Spawn};
 use crate::anim::{Animation, Stretch};
 use crate::example::ExampleClip;
 use crate::files::FileError;
@@ -201,12 +201,12 @@ impl SceneLeaves {
                 )));
             }
             let trend = g.trend_curve(base)?;
-            specs.extend(group_specs(
-                scene,
-                gi,
-                &trend,
-                music.as_ref().map(|m| m.rhythm.as_ref()),
-            ));
+            let times = spawn_times(scene, gi, music.as_ref().map(|m| m.rhythm.as_ref()))
+                .map_err(|n| too_many(n, specs.len()))?;
+            if specs.len() + times.len() > MAX_LEAVES {
+                return Err(too_many(specs.len() + times.len(), 0));
+            }
+            specs.extend(group_specs(scene, gi, &trend, times));
         }
         let leaves: Result<Vec<LeafInstance>, SceneError> = specs
             .into_par_iter()
@@ -256,6 +256,11 @@ impl SceneLeaves {
     }
 }
 
+/// The scene asks for `n` leaves (and `before` from earlier groups): more than [`MAX_LEAVES`].
+fn too_many(n: usize, before: usize) -> SceneError {
+    SceneError::Problems(vec![Problem::too_many_leaves(n.saturating_add(before))])
+}
+
 /// The scene's music, analysed (cached) with its overrides applied, ready for sync; `None` without music.
 pub fn load_music(scene: &Scene, base: &Path) -> Result<Option<MusicSync>, SceneError> {
     let Some(m) = &scene.music else {
@@ -274,8 +279,9 @@ pub fn load_music(scene: &Scene, base: &Path) -> Result<Option<MusicSync>, Scene
     Ok(Some(MusicSync::new(rhythm, m.settings.clone())))
 }
 
-/// The seeded choices of one group's leaves.
-fn group_specs(scene: &Scene, gi: usize, trend: &TrendCurve, rhythm: Option<&Rhythm>) -> Vec<Spec> {
+/// When group `gi`'s leaves spawn, scene seconds, looping included; `Err` with the count when that is more than
+/// [`MAX_LEAVES`] (a looping group of a day's scene at a high rate), counted before any is made.
+pub(crate) fn spawn_times(scene: &Scene, gi: usize, rhythm: Option<&Rhythm>) -> Result<Vec<f64>, usize> {
     let g = &scene.groups[gi];
     let offset = scene.music.as_ref().map_or(0.0, |m| m.offset);
     // Music times in scene time, from the scene's start to its end.
@@ -285,6 +291,7 @@ fn group_specs(scene: &Scene, gi: usize, trend: &TrendCurve, rhythm: Option<&Rhy
             .filter(|t| (0.0..scene.duration).contains(t))
             .collect()
     };
+    let bursts = |at: usize| at.saturating_mul(g.count);
     let burst = |at: Vec<f64>| -> Vec<f64> { at.iter().flat_map(|t| std::iter::repeat_n(*t, g.count)).collect() };
     let times: Vec<f64> = match &g.spawn {
         Spawn::AtStart => vec![0.0; g.count],
@@ -292,15 +299,25 @@ fn group_specs(scene: &Scene, gi: usize, trend: &TrendCurve, rhythm: Option<&Rhy
         Spawn::Times(ts) => ts.clone(),
         Spawn::Beats { every, first } => {
             let beats = in_scene(&mut rhythm.map_or(&[][..], |r| &r.beats[..]).iter().copied());
-            burst(beats.into_iter().skip(*first).step_by((*every).max(1)).collect())
+            let at: Vec<f64> = beats.into_iter().skip(*first).step_by((*every).max(1)).collect();
+            if bursts(at.len()) > MAX_LEAVES {
+                return Err(bursts(at.len()));
+            }
+            burst(at)
         }
-        Spawn::Markers(label) => burst(in_scene(
-            &mut rhythm
-                .map_or(&[][..], |r| &r.markers[..])
-                .iter()
-                .filter(|m| &m.label == label)
-                .map(|m| m.time),
-        )),
+        Spawn::Markers(label) => {
+            let at = in_scene(
+                &mut rhythm
+                    .map_or(&[][..], |r| &r.markers[..])
+                    .iter()
+                    .filter(|m| &m.label == label)
+                    .map(|m| m.time),
+            );
+            if bursts(at.len()) > MAX_LEAVES {
+                return Err(bursts(at.len()));
+            }
+            burst(at)
+        }
     };
     // A looping group starts over after its last spawn (one spawn interval later) until the scene ends; groups
     // spawned by the music follow it instead.
@@ -310,6 +327,16 @@ fn group_specs(scene: &Scene, gi: usize, trend: &TrendCurve, rhythm: Option<&Rhy
         (_, Some(last)) if *last > 0.0 => *last + times.first().copied().unwrap_or(0.0).max(0.5),
         _ => scene.duration,
     };
+    let loops = if g.looping && period > 0.0 {
+        (scene.duration / period).ceil().max(1.0)
+    } else {
+        1.0
+    };
+    // At most this many (each loop keeps the times inside the scene).
+    let most = times.len() as f64 * loops;
+    if most > MAX_LEAVES as f64 {
+        return Err(most.min(usize::MAX as f64) as usize);
+    }
     let mut all = times.clone();
     if g.looping && period > 0.0 {
         let mut k = 1.0;
@@ -318,6 +345,12 @@ fn group_specs(scene: &Scene, gi: usize, trend: &TrendCurve, rhythm: Option<&Rhy
             k += 1.0;
         }
     }
+    Ok(all)
+}
+
+/// The seeded choices of one group's leaves, spawning at `all` (its [`spawn_times`]).
+fn group_specs(scene: &Scene, gi: usize, trend: &TrendCurve, all: Vec<f64>) -> Vec<Spec> {
+    let g = &scene.groups[gi];
     let mut rng = ChaCha8Rng::seed_from_u64(
         scene.seed ^ g.seed.rotate_left(17) ^ (gi as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15),
     );

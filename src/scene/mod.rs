@@ -19,8 +19,7 @@ use crate::trajectory::{CurveKind, TrendCurve};
 /// The scene format version this build reads.
 pub const VERSION: u32 = 1;
 
-/// Largest `fps` a scene may ask for.
-pub const MAX_FPS: f64 = 1000.0;
+pub use crate::example::clip::MAX_FPS;
 /// Longest scene, seconds (a day).
 pub const MAX_DURATION: f64 = 86_400.0;
 /// Largest trend coordinate, spread and jitter, scene units: past it, arc lengths and sample counts overflow.
@@ -33,6 +32,10 @@ pub const MAX_SCALE: f64 = 1.0e3;
 pub const MAX_RATE: f64 = 1000.0;
 /// Most leaves in one group's `count`.
 pub const MAX_COUNT: usize = 1_000_000;
+pub use crate::rhythm::grid::TEMPO_RANGE;
+/// Most leaves a scene may spawn in all, looping included: each holds about 1 KB of plan and is planned when the
+/// scene is built, so this is some 2 GB and minutes of planning on two cores.
+pub const MAX_LEAVES: usize = 2_000_000;
 
 /// An sRGB colour.
 pub type Rgb = (u8, u8, u8);
@@ -125,6 +128,7 @@ pub struct SceneMusic {
 
 /// Where a group's leaves come from over time.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub enum Spawn {
     /// All at the start.
     AtStart,
@@ -342,6 +346,19 @@ pub struct Problem {
     pub message: String,
 }
 
+impl Problem {
+    /// The scene spawns `n` leaves or more, past [`MAX_LEAVES`].
+    pub(crate) fn too_many_leaves(n: usize) -> Self {
+        Self {
+            field: "groups".into(),
+            message: format!(
+                "the scene spawns {n} leaves or more; at most {MAX_LEAVES} (a shorter scene, a lower rate or count, \
+                 or no looping)"
+            ),
+        }
+    }
+}
+
 impl std::fmt::Display for Problem {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(f, "field `{}`: {}", self.field, self.message)
@@ -394,6 +411,16 @@ impl Scene {
                 format!("must be 1 to 16384 pixels each way, got {:?}", self.canvas.size),
             );
         }
+        let (cx, cy) = self.canvas.center;
+        if !(cx.is_finite() && cy.is_finite() && cx.abs() <= MAX_COORD && cy.abs() <= MAX_COORD) {
+            bad(
+                "canvas.center".into(),
+                format!(
+                    "must be finite, within +-{MAX_COORD} scene units, got {:?}",
+                    self.canvas.center
+                ),
+            );
+        }
         if !(self.canvas.view_height.is_finite() && self.canvas.view_height > 0.0) {
             bad(
                 "canvas.view_height".into(),
@@ -421,11 +448,16 @@ impl Scene {
                 bad("music.tempo".into(), "give `beats` or `tempo`, not both".into());
             }
             if let Some((bpm, first)) = m.tempo
-                && !(bpm.is_finite() && bpm > 0.0 && first.is_finite())
+                && !(TEMPO_RANGE.contains(&bpm) && first.is_finite() && first.abs() <= MAX_DURATION)
             {
                 bad(
                     "music.tempo".into(),
-                    format!("must be (bpm > 0, first beat seconds), got {:?}", m.tempo),
+                    format!(
+                        "must be (bpm {} to {}, first beat seconds), got {:?}",
+                        TEMPO_RANGE.start(),
+                        TEMPO_RANGE.end(),
+                        m.tempo
+                    ),
                 );
             }
             if m.bar.is_some_and(|b| b.0 == 0) {
@@ -441,18 +473,82 @@ impl Scene {
                     ),
                 );
             }
+            let r = &m.settings.rhythm;
+            let mut setting = |name: &str, ok: bool, want: &str, got: String| {
+                if !ok {
+                    bad(format!("music.settings.{name}"), format!("must be {want}, got {got}"));
+                }
+            };
+            setting(
+                "rhythm.rate",
+                lo >= 0.1 && hi <= 10.0,
+                "within 0.1 to 10",
+                format!("{:?}", (lo, hi)),
+            );
+            setting(
+                "rhythm.weight",
+                (0.0..=100.0).contains(&r.weight),
+                "0 to 100",
+                r.weight.to_string(),
+            );
+            // The beam and the landing search grow with these: past them a plan takes minutes.
+            setting(
+                "rhythm.max_span",
+                (1..=16).contains(&r.max_span),
+                "1 to 16 beats",
+                r.max_span.to_string(),
+            );
+            setting(
+                "rhythm.beam_width",
+                (1..=256).contains(&r.beam_width),
+                "1 to 256",
+                r.beam_width.to_string(),
+            );
             let i = &m.settings.intensity;
-            if !((0.0..=0.9).contains(&i.swing) && i.gust >= 0.0 && i.gust.is_finite()) {
-                bad(
-                    "music.settings.intensity".into(),
-                    "swing must be 0 to 0.9 and gust a non-negative number".into(),
-                );
-            }
+            setting(
+                "intensity.swing",
+                (0.0..=0.9).contains(&i.swing),
+                "0 to 0.9",
+                i.swing.to_string(),
+            );
+            setting(
+                "intensity.gust",
+                (0.0..=100.0).contains(&i.gust),
+                "0 to 100 leaf lengths",
+                i.gust.to_string(),
+            );
+            setting(
+                "intensity.gust_quantile",
+                (0.0..=1.0).contains(&i.gust_quantile),
+                "0 to 1",
+                i.gust_quantile.to_string(),
+            );
+            setting(
+                "intensity.gust_rise",
+                (0.0..=60.0).contains(&i.gust_rise),
+                "0 to 60 seconds",
+                i.gust_rise.to_string(),
+            );
+            setting(
+                "intensity.gust_gap",
+                (0.0..=MAX_DURATION).contains(&i.gust_gap),
+                "seconds >= 0",
+                i.gust_gap.to_string(),
+            );
+            setting(
+                "intensity.gust_direction",
+                (-1.0..=1.0).contains(&i.gust_direction),
+                "-1 to 1",
+                i.gust_direction.to_string(),
+            );
         }
         if let Some(m) = &self.music
-            && !(m.offset.is_finite() && m.offset >= 0.0)
+            && !(0.0..=MAX_DURATION).contains(&m.offset)
         {
-            bad("music.offset".into(), format!("must be seconds >= 0, got {}", m.offset));
+            bad(
+                "music.offset".into(),
+                format!("must be seconds from 0 to {MAX_DURATION}, got {}", m.offset),
+            );
         }
         if self.groups.is_empty() {
             bad("groups".into(), "a scene needs at least one group".into());
@@ -522,9 +618,13 @@ impl Scene {
                     field("spawn"),
                     format!("a rate must be positive, up to {MAX_RATE} per second, got {r}"),
                 ),
-                Spawn::Times(ts) if ts.iter().any(|t| !(t.is_finite() && *t >= 0.0)) => {
-                    bad(field("spawn"), "times must be non-negative seconds".into())
-                }
+                Spawn::Times(ts) if ts.iter().any(|t| !(t.is_finite() && *t >= 0.0 && *t < self.duration)) => bad(
+                    field("spawn"),
+                    format!(
+                        "times must be seconds from 0 to before the scene's end ({} s)",
+                        self.duration
+                    ),
+                ),
                 Spawn::Times(ts) if ts.is_empty() => bad(field("spawn"), "no spawn times".into()),
                 Spawn::Beats { every: 0, .. } => bad(field("spawn"), "`every` must be at least 1 beat".into()),
                 Spawn::Beats { .. } if self.music.is_none() => {
@@ -539,9 +639,12 @@ impl Scene {
                 bad(field("count"), format!("must be 1 to {MAX_COUNT}, got {}", g.count));
             }
             if let AtEnd::LandAndFade(s) = g.at_end
-                && !(s.is_finite() && s >= 0.0)
+                && !(0.0..=MAX_DURATION).contains(&s)
             {
-                bad(field("at_end"), format!("fade seconds must not be negative, got {s}"));
+                bad(
+                    field("at_end"),
+                    format!("fade seconds must be 0 to {MAX_DURATION}, got {s}"),
+                );
             }
             if let Some(st) = g.stretch.filter(|s| !crate::anim::STRETCH_RANGE.contains(s)) {
                 bad(field("stretch"), format!("must be between 1 and 2, got {st}"));
@@ -582,6 +685,21 @@ impl Scene {
                     if !complete.is_empty() && complete.iter().all(|u| g.exclude.contains(u)) {
                         bad(field("exclude"), "every unit of the example is excluded".into());
                     }
+                }
+            }
+        }
+        // Leaves in all, looping included, of the groups whose spawns are known without the music (the music's
+        // are counted when the scene is built). Only for a scene without other problems: the count relies on them.
+        if out.is_empty() {
+            let mut total = 0usize;
+            for gi in 0..self.groups.len() {
+                if matches!(self.groups[gi].spawn, Spawn::Beats { .. } | Spawn::Markers(_)) {
+                    continue;
+                }
+                total = total.saturating_add(build::spawn_times(self, gi, None).map_or_else(|n| n, |t| t.len()));
+                if total > MAX_LEAVES {
+                    out.push(Problem::too_many_leaves(total));
+                    break;
                 }
             }
         }

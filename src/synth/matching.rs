@@ -494,10 +494,10 @@ impl UnitLibrary {
             });
             head = head.then(end, arc, c, self.candidates[c].source, grid);
             if arc >= track.stop_at {
-                break;
+                return Ok(picks);
             }
         }
-        Ok(picks)
+        Err(SynthError::TrendTooLong(MAX_UNITS))
     }
 
     fn beam(
@@ -613,7 +613,8 @@ impl UnitLibrary {
                 .filter(|&id| best_done.is_none_or(|d| arena[id].cost < d.0))
                 .collect();
         }
-        let (_, mut id) = best_done.ok_or(SynthError::AllExcluded)?;
+        // The beam ran its MAX_UNITS steps without reaching D's end.
+        let (_, mut id) = best_done.ok_or(SynthError::TrendTooLong(MAX_UNITS))?;
         let mut picks = Vec::new();
         while id != ROOT {
             let node = &arena[id];

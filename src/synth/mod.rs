@@ -33,4 +33,7 @@ pub enum SynthError {
     /// Every unit is excluded.
     #[error("every example unit is excluded; nothing is left to match")]
     AllExcluded,
+    /// The trend is too long for the example: it would take more units than a plan may hold.
+    #[error("the trend needs more than {0} of the example's units; draw a shorter trend or scale the leaves up")]
+    TrendTooLong(usize),
 }

@@ -165,13 +165,11 @@ pub fn run(cmd: ExamplesCommand) -> Result<(), Failure> {
                     .map(|s| s.to_string_lossy().into_owned())
                     .unwrap_or_else(|| "imported".into())
             });
-            if !(a.fps.is_finite() && a.fps > 0.0) {
-                return Err(fail(2, format!("--fps: must be a positive number, got {}", a.fps)));
-            }
+            let fps = super::positive_fps(Some(a.fps), a.fps)?;
             let options = ImportOptions {
                 name,
                 kind: a.kind,
-                fps: a.fps,
+                fps,
                 stalk: a.stalk,
                 midrib: a.midrib,
                 y_down: a.y_down || a.svg.is_some(),

@@ -27,6 +27,9 @@ pub struct Loaded {
     pub stem: String,
     /// The music's file name, for messages.
     pub music_name: Option<String>,
+    /// A scene made from a song: the RON it was read back from (what `--scene-out` saves once the render is
+    /// checked).
+    pub generated: Option<String>,
     /// The embedded music written to a temporary file (removed when this is dropped), for the default scene.
     _music: Option<Pending>,
 }
@@ -49,6 +52,7 @@ pub fn load_scene(path: Option<&Path>) -> Result<Loaded, Failure> {
                 .map(|s| s.to_string_lossy().into_owned())
                 .unwrap_or_else(|| "render".into());
             Loaded {
+                generated: None,
                 music_name: scene.music.as_ref().map(|m| file_name_of(&m.path)),
                 scene,
                 base,
@@ -70,6 +74,7 @@ pub fn load_scene(path: Option<&Path>) -> Result<Loaded, Failure> {
                 music = Some(tmp);
             }
             Loaded {
+                generated: None,
                 scene,
                 base: PathBuf::from("."),
                 name: format!("the default scene ({DEFAULT_NAME})"),
@@ -107,14 +112,9 @@ pub fn frame_range(frames: Option<&str>, scene: &Scene, fps: f64) -> Result<std:
 
 /// A music video's scene: made from the song's analysis (`scene` None, as `video` says), or the scene at `scene`
 /// with its music replaced by the song. Written as RON and read back, so the frames rendered from it are those of
-/// the file `scene_out` receives (when given); its music path is the song's absolute path, so the file works from
+/// file [`Loaded::generated`] holds (what `--scene-out` saves); its music path is the song's absolute path, so the file works from
 /// any folder.
-pub fn load_music_video(
-    scene: Option<&Path>,
-    song: &Path,
-    video: &MusicVideo,
-    scene_out: Option<&Path>,
-) -> Result<Loaded, Failure> {
+pub fn load_music_video(scene: Option<&Path>, song: &Path, video: &MusicVideo) -> Result<Loaded, Failure> {
     let song_abs = std::fs::canonicalize(song).map_err(|e| fail(2, format!("{}: cannot read: {e}", song.display())))?;
     // Every analysis error is about the song (unreadable, not audio, damaged): exit code 2, as `analyze`.
     let (analysis, _) = audio::analyze_cached(&song_abs, &AnalyzeOptions::default())
@@ -151,15 +151,12 @@ pub fn load_music_video(
         leafsong::files::to_ron(&made)
     );
     let scene = Scene::parse(&text, Path::new("generated scene"))?;
-    if let Some(out) = scene_out {
-        leafsong::files::write_atomic(out, text.as_bytes())
-            .map_err(|e| fail(1, format!("{}: cannot write: {e}", out.display())))?;
-    }
     let stem = song
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| "video".into());
     Ok(Loaded {
+        generated: Some(text),
         music_name: Some(file_name_of(&music_path)),
         scene,
         base,

@@ -103,6 +103,18 @@ pub(crate) fn fail(code: u8, message: impl Into<String>) -> Failure {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    // Rust ignores SIGPIPE, so a closed pipe (`leafsong analyze song.ogg | head`) made every later `println!` panic.
+    // The commands that print take the default action, which ends the process quietly, as every Unix filter does
+    // (their files are written to a temporary name and renamed: one ended mid-write leaves nothing half-written).
+    // Rendering keeps SIGPIPE ignored: it writes frames into ffmpeg's pipe, and ffmpeg failing must come back as
+    // an error that cleans up, not end the process.
+    #[cfg(unix)]
+    if !matches!(cli.command, Some(Command::Render(_)) | None) {
+        // SAFETY: called in `main` before any other thread exists; SIG_DFL is a valid action for SIGPIPE.
+        unsafe {
+            libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+        }
+    }
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(f) => {
@@ -136,12 +148,17 @@ fn main_job() -> Result<(), Failure> {
     })
 }
 
-/// A frame rate given on the command line, or `default`: finite and positive, or a failure naming `--fps`.
+/// A frame rate given on the command line, or `default`: positive and at most a scene's largest
+/// ([`leafsong::scene::MAX_FPS`]), or a failure naming `--fps`.
 pub(crate) fn positive_fps(given: Option<f64>, default: f64) -> Result<f64, Failure> {
     let fps = given.unwrap_or(default);
-    if fps.is_finite() && fps > 0.0 {
+    let max = leafsong::scene::MAX_FPS;
+    if fps.is_finite() && fps > 0.0 && fps <= max {
         Ok(fps)
     } else {
-        Err(fail(2, format!("--fps: must be a positive number, got {fps}")))
+        Err(fail(
+            2,
+            format!("--fps: must be a positive number up to {max}, got {fps}"),
+        ))
     }
 }

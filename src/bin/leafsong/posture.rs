@@ -52,6 +52,12 @@ pub fn run(a: PostureArgs) -> Result<(), Failure> {
     let clip = example::load_named(&example, Path::new("."))?;
     let choice = match (keys, key_frames) {
         (_, Some(frames)) => KeyChoice::Frames(frames),
+        (Some(m), None) if !(1..=leafsong::posture::fit::MAX_KEYS).contains(&m) => {
+            return Err(fail(
+                2,
+                format!("--keys: must be 1 to {}, got {m}", leafsong::posture::fit::MAX_KEYS),
+            ));
+        }
         (Some(m), None) => KeyChoice::Count(m),
         (None, None) => KeyChoice::default(),
     };

@@ -246,7 +246,7 @@ pub fn run(a: RenderArgs) -> Result<(), Failure> {
                 fps: positive_fps(a.fps, 30.0)?,
                 seed: a.seed.unwrap_or(0),
             };
-            load_music_video(a.scene.as_deref(), song, &video, a.scene_out.as_deref())?
+            load_music_video(a.scene.as_deref(), song, &video)?
         }
         None => load_scene(a.scene.as_deref())?,
     };
@@ -266,6 +266,12 @@ pub fn run(a: RenderArgs) -> Result<(), Failure> {
         fps = fps.min(rate);
     }
     let range = frame_range(a.frames.as_deref(), scene, fps)?;
+    if range.is_empty() {
+        return Err(fail(
+            2,
+            format!("{name}: no frame to render ({} s at {fps} fps)", scene.duration),
+        ));
+    }
     match &plan {
         Output::Video(_, dest) if !a.force && dest.exists() => {
             return Err(fail(
@@ -289,6 +295,11 @@ pub fn run(a: RenderArgs) -> Result<(), Failure> {
     }
     let start = Instant::now();
     let leaves = SceneLeaves::build(scene, base).map_err(|e| fail(2, format!("{name}: {e}")))?;
+    // Saved once the options are checked and the scene builds: a failed command leaves no scene file behind.
+    if let (Some(out), Some(text)) = (&a.scene_out, &loaded.generated) {
+        leafsong::files::write_atomic(out, text.as_bytes())
+            .map_err(|e| fail(1, format!("{}: cannot write: {e}", out.display())))?;
+    }
     let shot = Shot {
         leaves: &leaves,
         canvas: &scene.canvas,

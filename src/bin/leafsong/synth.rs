@@ -152,6 +152,12 @@ impl Synthesis {
         };
         let edits = a.edits();
         let track = TrendTrack::new(&drawn, &lib);
+        if !(a.music_start.is_finite() && a.music_start >= 0.0) {
+            return Err(fail(
+                2,
+                format!("--music-start: must be seconds >= 0, got {}", a.music_start),
+            ));
+        }
         let music = match &a.music {
             Some(path) => Some(MusicRun {
                 sync: MusicSync::new(load_rhythm(a, path)?, SyncOptions::default()),
