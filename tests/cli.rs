@@ -496,7 +496,13 @@ fn hostile_values_exit_2_naming_the_field() {
     std::fs::write(d.join("zero.wav"), bytes).unwrap();
     let empty = d.join("empty.csv");
     std::fs::write(&empty, "frame,point,x,y\n").unwrap();
-    let flags: [(&[&str], &str); 6] = [
+    std::fs::write(d.join("ok.ron"), "(duration: 1.0, groups: [(count: 1)])").unwrap();
+    std::fs::write(d.join("a_file"), "not a folder").unwrap();
+    let flags: [(&[&str], &str); 10] = [
+        (&["synth", "--exclude", "999"], "exclude"),
+        (&["synth", "--pin", "99999999=1"], "--pin"),
+        (&["render", "ok.ron", "-o", "out.mkv"], ".mkv"),
+        (&["render", "ok.ron", "--format", "png", "-o", "a_file"], "not a folder"),
         (&["analyze", "zero.wav"], "sample rate of 0"),
         (&["synth", "--fps", "1e300"], "--fps"),
         (&["render", "loop.ron", "--fps", "1e300", "-o", "out"], "--fps"),
@@ -526,5 +532,5 @@ fn hostile_values_exit_2_naming_the_field() {
         assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
         assert!(err.contains(what) && !err.contains("panicked"), "{args:?}: {err}");
     }
-    assert!(!d.join("out").exists() && !d.join("c.ron").exists());
+    assert!(!d.join("out").exists() && !d.join("out.mkv").exists() && !d.join("c.ron").exists());
 }

@@ -422,6 +422,14 @@ impl UnitLibrary {
         edits: &Edits,
         rhythm: Option<&RhythmTrack>,
     ) -> Result<Vec<Pick>, SynthError> {
+        // An exclusion of a unit the example does not have would be silently ignored: it is the user's mistake.
+        if let Some(&unit) = edits
+            .excluded
+            .iter()
+            .find(|&&u| !self.candidates.iter().any(|c| c.source == u))
+        {
+            return Err(SynthError::BadExclusion(unit));
+        }
         match options.mode {
             MatchMode::Paper => self.greedy(trend, options, edits, rhythm),
             MatchMode::Global => self.beam(trend, options, edits, rhythm),

@@ -30,6 +30,9 @@ pub enum SynthError {
         /// Unit it names.
         unit: usize,
     },
+    /// An exclusion names a unit the example does not have.
+    #[error("exclude: example unit {0} is not a complete unit of this example")]
+    BadExclusion(usize),
     /// Every unit is excluded.
     #[error("every example unit is excluded; nothing is left to match")]
     AllExcluded,

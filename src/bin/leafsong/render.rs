@@ -119,6 +119,14 @@ enum Output {
     Frames { preview: bool },
 }
 
+/// The animated preview beside a full run's PNG frames.
+const PREVIEW: &str = "preview.png";
+
+/// Extensions of video and image files leafsong does not write (an `-o` naming one is an error, not a folder).
+const OTHER_MEDIA: [&str; 13] = [
+    "mkv", "avi", "m4v", "mpg", "mpeg", "wmv", "flv", "ogv", "apng", "png", "jpg", "jpeg", "webp",
+];
+
 fn output(a: &RenderArgs, stem: &str) -> Result<Output, Failure> {
     let ext = a
         .output
@@ -132,6 +140,25 @@ fn output(a: &RenderArgs, stem: &str) -> Result<Output, Failure> {
         Some("mov") => Some(Format::Mov),
         _ => None,
     };
+    // A video or image name leafsong does not write would otherwise become a folder of PNG frames by that name.
+    if let (None, Some(e)) = (named, ext.as_deref())
+        && OTHER_MEDIA.contains(&e)
+        && !a.output.is_dir()
+    {
+        return Err(fail(
+            2,
+            format!(
+                "-o {}: leafsong does not write .{e}; name an .mp4, .webm, .gif or .mov file, or a folder for PNG frames",
+                a.output.display()
+            ),
+        ));
+    }
+    if a.output.is_file() && named.is_none() {
+        return Err(fail(
+            2,
+            format!("-o {}: is a file, not a folder for the frames", a.output.display()),
+        ));
+    }
     let mut format = match (a.format, named) {
         (Format::Auto, Some(f)) => f,
         (f, Some(n)) if f != n => {
@@ -279,13 +306,22 @@ pub fn run(a: RenderArgs) -> Result<(), Failure> {
                 format!("{}: exists already (use --force to replace)", dest.display()),
             ));
         }
-        Output::Frames { .. } if !a.force => {
+        Output::Frames { preview } if !a.force => {
             let clash = range.clone().find(|k| a.output.join(render::frame_name(*k)).exists());
             if let Some(k) = clash {
                 return Err(fail(
                     2,
                     format!(
                         "{}: frame {k} exists already (use --force to replace)",
+                        a.output.display()
+                    ),
+                ));
+            }
+            if *preview && a.output.join(PREVIEW).exists() {
+                return Err(fail(
+                    2,
+                    format!(
+                        "{}: {PREVIEW} exists already (use --force to replace)",
                         a.output.display()
                     ),
                 ));
@@ -381,7 +417,7 @@ pub fn run(a: RenderArgs) -> Result<(), Failure> {
             )?;
             bar.finish_and_clear();
             let preview_file = if preview {
-                Some(write_preview(&shot, range.clone(), &a.output.join("preview.png")).map_err(video_failure)?)
+                Some(write_preview(&shot, range.clone(), &a.output.join(PREVIEW)).map_err(video_failure)?)
             } else {
                 None
             };

@@ -170,6 +170,18 @@ impl Synthesis {
             None => lib.plan(&track, &options, &edits),
         }
         .map_err(|e| fail(2, e.to_string()))?;
+        // A pin past the plan's last unit would be silently ignored (a scene's leaves, of jittered lengths, skip
+        // it; one leaf on the command line says so).
+        if let Some((&step, _)) = edits.pins.range(plan.unit_count()..).next() {
+            return Err(fail(
+                2,
+                format!(
+                    "--pin {step}=...: the plan has {} units (steps 0 to {})",
+                    plan.unit_count(),
+                    plan.unit_count().saturating_sub(1)
+                ),
+            ));
+        }
         let metrics = Metrics::measure(&lib, &plan, &drawn);
         Ok(Self {
             lib,
