@@ -477,7 +477,18 @@ fn hostile_values_exit_2_naming_the_field() {
             "firts",
         ),
     ];
-    for (name, text, field) in &scenes {
+    // A leaf file that exists but cannot be used: `check` reads it, as the build will.
+    std::fs::write(
+        d.join("t.svg"),
+        r#"<svg xmlns="http://www.w3.org/2000/svg"><path id="margin" d="M0 0 L1 1 L2 0"/></svg>"#,
+    )
+    .unwrap();
+    let scenes = scenes.into_iter().chain([(
+        "svgleaf.ron",
+        "(duration: 2.0, groups: [(count: 1, leaf: \"./t.svg\")])".to_string(),
+        "groups[0].leaf",
+    )]);
+    for (name, text, field) in scenes {
         std::fs::write(d.join(name), text).unwrap();
         let check: &[&str] = &["check", name];
         let render: &[&str] = &["render", name, "--frames", "0..1", "-o", "out"];

@@ -558,6 +558,19 @@ impl Scene {
             let names: Vec<&str> = crate::example::builtin_names().collect();
             if let Some(problem) = unknown_name(&g.example, base, "clip", &names) {
                 bad(field("example"), problem);
+            } else if matches!(files::named(&g.example, base), files::Named::File(_)) {
+                // A clip file is read and cut into units here, as the build will: one that exists but cannot be
+                // read, is invalid or has no complete unit is a problem `check` names, not a surprise at render.
+                let library = crate::example::load_named(&g.example, base)
+                    .map_err(|e| e.to_string())
+                    .and_then(|clip| {
+                        crate::synth::UnitLibrary::new(clip, crate::trajectory::TrendOperator::default())
+                            .map(|_| ())
+                            .map_err(|e| format!("{}: {e}", g.example))
+                    });
+                if let Err(problem) = library {
+                    bad(field("example"), problem);
+                }
             }
             if let Some(d) = &g.drawing {
                 if let Err(e) = d.validate() {
@@ -565,6 +578,10 @@ impl Scene {
                 }
             } else if let Some(problem) = unknown_name(&g.leaf, base, "leaf", &crate::leaf::BUILTIN_NAMES) {
                 bad(field("leaf"), problem);
+            } else if matches!(files::named(&g.leaf, base), files::Named::File(_))
+                && let Err(e) = crate::leaf::load_named(&g.leaf, base)
+            {
+                bad(field("leaf"), e.to_string());
             }
             let trend = match g.trend_curve(base) {
                 Ok(t) => t,
