@@ -347,12 +347,13 @@ pub struct Problem {
 }
 
 impl Problem {
-    /// The scene spawns `n` leaves or more, past [`MAX_LEAVES`].
+    /// The scene would spawn up to `n` leaves (an exact count, or a bound where a looping group stops early), past
+    /// [`MAX_LEAVES`].
     pub(crate) fn too_many_leaves(n: usize) -> Self {
         Self {
             field: "groups".into(),
             message: format!(
-                "the scene spawns {n} leaves or more; at most {MAX_LEAVES} (a shorter scene, a lower rate or count, \
+                "the scene would spawn up to {n} leaves; at most {MAX_LEAVES} (a shorter scene, a lower rate or count, \
                  or no looping)"
             ),
         }
