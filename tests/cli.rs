@@ -466,7 +466,7 @@ fn hostile_values_exit_2_naming_the_field() {
         ),
         (
             "late.ron",
-            "(duration: 2.0, groups: [(count: 1, spawn: Times([0.5, 100.5]))])".into(),
+            "(duration: 2.0, groups: [(count: 1, spawn: Times([0.5, -100.5]))])".into(),
             "groups[0].spawn",
         ),
         (

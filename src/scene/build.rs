@@ -327,6 +327,9 @@ pub(crate) fn spawn_times(scene: &Scene, gi: usize, rhythm: Option<&Rhythm>) -> 
         (_, Some(last)) if *last > 0.0 => *last + times.first().copied().unwrap_or(0.0).max(0.5),
         _ => scene.duration,
     };
+    // A time at or past the scene's end would be planned and never shown (the period above still counts it, so a
+    // looping group loops as it always did).
+    let times: Vec<f64> = times.into_iter().filter(|t| *t < scene.duration).collect();
     let loops = if g.looping && period > 0.0 {
         (scene.duration / period).ceil().max(1.0)
     } else {

@@ -536,10 +536,11 @@ impl Scene {
                 "seconds >= 0",
                 i.gust_gap.to_string(),
             );
+            // Only its sign is used.
             setting(
                 "intensity.gust_direction",
-                (-1.0..=1.0).contains(&i.gust_direction),
-                "-1 to 1",
+                i.gust_direction.is_finite(),
+                "a finite number (its sign is the direction)",
                 i.gust_direction.to_string(),
             );
         }
@@ -636,13 +637,9 @@ impl Scene {
                     field("spawn"),
                     format!("a rate must be positive, up to {MAX_RATE} per second, got {r}"),
                 ),
-                Spawn::Times(ts) if ts.iter().any(|t| !(t.is_finite() && *t >= 0.0 && *t < self.duration)) => bad(
-                    field("spawn"),
-                    format!(
-                        "times must be seconds from 0 to before the scene's end ({} s)",
-                        self.duration
-                    ),
-                ),
+                Spawn::Times(ts) if ts.iter().any(|t| !(t.is_finite() && *t >= 0.0)) => {
+                    bad(field("spawn"), "times must be non-negative seconds".into())
+                }
                 Spawn::Times(ts) if ts.is_empty() => bad(field("spawn"), "no spawn times".into()),
                 Spawn::Beats { every: 0, .. } => bad(field("spawn"), "`every` must be at least 1 beat".into()),
                 Spawn::Beats { .. } if self.music.is_none() => {

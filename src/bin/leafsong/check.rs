@@ -19,7 +19,8 @@ pub fn run(path: PathBuf) -> Result<(), Failure> {
             .iter()
             .filter(|g| !by_music(g))
             .map(|g| match &g.spawn {
-                Spawn::Times(t) => t.len(),
+                // (Times at or past the end are dropped by the build.)
+                Spawn::Times(t) => t.iter().filter(|s| **s < scene.duration).count(),
                 _ => g.count,
             })
             .sum();
