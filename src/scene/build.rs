@@ -202,9 +202,9 @@ impl SceneLeaves {
             }
             let trend = g.trend_curve(base)?;
             let times = spawn_times(scene, gi, music.as_ref().map(|m| m.rhythm.as_ref()))
-                .map_err(|n| too_many(n, specs.len()))?;
+                .map_err(|n| too_many(n.saturating_add(specs.len())))?;
             if specs.len() + times.len() > MAX_LEAVES {
-                return Err(too_many(specs.len() + times.len(), 0));
+                return Err(too_many(specs.len() + times.len()));
             }
             specs.extend(group_specs(scene, gi, &trend, times));
         }
@@ -256,9 +256,9 @@ impl SceneLeaves {
     }
 }
 
-/// The scene asks for `n` leaves (and `before` from earlier groups): more than [`MAX_LEAVES`].
-fn too_many(n: usize, before: usize) -> SceneError {
-    SceneError::Problems(vec![Problem::too_many_leaves(n.saturating_add(before))])
+/// The scene asks for `n` leaves: more than [`MAX_LEAVES`].
+fn too_many(n: usize) -> SceneError {
+    SceneError::Problems(vec![Problem::too_many_leaves(n)])
 }
 
 /// The scene's music, analysed (cached) with its overrides applied, ready for sync; `None` without music.

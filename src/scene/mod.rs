@@ -464,26 +464,17 @@ impl Scene {
             if m.bar.is_some_and(|b| b.0 == 0) {
                 bad("music.bar".into(), "a bar needs at least one beat".into());
             }
-            let (lo, hi) = m.settings.rhythm.rate;
-            if !(lo > 0.0 && lo <= 1.0 && hi >= 1.0 && hi.is_finite()) {
-                bad(
-                    "music.settings.rhythm.rate".into(),
-                    format!(
-                        "must be (slowest <= 1, fastest >= 1), both positive, got {:?}",
-                        (lo, hi)
-                    ),
-                );
-            }
             let r = &m.settings.rhythm;
             let mut setting = |name: &str, ok: bool, want: &str, got: String| {
                 if !ok {
                     bad(format!("music.settings.{name}"), format!("must be {want}, got {got}"));
                 }
             };
+            let (lo, hi) = r.rate;
             setting(
                 "rhythm.rate",
-                lo >= 0.1 && hi <= 10.0,
-                "within 0.1 to 10",
+                (0.1..=1.0).contains(&lo) && (1.0..=10.0).contains(&hi),
+                "(slowest 0.1 to 1, fastest 1 to 10)",
                 format!("{:?}", (lo, hi)),
             );
             setting(
