@@ -31,7 +31,9 @@ use bevy::window::WindowResolution;
 use leafsong::frame::look::{LeafLook, Sky, nearness};
 use leafsong::frame::mix;
 use leafsong::plugin::window::LeafSongWindowPlugin;
-use leafsong::plugin::{ActiveScene, Leaf, LeafScene, LeafShade, LeafSongPlugin, LeafState, MusicClock, SceneAsset};
+use leafsong::plugin::{
+    ActiveScene, Leaf, LeafScene, LeafShade, LeafSongPlugin, LeafState, MusicClock, PoseDetail, SceneAsset,
+};
 use leafsong::scene::Rgb;
 
 /// A pixel shows a leaf where a channel differs from its row's sky by more than this (the window's sky and the
@@ -102,6 +104,21 @@ fn main() -> AppExit {
         LeafSongPlugin,
         LeafSongWindowPlugin::default(),
     ));
+    // `LEAFSONG_POSE=gpu`: the GPU places the leaves (`PoseDetail::Gpu`); `placement`: the CPU places them and the
+    // GPU blends their keys; by default the CPU poses every point (which the default smoke check reads).
+    match std::env::var("LEAFSONG_POSE").as_deref() {
+        Ok("gpu") => {
+            app.insert_resource(PoseDetail::Gpu);
+        }
+        Ok("placement") => {
+            app.insert_resource(PoseDetail::Placement);
+        }
+        Ok("points") | Err(_) => {}
+        Ok(other) => {
+            eprintln!("autumn: LEAFSONG_POSE={other:?} is not gpu, placement or points");
+            return AppExit::from_code(2);
+        }
+    }
     let scene: Handle<SceneAsset> = app.world().resource::<AssetServer>().load(asset);
     app.insert_resource(LeafScene(scene));
     if let Some(path) = std::env::var_os("LEAFSONG_SMOKE") {

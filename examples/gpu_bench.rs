@@ -26,9 +26,11 @@ use std::time::Instant;
 
 use bevy::prelude::*;
 use bevy::render::pipelined_rendering::PipelinedRenderingPlugin;
+use bevy::render::render_resource::PollType;
+use bevy::render::renderer::RenderDevice;
 use bevy::render::{Render, RenderApp, RenderSystems};
 use bevy::window::{PresentMode, WindowResolution};
-use leafsong::plugin::window::{GpuLeaf, LeafChunk, LeafSongWindowPlugin};
+use leafsong::plugin::window::{GpuLeaf, LeafChunk, LeafPlacePass, LeafSongWindowPlugin};
 use leafsong::plugin::{ActiveScene, Leaf, LeafSongPlugin, LeafSongSet, LeafTransforms, MusicClock, PoseDetail};
 use leafsong::scene::{Scene, SceneLeaves};
 
@@ -151,7 +153,10 @@ fn run(scene: &Scene, leaves: &SceneLeaves, hidden: bool, frames: usize) -> AppE
         LeafSongWindowPlugin::default(),
     ))
     .insert_resource(MusicClock::stepped())
-    .insert_resource(PoseDetail::Placement)
+    .insert_resource(match std::env::var("POSE").as_deref() {
+        Ok("placement") => PoseDetail::Placement,
+        _ => PoseDetail::Gpu,
+    })
     .insert_resource(match std::env::var("LEAF_TRANSFORMS").as_deref() {
         Ok("off") => LeafTransforms::Off,
         _ => LeafTransforms::Follow,
@@ -196,6 +201,9 @@ fn run(scene: &Scene, leaves: &SceneLeaves, hidden: bool, frames: usize) -> AppE
             render_mark::<3>
                 .in_set(RenderSystems::PrepareViews)
                 .after(bevy::render::view::window::prepare_windows),
+            wait_for_placement
+                .in_set(RenderSystems::PrepareBindGroups)
+                .after(LeafPlacePass),
         ),
     );
     app.run()
@@ -213,6 +221,8 @@ struct RenderMarks {
     graph_ms: Vec<f64>,
     /// Per timed frame: `prepare_windows`, mostly the wait for a swapchain image.
     acquire_ms: Vec<f64>,
+    /// Per timed frame: the wait for the placement pass (lavapipe's work, taken out of the game side).
+    gpu_wait_ms: Vec<f64>,
 }
 
 static RENDER_MARKS: Mutex<RenderMarks> = Mutex::new(RenderMarks {
@@ -222,6 +232,7 @@ static RENDER_MARKS: Mutex<RenderMarks> = Mutex::new(RenderMarks {
     game_ms: Vec::new(),
     graph_ms: Vec::new(),
     acquire_ms: Vec::new(),
+    gpu_wait_ms: Vec::new(),
 });
 
 fn render_mark<const K: usize>() {
@@ -233,7 +244,12 @@ fn render_mark<const K: usize>() {
     match K {
         0 => {
             if let Some(started) = marks.main_started.take() {
-                marks.game_ms.push(since(started));
+                let waited = if marks.gpu_wait_ms.len() > marks.game_ms.len() {
+                    marks.gpu_wait_ms.last().copied().unwrap_or(0.0)
+                } else {
+                    0.0
+                };
+                marks.game_ms.push(since(started) - waited);
                 marks.graph_started = Some(now);
             }
         }
@@ -248,6 +264,22 @@ fn render_mark<const K: usize>() {
                 marks.acquire_ms.push(since(started));
             }
         }
+    }
+}
+
+/// Waits for the GPU to finish the placement pass (`PoseDetail::Gpu`), timing the wait: on lavapipe the pass runs on
+/// the same two cores as the game, so it is the software GPU's time, counted apart from the game side (a hardware
+/// GPU runs it beside the CPU). An exclusive system, so no other system runs while it waits.
+fn wait_for_placement(world: &mut World) {
+    let started = Instant::now();
+    if let Some(device) = world.get_resource::<RenderDevice>() {
+        let _ = device.poll(PollType::wait_indefinitely());
+    }
+    let waited = started.elapsed().as_secs_f64() * 1e3;
+    if let Ok(mut marks) = RENDER_MARKS.lock()
+        && marks.main_started.is_some()
+    {
+        marks.gpu_wait_ms.push(waited);
     }
 }
 
@@ -327,6 +359,12 @@ fn end_frame(
                 summary(&mut marks.acquire_ms)
             );
             println!("gpu_bench:   render graph and present {}", summary(&mut marks.graph_ms));
+            if !marks.gpu_wait_ms.is_empty() {
+                println!(
+                    "gpu_bench:   placement pass on the GPU (lavapipe: these two cores), not in the game side {}",
+                    summary(&mut marks.gpu_wait_ms)
+                );
+            }
         }
         exit.write(AppExit::Success);
     }

@@ -133,6 +133,11 @@ impl UniformPath {
         self.path.points()
     }
 
+    /// The arc length from the first vertex to each vertex.
+    pub fn arc_lengths(&self) -> &[f64] {
+        &self.path.cumulative
+    }
+
     /// Heap bytes it holds (vertices, arc lengths and index), for memory reports.
     pub fn heap_bytes(&self) -> usize {
         self.path.points.capacity() * std::mem::size_of::<DVec2>()

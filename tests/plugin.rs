@@ -1233,3 +1233,72 @@ fn components_and_resources_are_registered_for_reflection() {
     has(TypeId::of::<LeafTransforms>(), "LeafTransforms", false);
     has(TypeId::of::<ActiveScene>(), "ActiveScene", false);
 }
+
+/// Everything of a leaf's life the plugin said, in order: accents, landings (where) and departures.
+#[derive(Resource, Default, Debug, PartialEq)]
+struct Lives {
+    accents: Vec<(usize, usize, u64)>,
+    landed: Vec<(usize, glam::DVec2)>,
+    gone: Vec<usize>,
+}
+
+fn note_lives(
+    mut lives: ResMut<Lives>,
+    mut accents: MessageReader<LeafAccent>,
+    mut landed: MessageReader<LeafLanded>,
+    mut gone: MessageReader<LeafDespawned>,
+) {
+    lives
+        .accents
+        .extend(accents.read().map(|m| (m.index, m.accent, m.time.to_bits())));
+    lives.landed.extend(landed.read().map(|m| (m.index, m.at)));
+    lives.gone.extend(gone.read().map(|m| m.index));
+}
+
+#[test]
+fn with_the_gpu_placing_the_leaves_the_cpu_steps_the_same_lives() {
+    // `PoseDetail::Gpu` poses nothing per frame on the CPU (the window feature's compute pass places the leaves);
+    // the lives must not change: the same leaves alive, landed and fading at every update, the same accents,
+    // landings (where) and departures, at irregular frame times under a wind that changes.
+    let scene = Scene::parse(PACE_SCENE, Path::new("pace.ron")).unwrap();
+    let run = |detail: PoseDetail, transforms: LeafTransforms| {
+        let mut app = game_app(&scene, Path::new("."));
+        app.insert_resource(detail)
+            .insert_resource(transforms)
+            .init_resource::<Lives>()
+            .add_systems(PostUpdate, note_lives);
+        app.insert_resource(Wind(glam::DVec2::new(0.4, 0.1)));
+        update_by(&mut app, Duration::ZERO);
+        let mut states = Vec::new();
+        for (k, delta) in Pace::Irregular(11).deltas(400).into_iter().enumerate() {
+            if k == 120 {
+                app.insert_resource(Wind(glam::DVec2::new(-0.3, 0.0)));
+            }
+            update_by(&mut app, delta);
+            let mut q = app.world_mut().query::<(&Leaf, &LeafState)>();
+            let mut now: Vec<(usize, bool, u64)> = q
+                .iter(app.world())
+                .map(|(l, s)| (l.index, s.landed, s.opacity.to_bits()))
+                .collect();
+            now.sort_unstable();
+            states.push(now);
+        }
+        (states, app.world_mut().remove_resource::<Lives>().unwrap())
+    };
+    let (cpu_states, cpu) = run(PoseDetail::Placement, LeafTransforms::Off);
+    assert!(
+        cpu.accents.len() >= 5 && cpu.landed.len() >= 5 && cpu.gone.len() >= 5,
+        "accents {}, landed {}, gone {}",
+        cpu.accents.len(),
+        cpu.landed.len(),
+        cpu.gone.len()
+    );
+    for transforms in [LeafTransforms::Off, LeafTransforms::Follow] {
+        let (gpu_states, gpu) = run(PoseDetail::Gpu, transforms);
+        assert_eq!(
+            gpu_states, cpu_states,
+            "{transforms:?}: leaves alive, landed and fading"
+        );
+        assert_eq!(gpu, cpu, "{transforms:?}: accents, landings and departures");
+    }
+}

@@ -14,6 +14,7 @@ use crate::anim::{Animation, KeyBlend, LeafPose};
 use crate::leaf::LeafDrawing;
 
 pub mod look;
+pub mod packed;
 use crate::scene::{AtEnd, LeafInstance, Rgb, SceneLeaves};
 use crate::synth::plan::UnitCache;
 

@@ -32,7 +32,7 @@ use std::sync::Arc;
 use bevy::prelude::*;
 use glam::DVec2;
 
-use crate::anim::{KeyBlend, LeafPose};
+use crate::anim::{Animation, KeyBlend, LeafPose};
 pub use crate::frame::LeafSide;
 use crate::frame::{LeafCursor, Visibility, side_color};
 use crate::scene::{Canvas, FallPlane, Rgb, Scene, SceneError, SceneLeaves, SceneMusic};
@@ -40,6 +40,8 @@ use crate::scene::{Canvas, FallPlane, Rgb, Scene, SceneError, SceneLeaves, Scene
 pub mod assets;
 pub mod clock;
 pub mod messages;
+#[cfg(feature = "window")]
+mod place;
 pub mod wind;
 #[cfg(feature = "window")]
 pub mod window;
@@ -169,6 +171,15 @@ pub enum PoseDetail {
     /// `PostureFit::frames` at `blend.frame`, not copied per leaf): a simulation that draws leaves some other way
     /// (GPU instancing, as the window feature does) or not at all. The points cost 20 times as much.
     Placement,
+    /// Nothing of the pose: the CPU steps only each leaf's life (its accents, landing and fading: the messages and
+    /// `LeafState::opacity` and `landed`), and the window feature places every leaf on the GPU from the plans,
+    /// uploaded once per scene (`src/plugin/place.wgsl`, the same placement as [`PoseDetail::Placement`]'s to f32
+    /// rounding). `LeafState::pose` and `blend` then hold the pose the leaf spawned with (and, once it has landed,
+    /// the pose it landed in); `Animation::pose_at` gives any leaf's pose on demand. A leaf with a `Transform`
+    /// ([`LeafTransforms::Follow`]) is still placed on the CPU, to move its transform. Without the window feature
+    /// nothing places the leaves; a scene the GPU cannot place (a posture fit without a side table) falls back to
+    /// [`PoseDetail::Placement`], with a warning.
+    Gpu,
 }
 
 /// Whether each leaf entity carries a `Transform` that follows its pose. Read when a leaf spawns.
@@ -405,6 +416,7 @@ fn animate_leaves(
     mut leaves: Query<AnimatedLeaf>,
 ) {
     let points = *detail == PoseDetail::Points;
+    let posed = *detail != PoseDetail::Gpu;
     let now = clock.now();
     let (after, upto) = clock.crossing();
     let instances = &scene.leaves.leaves;
@@ -417,26 +429,20 @@ fn animate_leaves(
                 return;
             };
             let anim = &instance.animation;
-            let state = &mut *state;
-            // A function of scene time alone: the same drift at t however many updates led there.
-            state.drift = wind.displacement(anim.start, now.min(anim.end()));
             let cursor = &mut *cursor;
-            cursor.pose(anim, now, &mut state.pose, &mut state.blend, points);
-            let drift = state.drift;
-            if drift != DVec2::ZERO {
-                for p in state.pose.points.iter_mut() {
-                    *p += drift;
+            // With the GPU placing the leaves the CPU poses only a leaf with a transform to move.
+            if posed || transform.is_some() {
+                let state = &mut *state;
+                pose_leaf(anim, &wind, now, cursor, state, points);
+                if let Some(transform) = transform.as_mut() {
+                    transform.translation.x = state.pose.origin.x as f32;
+                    transform.translation.y = state.pose.origin.y as f32;
                 }
-                state.pose.origin += drift;
-            }
-            if let Some(transform) = transform.as_mut() {
-                transform.translation.x = state.pose.origin.x as f32;
-                transform.translation.y = state.pose.origin.y as f32;
-            }
-            // The shade changes only with the side (the colour is the instance's, fixed): its colour is not read
-            // (another cache line of the instance) while the leaf shows the same side.
-            if shade.side != LeafSide::of(&state.pose) {
-                *shade = LeafShade::of(instance.color, &state.pose);
+                // The shade changes only with the side (the colour is the instance's, fixed): its colour is not
+                // read (another cache line of the instance) while the leaf shows the same side.
+                if shade.side != LeafSide::of(&state.pose) {
+                    *shade = LeafShade::of(instance.color, &state.pose);
+                }
             }
             // Its life: the accents this update crossed, landing and fading.
             let mut crossed = false;
@@ -452,9 +458,15 @@ fn animate_leaves(
                 });
             });
             let step = cursor.step(instance, now);
-            state.landed = cursor.landed();
+            if step.landed || state.landed != cursor.landed() {
+                state.landed = cursor.landed();
+            }
             if let Visibility::Fading(opacity) = step.visibility {
                 state.opacity = opacity;
+            }
+            if step.landed && !posed && transform.is_none() {
+                // The pose it landed in, for the message and the state.
+                pose_leaf(anim, &wind, now, cursor, &mut state, points);
             }
             if !crossed && !step.landed && step.visibility != Visibility::Gone {
                 return;
@@ -475,6 +487,27 @@ fn animate_leaves(
                 }
             });
         });
+}
+
+/// Poses a leaf at scene time `now` through its cursor, moved by the wind's drift (a function of scene time alone: the
+/// same drift at t however many updates led there).
+fn pose_leaf(
+    anim: &Animation,
+    wind: &WindHistory,
+    now: f64,
+    cursor: &mut LeafCursor,
+    state: &mut LeafState,
+    points: bool,
+) {
+    state.drift = wind.displacement(anim.start, now.min(anim.end()));
+    cursor.pose(anim, now, &mut state.pose, &mut state.blend, points);
+    let drift = state.drift;
+    if drift != DVec2::ZERO {
+        for p in state.pose.points.iter_mut() {
+            *p += drift;
+        }
+        state.pose.origin += drift;
+    }
 }
 
 /// What one leaf's lifecycle step found (computed in parallel, sent in order).

@@ -34,6 +34,13 @@ pub struct WindHistory {
     changes: Vec<WindChange>,
 }
 
+impl WindChange {
+    /// The wind's displacement from the first change up to this one.
+    pub fn displacement_before(&self) -> DVec2 {
+        self.before
+    }
+}
+
 impl WindHistory {
     /// The changes, in time order.
     pub fn changes(&self) -> &[WindChange] {

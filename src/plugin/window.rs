@@ -37,6 +37,7 @@ use bevy::asset::{AssetPath, RenderAssetUsages, embedded_asset, embedded_path};
 use bevy::camera::visibility::NoFrustumCulling;
 use bevy::camera::{CompositingSpace, ScalingMode};
 use bevy::core_pipeline::tonemapping::DebandDither;
+use bevy::ecs::system::SystemParam;
 use bevy::mesh::{MeshTag, PrimitiveTopology};
 use bevy::prelude::*;
 use bevy::render::render_asset::RenderAssets;
@@ -51,12 +52,14 @@ use bevy::window::PrimaryWindow;
 use bytemuck::{Pod, Zeroable};
 use glam::{DAffine2, DVec2};
 
-use super::{ActiveScene, Leaf, LeafShade, LeafSongSet, LeafState, MusicClock};
+use super::{ActiveScene, Leaf, LeafShade, LeafSongSet, LeafState, MusicClock, PoseDetail, WindHistory};
 use crate::frame::look::{LeafLines, LeafLook, Sky, nearness};
 use crate::frame::side_color;
 use crate::leaf::LeafDrawing;
 use crate::posture::retarget::Retarget;
 use crate::scene::{Canvas, Rgb, SceneMusic};
+
+pub use super::place::LeafPlacePass;
 
 /// Leaf slots per chunk entity: every chunk draws the same mesh of this many slots, its first slot in its
 /// `MeshTag`, so all of them batch into instanced draws of one mesh with one material.
@@ -288,6 +291,11 @@ pub(super) struct LeafGpu {
     /// new since the render world last took them ([`LeafUpload`]).
     upload: Vec<u8>,
     upload_ready: bool,
+    /// With [`PoseDetail::Gpu`]: the placement pass's side (the CPU then writes no `GpuLeaf`), scratch for the
+    /// scene leaf out at each rank (index + 1, 0 for none), and the largest scale out.
+    place: Option<super::place::GpuPlace>,
+    by_rank: Vec<u32>,
+    largest_out: f64,
 }
 
 /// The render world's side of the leaf buffer: the bytes handed over at extraction and the buffer they go to. The
@@ -357,6 +365,22 @@ pub(super) struct SharedGpu<'a> {
 }
 
 impl LeafGpu {
+    /// The leaf buffer the drawn chunks read.
+    pub(super) fn leaf_buffer(&self) -> AssetId<ShaderBuffer> {
+        self.leaves.id()
+    }
+
+    /// The leaf buffer's handle.
+    #[cfg(test)]
+    pub(super) fn leaf_handle(&self) -> Handle<ShaderBuffer> {
+        self.leaves.clone()
+    }
+
+    /// The placement pass's side, with [`PoseDetail::Gpu`].
+    pub(super) fn place_mut(&mut self) -> Option<&mut super::place::GpuPlace> {
+        self.place.as_mut()
+    }
+
     /// The buffers and mesh, once a scene's tables are built.
     pub(super) fn shared(&self) -> Option<SharedGpu<'_>> {
         let t = self.tables.as_ref()?;
@@ -389,6 +413,8 @@ impl Plugin for LeafSongWindowPlugin {
         load_shader_library!(app, "leaf_common.wgsl");
         embedded_asset!(app, "leaf.wgsl");
         embedded_asset!(app, "sky.wgsl");
+        embedded_asset!(app, "place.wgsl");
+        super::place::add_render_systems(app);
         app.add_plugins((
             Material2dPlugin::<LeafMaterial>::default(),
             Material2dPlugin::<SkyMaterial>::default(),
@@ -889,6 +915,17 @@ fn units_per_pixel(canvas: &Canvas, window: Option<&Window>) -> f64 {
     canvas.view_height / rows as f64
 }
 
+/// What `draw_leaves` reads to place the leaves on the GPU ([`PoseDetail::Gpu`]): the clock, the wind, and whether
+/// leaves came or went.
+#[derive(SystemParam)]
+pub(super) struct PlacedOnGpu<'w, 's> {
+    detail: ResMut<'w, PoseDetail>,
+    clock: Res<'w, MusicClock>,
+    wind: Res<'w, WindHistory>,
+    added: Query<'w, 's, (), Added<Leaf>>,
+    removed: RemovedComponents<'w, 's, Leaf>,
+}
+
 /// What `draw_leaves` reads of a leaf entity.
 type DrawnLeaf = (&'static Leaf, &'static LeafState, &'static LeafShade);
 
@@ -906,6 +943,7 @@ pub(super) fn draw_leaves(
     scene: Res<ActiveScene>,
     draw3d: Option<Res<Draw3d>>,
     leaves: Query<DrawnLeaf>,
+    placed: PlacedOnGpu,
     windows: Query<&Window, With<PrimaryWindow>>,
     mut gpu: ResMut<LeafGpu>,
     mut meshes: ResMut<Assets<Mesh>>,
@@ -916,15 +954,54 @@ pub(super) fn draw_leaves(
 ) {
     let gpu = &mut *gpu;
     let mut rebuilt = false;
+    let PlacedOnGpu {
+        mut detail,
+        clock,
+        wind,
+        added,
+        mut removed,
+    } = placed;
     if scene.is_changed() || gpu.tables.is_none() {
         gpu.build(&scene, &mut buffers, &mut meshes);
         rebuilt = true;
     }
+    if *detail != PoseDetail::Gpu {
+        gpu.place = None;
+    } else if rebuilt || gpu.place.is_none() {
+        match super::place::GpuPlace::build(&scene.leaves, &mut buffers) {
+            Ok(place) => gpu.place = Some(place),
+            Err(e) => {
+                warn!("leafsong: the GPU cannot place this scene's leaves ({e}); the CPU places them");
+                *detail = PoseDetail::Placement;
+                gpu.place = None;
+            }
+        }
+    }
     gpu.frame = gpu.frame.wrapping_add(1).max(1);
-    // Each leaf's GpuLeaf in parallel batches, then put in drawing order by rank.
-    {
+    let (frame, mut drawn, mut max_scale) = (gpu.frame, 0u32, 1e-9f64);
+    let leaves_changed = !added.is_empty() || removed.read().count() > 0;
+    if let Some(place) = gpu.place.as_mut() {
+        // The leaves out, by rank (drawing order): found again only when leaves came or went.
+        if rebuilt || leaves_changed || place.count() == 0 {
+            let (slots, by_rank) = (&gpu.slots, &mut gpu.by_rank);
+            by_rank.clear();
+            by_rank.resize(slots.len(), 0);
+            let mut largest = 1e-9f64;
+            for (leaf, _, _) in &leaves {
+                if let Some(&Some(slot)) = slots.get(leaf.index) {
+                    by_rank[slot.rank as usize] = leaf.index as u32 + 1;
+                    largest = largest.max(slot.scale);
+                }
+            }
+            gpu.largest_out = largest;
+            place.set_slots(by_rank.iter().filter(|i| **i != 0).map(|i| i - 1), &mut buffers);
+        }
+        drawn = place.count() as u32;
+        max_scale = gpu.largest_out;
+    } else {
         let slots = &gpu.slots;
-        // The thread's batch is looked up once per batch of leaves, not once a leaf.
+        // Each leaf's GpuLeaf in parallel batches, then put in drawing order by rank. The thread's batch is looked
+        // up once per batch of leaves, not once a leaf.
         leaves.par_iter().for_each_init(
             || batches.borrow_local_mut(),
             |batch, (leaf, state, shade)| {
@@ -936,14 +1013,13 @@ pub(super) fn draw_leaves(
                 *max_scale = max_scale.max(slot.scale);
             },
         );
-    }
-    let (frame, mut drawn, mut max_scale) = (gpu.frame, 0u32, 1e-9f64);
-    for (batch, batch_max) in batches.iter_mut() {
-        max_scale = max_scale.max(std::mem::take(batch_max));
-        drawn += batch.len() as u32;
-        for (rank, written) in batch.drain(..) {
-            gpu.staged[rank as usize] = written;
-            gpu.stamp[rank as usize] = frame;
+        for (batch, batch_max) in batches.iter_mut() {
+            max_scale = max_scale.max(std::mem::take(batch_max));
+            drawn += batch.len() as u32;
+            for (rank, written) in batch.drain(..) {
+                gpu.staged[rank as usize] = written;
+                gpu.stamp[rank as usize] = frame;
+            }
         }
     }
     let unit = units_per_pixel(&scene.canvas, windows.single().ok());
@@ -967,20 +1043,25 @@ pub(super) fn draw_leaves(
         gpu.leaves = buffers.add(ShaderBuffer::with_size(size, RenderAssetUsages::RENDER_WORLD));
         new_material = true;
     }
-    let size = std::mem::size_of::<GpuLeaf>();
-    // The drawn chunks' slots: the drawn leaves in drawing order, then zeros (an empty slot) to the chunk's end.
-    // Each run of ranks drawn this frame in one copy (with every leaf out, one run).
-    let data = &mut gpu.upload;
-    data.clear();
-    let mut rank = 0;
-    while rank < gpu.stamp.len() {
-        let start = rank + gpu.stamp[rank..].iter().take_while(|s| **s != frame).count();
-        let end = start + gpu.stamp[start..].iter().take_while(|s| **s == frame).count();
-        data.extend_from_slice(bytemuck::cast_slice(&gpu.staged[start..end]));
-        rank = end;
+    if let Some(place) = gpu.place.as_mut() {
+        // The pass writes the drawn chunks' slots itself, empty past the leaves out.
+        place.set_time(clock.now(), &wind, chunks * CHUNK_LEAVES, &mut buffers);
+    } else {
+        let size = std::mem::size_of::<GpuLeaf>();
+        // The drawn chunks' slots: the drawn leaves in drawing order, then zeros (an empty slot) to the chunk's
+        // end. Each run of ranks drawn this frame in one copy (with every leaf out, one run).
+        let data = &mut gpu.upload;
+        data.clear();
+        let mut rank = 0;
+        while rank < gpu.stamp.len() {
+            let start = rank + gpu.stamp[rank..].iter().take_while(|s| **s != frame).count();
+            let end = start + gpu.stamp[start..].iter().take_while(|s| **s == frame).count();
+            data.extend_from_slice(bytemuck::cast_slice(&gpu.staged[start..end]));
+            rank = end;
+        }
+        data.resize((chunks * CHUNK_LEAVES) as usize * size, 0);
+        gpu.upload_ready = true;
     }
-    data.resize((chunks * CHUNK_LEAVES) as usize * size, 0);
-    gpu.upload_ready = true;
     gpu.drawn_chunks = chunks;
     gpu.unit = unit;
     if new_material {

@@ -858,6 +858,31 @@ impl PostureFit {
         Some(sum)
     }
 
+    /// What [`PostureFit::side_between`] reads, per frame and key in frame order: the key's weight w_m and its two
+    /// side terms (det P times the key's side, and the mixed term with the next frame's affine), for a GPU that
+    /// takes the side itself. `None` where the fit has no side table (see [`PostureFit::side_between`]).
+    pub fn side_rows(&self) -> Option<(usize, Vec<[f64; 3]>)> {
+        let t = self
+            .side_terms
+            .0
+            .get_or_init(|| SideTerms::of(&self.frames, &self.key_sides));
+        let m = t.keys;
+        if m == 0 || t.terms.len() != self.frames.len() * m {
+            return None;
+        }
+        let rows = self
+            .frames
+            .iter()
+            .enumerate()
+            .flat_map(|(k, f)| (0..m).map(move |j| (k, j, f.weights[j])))
+            .map(|(k, j, w)| {
+                let [dp, mixed] = t.terms[k * m + j];
+                [w, dp, mixed]
+            })
+            .collect();
+        Some((m, rows))
+    }
+
     /// [`PostureFit::side`] from each key's weight and linear part, in key order (a placement needs no more).
     #[inline]
     pub fn side_of(&self, keys: impl Iterator<Item = (f64, DMat2)>) -> f64 {

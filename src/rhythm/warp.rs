@@ -100,6 +100,12 @@ impl TimeWarp {
         self.ends[self.ends.len() - 1].1
     }
 
+    /// The knots (output time, nominal time) and each segment's rates at its two ends (one fewer than the knots):
+    /// everything [`TimeWarp::nominal`] evaluates, for a GPU that evaluates it itself.
+    pub fn segments(&self) -> (&[f64], &[f64], &[(f64, f64)]) {
+        (&self.t, &self.u, &self.ends)
+    }
+
     /// Nominal time at output time `t` (t < 0 maps linearly at the first rate).
     pub fn nominal(&self, t: f64) -> f64 {
         let n = self.t.len();

@@ -315,6 +315,15 @@ impl UnitLibrary {
             .collect()
     }
 
+    /// Per example frame, what placement reads there: the detail in D''s frame ([`Placement::Trend`]), the detail
+    /// upright ([`Placement::Upright`]), the example origin ([`Placement::Rigid`]) and the example trend's arc length
+    /// ([`UnitLibrary::trend_arc_at`]), unmirrored: for a GPU that places leaves itself.
+    pub fn frame_rows(&self) -> impl Iterator<Item = (DVec2, DVec2, DVec2, f64)> + '_ {
+        let o = &self.trajectory.origins;
+        (0..self.trajectory.frame_count())
+            .map(move |k| (self.local[k], o[k] - self.path_trend[k], o[k], self.trend_arc[k]))
+    }
+
     /// Arc length of the example trend (smoothed over a swing) from frame 0 to frame position `f` (fractional,
     /// clamped).
     pub fn trend_arc_at(&self, f: f64) -> f64 {

@@ -149,6 +149,37 @@ impl UnitCache {
     };
 }
 
+/// One unit of a plan as placement reads it ([`Plan::unit_places`]); the fields are [`Plan::place`]'s terms.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct UnitPlace {
+    /// Nominal start, seconds.
+    pub start: f64,
+    /// Example frames `[lo, hi]`.
+    pub lo: usize,
+    /// See `lo`.
+    pub hi: usize,
+    /// The unit plays mirrored.
+    pub mirrored: bool,
+    /// The example trend's arc length at `lo`.
+    pub trend_arc_start: f64,
+    /// D's arc follows the example trend's (else the frames).
+    pub by_trend: bool,
+    /// Arc length along D where the unit starts.
+    pub arc_start: f64,
+    /// D's arc per unit of the example trend's arc (or per frame).
+    pub arc_scale: f64,
+    /// One over the unit's frames (at least one).
+    pub per_frame: f64,
+    /// The detail shift that joins the unit to the one before, eased out across it.
+    pub shift: DVec2,
+    /// Rigid placement: T at the unit's start.
+    pub rigid_start: DVec2,
+    /// The swing gain at the unit's start and end (1 without music).
+    pub gain: (f64, f64),
+    /// The gust at the unit's start and end, leaf lengths (0 without music).
+    pub gust: (f64, f64),
+}
+
 /// A synthesized trajectory: units in order, chained end to start.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Plan {
@@ -718,6 +749,29 @@ impl Plan {
         }
     }
 
+    /// What stays the same across each unit as [`Plan::place`] evaluates it, in unit order: for a GPU that places
+    /// leaves itself from these and the library's [`UnitLibrary::frame_rows`].
+    pub fn unit_places<'a>(&'a self, lib: &'a UnitLibrary) -> impl Iterator<Item = UnitPlace> + 'a {
+        (0..self.units.len()).map(move |i| {
+            let c = self.unit_cache(lib, i, true);
+            UnitPlace {
+                start: c.start,
+                lo: c.lo,
+                hi: c.hi,
+                mirrored: c.mirrored,
+                trend_arc_start: c.trend_arc_start,
+                by_trend: c.by_trend,
+                arc_start: c.arc_start,
+                arc_scale: c.arc_scale,
+                per_frame: c.per_frame,
+                shift: c.shift,
+                rigid_start: c.rigid_start,
+                gain: c.gain,
+                gust: c.gust,
+            }
+        })
+    }
+
     /// Arc length along D reached in unit `i` at example frame position `f`: the unit's arc start plus its share
     /// of the example trend's arc length covered so far, so s(t) advances at the example trend's own speed.
     pub fn arc_at(&self, lib: &UnitLibrary, i: usize, f: f64) -> f64 {
@@ -781,7 +835,7 @@ impl Plan {
     }
 
     /// Half the window [`Plan::tangent_at`] takes the tangent over.
-    fn tangent_window(&self, lib: &UnitLibrary) -> f64 {
+    pub fn tangent_window(&self, lib: &UnitLibrary) -> f64 {
         lib.leaf_length().max(0.5 * lib.median_trend_len)
     }
 
