@@ -30,6 +30,7 @@ use bevy::render::render_resource::PollType;
 use bevy::render::renderer::RenderDevice;
 use bevy::render::{Render, RenderApp, RenderSystems};
 use bevy::window::{PresentMode, WindowResolution};
+use leafsong::frame::packed::PackedPlacement;
 use leafsong::plugin::window::{GpuLeaf, LeafChunk, LeafPlacePass, LeafSongWindowPlugin};
 use leafsong::plugin::{ActiveScene, Leaf, LeafSongPlugin, LeafSongSet, LeafTransforms, MusicClock, PoseDetail};
 use leafsong::scene::{Scene, SceneLeaves};
@@ -93,6 +94,16 @@ fn main() -> AppExit {
     }
     let leaves = planned.repeated(n);
     if std::env::var_os("GPU_BENCH_RUN").is_none() {
+        // The placement table (`PoseDetail::Gpu`): leaves sharing a plan share its rows, so it is also given for
+        // the 500 distinct plans alone (what a scene whose every leaf has its own plan holds per leaf).
+        let table = |l: &SceneLeaves| PackedPlacement::of(l).map_or(0, |t| t.bytes());
+        println!(
+            "gpu_bench: placement table {:.0} bytes per leaf ({n} leaves), {:.0} bytes per leaf with every plan \
+             its own ({} leaves)",
+            table(&leaves) as f64 / n as f64,
+            table(&planned) as f64 / planned.leaves.len() as f64,
+            planned.leaves.len()
+        );
         println!(
             "gpu_bench: {n} leaves; scene data {:.0} bytes per leaf (its LeafInstance, plan and trend); GPU {} bytes \
          per leaf per frame (GpuLeaf), {} bytes per scene leaf once (both sides' GpuLook)",

@@ -178,18 +178,22 @@ pub struct Step {
 /// what stays the same across the unit it is in ([`UnitCache`]). A cursor follows one leaf's animation. In the Bevy
 /// plugin it is a component of its own, beside `LeafState`, so what only the stepping reads stays out of the memory
 /// a renderer or game logic reads.
+// In declared order (`repr(C)`): what an update with nothing to do reads first, in one cache line.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "bevy", derive(bevy::ecs::component::Component))]
+#[repr(C)]
 pub struct LeafCursor {
-    unit: usize,
-    cache: UnitCache,
-    landed: bool,
-    /// The next accent to report: its unit, its number among the leaf's accents, and the scene times of the one
-    /// before it (-inf for none) and of it (+inf for none). NaN until the first look.
-    next_unit: u32,
-    next_number: u32,
+    /// The next accent to report: the scene times of the one before it (-inf for none) and of it (+inf for none),
+    /// its unit and its number among the leaf's accents. NaN until the first look.
     before: f64,
     next: f64,
+    next_unit: u32,
+    next_number: u32,
+    /// When the leaf's plan ends (NaN until the first step).
+    end: f64,
+    landed: bool,
+    unit: usize,
+    cache: UnitCache,
 }
 
 impl Default for LeafCursor {
@@ -202,6 +206,7 @@ impl Default for LeafCursor {
             next_number: 0,
             before: f64::NAN,
             next: f64::NAN,
+            end: f64::NAN,
         }
     }
 }
@@ -240,6 +245,15 @@ impl LeafCursor {
         }
     }
 
+    /// Whether an update that crossed `(after, upto]` to `now` has nothing to do for the leaf: no accent crossed
+    /// (the cursor is where the last update left it) and its plan not ended (so it neither lands nor fades). Then
+    /// [`accents`](Self::accents) would find none and [`step`](Self::step) would say it is falling (or waiting), and
+    /// a runtime that does not pose the leaf skips it, reading nothing but this cursor.
+    #[inline]
+    pub fn quiet(&self, after: f64, upto: f64, now: f64) -> bool {
+        self.before <= after && after < self.next && upto < self.next && now < self.end
+    }
+
     /// The plan unit the leaf was last posed in.
     pub fn unit(&self) -> usize {
         self.unit
@@ -261,6 +275,7 @@ impl LeafCursor {
 
     /// The life of `leaf` at `t`, noting the landing the first time a landing leaf is at or past its end.
     pub fn step(&mut self, leaf: &LeafInstance, t: f64) -> Step {
+        self.end = leaf.animation.end();
         let visibility = Visibility::at(&leaf.animation, &leaf.at_end, t);
         let ended = matches!(visibility, Visibility::Fading(_) | Visibility::Gone);
         let landed = ended && !self.landed && matches!(leaf.at_end, AtEnd::LandAndFade(_));
@@ -315,7 +330,7 @@ mod tests {
         )
         .unwrap();
         let leaves = SceneLeaves::build(&scene, Path::new(".")).unwrap();
-        let mut checked = 0;
+        let (mut checked, mut quiets) = (0, 0);
         for leaf in &leaves.leaves {
             let all = accents(&leaf.animation);
             assert!(!all.is_empty(), "a leaf with no accent checks nothing");
@@ -331,7 +346,18 @@ mod tests {
             let mut cursor = LeafCursor::new();
             for &(after, upto) in &spans {
                 let mut found = Vec::new();
+                // A quiet update (the cursor alone says nothing happens) finds no accent and no end.
+                let quiet = cursor.quiet(after, upto, upto);
                 cursor.accents(&leaf.animation, after, upto, |k, time| found.push((k, time)));
+                let step = cursor.step(leaf, upto);
+                if quiet {
+                    quiets += 1;
+                    assert!(found.is_empty(), "quiet, yet accents {found:?} in ({after}, {upto}]");
+                    assert!(
+                        matches!(step.visibility, Visibility::Falling | Visibility::Waiting) && !step.landed,
+                        "quiet, yet {step:?} at {upto}"
+                    );
+                }
                 let expected: Vec<(usize, f64)> = all
                     .iter()
                     .copied()
@@ -342,6 +368,7 @@ mod tests {
             }
         }
         assert!(checked >= 5, "{checked} accents");
+        assert!(quiets >= 20, "{quiets} quiet updates");
     }
 
     #[test]

@@ -425,6 +425,10 @@ fn animate_leaves(
     leaves
         .par_iter_mut()
         .for_each(|(entity, leaf, mut state, mut cursor, mut shade, mut transform)| {
+            // Not posed and nothing to step (no accent crossed, not ended): the cursor alone says so.
+            if !posed && transform.is_none() && cursor.quiet(after, upto, now) {
+                return;
+            }
             let Some(instance) = instances.get(leaf.index) else {
                 return;
             };
