@@ -6,7 +6,7 @@
 //!
 //! Smoke test: `LEAFSONG_SMOKE=shot.png` waits until leaves are out (`LEAFSONG_SMOKE_AT`, default 8 s of scene
 //! time), freezes the clock (and so the orbit), projects every opaque leaf's posed points (the core's, computed for
-//! the check: the app itself sets `PoseDetail::Placement`, as the GPU poses the leaves) through the camera, takes a
+//! the check: the app itself sets `PoseDetail::Gpu`, as the GPU places and poses the leaves) through the camera, takes a
 //! screenshot, checks that each leaf wholly in the picture shows its colour (lit: the same hue, any brightness)
 //! inside its projected box, saves the picture and exits (code 0 on success, 1 not).
 
@@ -20,7 +20,7 @@ use leafsong::frame::side_color;
 use leafsong::plugin::window::LeafSongWindowPlugin;
 use leafsong::plugin::world3d::{LeafSong3dPlugin, plane_of, world_point};
 use leafsong::plugin::{
-    ActiveScene, Leaf, LeafScene, LeafShade, LeafSongPlugin, LeafState, MusicClock, PoseDetail, SceneAsset,
+    ActiveScene, Leaf, LeafScene, LeafSongPlugin, LeafState, MusicClock, PoseDetail, SceneAsset, WindHistory,
 };
 
 /// Where the camera looks, and its orbit inside the ring of trees: radius, height, radians per second of scene time,
@@ -63,8 +63,8 @@ fn main() -> AppExit {
         LeafSongWindowPlugin { camera: false },
         LeafSong3dPlugin,
     ))
-    // The GPU poses the leaves: the CPU computes only their placements.
-    .insert_resource(PoseDetail::Placement)
+    // The GPU places and poses the leaves: the CPU steps only their lives.
+    .insert_resource(PoseDetail::Gpu)
     .insert_resource(ClearColor(Color::srgb_u8(SKY.0, SKY.1, SKY.2)))
     .insert_resource(GlobalAmbientLight {
         color: Color::WHITE,
@@ -165,8 +165,8 @@ fn orbit(clock: Res<MusicClock>, mut cameras: Query<&mut Transform, With<Orbit>>
 fn smoke_shot(
     mut smoke: ResMut<Smoke>,
     mut clock: ResMut<MusicClock>,
-    scene: Res<ActiveScene>,
-    leaves: Query<(&Leaf, &LeafState, &LeafShade)>,
+    (scene, wind): (Res<ActiveScene>, Res<WindHistory>),
+    leaves: Query<(&Leaf, &LeafState)>,
     cameras: Query<(&Camera, &GlobalTransform), With<Orbit>>,
     windows: Query<&Window>,
     mut commands: Commands,
@@ -187,17 +187,20 @@ fn smoke_shot(
     smoke.asked = true;
     smoke.expected = leaves
         .iter()
-        .filter(|(_, s, _)| s.opacity > 0.9)
-        .filter_map(|(leaf, s, shade)| {
+        .filter(|(_, s)| s.opacity > 0.9)
+        .filter_map(|(leaf, _)| {
             let plane = plane_of(&scene, leaf);
-            // The CPU poses no points (`PoseDetail::Placement`): the core's points at this time, with the wind's
-            // drift, as the GPU poses them.
+            // The CPU poses nothing (`PoseDetail::Gpu`): the core's pose at this time, with the wind's drift, as the
+            // GPU places and poses it.
             let instance = scene.leaves.leaves.get(leaf.index)?;
-            let points = LeafState::posed(&instance.animation, clock.now(), true).pose.points;
+            let a = &instance.animation;
+            let pose = LeafState::posed(a, clock.now(), true).pose;
+            let drift = wind.displacement(a.start, clock.now().min(a.end()));
+            let points = &pose.points;
             let mut bbox = [f32::MAX, f32::MAX, f32::MIN, f32::MIN];
-            for p in &points {
+            for p in points {
                 let px = camera
-                    .world_to_viewport(at, world_point(&plane, *p + s.drift, 0.0))
+                    .world_to_viewport(at, world_point(&plane, *p + drift, 0.0))
                     .ok()?
                     * k;
                 bbox = [
@@ -208,13 +211,12 @@ fn smoke_shot(
                 ];
             }
             // Seen from behind its plane a leaf shows its other side (leaf3d.wgsl): that side's colour.
-            let origin = world_point(&plane, s.pose.origin + s.drift, 0.0);
-            let normal = world_point(&plane, s.pose.origin + s.drift, 1.0) - origin;
-            let color = if normal.dot(at.translation() - origin) >= 0.0 {
-                shade.color
-            } else {
-                side_color(instance.color, !s.pose.flipped)
-            };
+            let origin = world_point(&plane, pose.origin + drift, 0.0);
+            let normal = world_point(&plane, pose.origin + drift, 1.0) - origin;
+            let color = side_color(
+                instance.color,
+                pose.flipped != (normal.dot(at.translation() - origin) < 0.0),
+            );
             Some((bbox, color))
         })
         // Only leaves wholly in the picture and at least 3 pixels across.

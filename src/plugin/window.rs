@@ -21,8 +21,9 @@
 //! `leaf3d.wgsl` imports too; with [`LeafSong3dPlugin`](super::world3d::LeafSong3dPlugin) these buffers are built
 //! as here but drawn by its 3D chunks (and no 2D chunks are spawned).
 //!
-//! The GPU needs no points from the CPU: a game that reads none sets [`PoseDetail::Placement`](super::PoseDetail)
-//! and the CPU poses nothing but each leaf's placement.
+//! The GPU needs no points from the CPU: a game that reads none sets [`PoseDetail::Placement`] and the CPU poses
+//! nothing but each leaf's placement; with [`PoseDetail::Gpu`] the GPU places the leaves too (`plugin::place`:
+//! a compute pass over the scene's plans, uploaded once), and the CPU writes no `GpuLeaf` at all.
 //!
 //! Add it after `DefaultPlugins` and [`LeafSongPlugin`](super::LeafSongPlugin); with `camera: true` it spawns a
 //! 2D camera that frames the scene's canvas and composites in sRGB (as tiny-skia does), and paints the sky behind
