@@ -80,10 +80,19 @@ impl GpuPlace {
     }
 
     /// Sets the scene time and the wind for this frame, and the slots to write (`padded`: the leaves out, then
-    /// empty slots to the last drawn chunk's end).
-    pub(super) fn set_time(&mut self, now: f64, wind: &WindHistory, padded: u32, buffers: &mut Assets<ShaderBuffer>) {
-        let rows: Vec<[f32; 4]> = wind
-            .changes()
+    /// empty slots to the last drawn chunk's end). Of the wind's changes only those a leaf out can still meet go
+    /// up: from the last one at or before `earliest`, the earliest start among them (the history only grows).
+    pub(super) fn set_time(
+        &mut self,
+        now: f64,
+        wind: &WindHistory,
+        earliest: f64,
+        padded: u32,
+        buffers: &mut Assets<ShaderBuffer>,
+    ) {
+        let changes = wind.changes();
+        let from = changes.partition_point(|c| c.at <= earliest).saturating_sub(1);
+        let rows: Vec<[f32; 4]> = changes[from..]
             .iter()
             .flat_map(|c| {
                 let b = c.displacement_before();
@@ -328,20 +337,20 @@ mod tests {
     use crate::signal::frame_position;
 
     /// Synced groups (time warp, swing gain and gusts from the music) in every placement, a stretched group, leaves
-    /// that land and fade and leaves still falling, under a wind that changed twice.
+    /// that land and fade and leaves still falling, under a wind that changed three times.
     const SCENE: &str = r#"(
         fps: 30.0,
         duration: 14.0,
         seed: 31,
         music: Some((path: "../assets/music/falling_light.ogg")),
         groups: [
-            (example: "flutter_gentle", leaf: "birch", count: 5, placement: Trend, at_end: LandAndFade(6.0),
-             trend: (kind: Polyline, points: [(-6.0, 3.0), (-3.0, -0.5), (-6.0, -2.0)])),
-            (example: "spiral_slow", leaf: "maple", count: 5, placement: Upright, stretch: Some(1.4),
-             trend: (kind: Polyline, points: [(0.0, 4.0), (3.0, -12.0)])),
-            (example: "chaotic_gusty", leaf: "oak", count: 5, placement: Rigid,
+            (example: "flutter_gentle", leaf: "birch", spawn: Times([1.2, 1.4, 1.6, 1.8, 2.0]), placement: Trend,
+             at_end: LandAndFade(6.0), trend: (kind: Polyline, points: [(-6.0, 3.0), (-3.0, -0.5), (-6.0, -2.0)])),
+            (example: "spiral_slow", leaf: "maple", spawn: Times([1.2, 1.5, 1.8, 2.1, 2.4]), placement: Upright,
+             stretch: Some(1.4), trend: (kind: Polyline, points: [(0.0, 4.0), (3.0, -12.0)])),
+            (example: "chaotic_gusty", leaf: "oak", spawn: Times([1.3, 1.6, 1.9, 2.2, 2.5]), placement: Rigid,
              trend: (kind: Polyline, points: [(5.0, 4.0), (5.0, -12.0)])),
-            (example: "tumble_steady", leaf: "maple", count: 5, spawn: Rate(2.0),
+            (example: "tumble_steady", leaf: "maple", spawn: Times([1.5, 2.5, 3.5, 4.5, 5.5]),
              trend: (kind: Polyline, points: [(-2.0, 5.0), (2.0, 0.0), (-1.0, -12.0)])),
         ],
     )"#;
@@ -394,14 +403,16 @@ mod tests {
             eprintln!("skipped: no GPU adapter");
             return;
         };
-        // Frame k shows k / 30 s. The wind changes at 1 s and 3 s; the leaves are read at 6 s (frame 180), the
-        // clock held there until the readback arrives.
+        // Frame k shows k / 30 s. The wind changes at 0.5 s, 1 s and 3 s (every leaf spawns after 1 s, so the first
+        // change does not go up); the leaves are read at 6 s (frame 180), the clock held there until the readback
+        // arrives.
         let held = 180u64;
         let read = ReadBack::default();
         let mut asked = false;
         for frame in 0..held + 240 {
             let now = app.world().resource::<MusicClock>().now();
             match frame {
+                15 => app.world_mut().resource_mut::<Wind>().0 = DVec2::new(0.5, -0.1),
                 30 => app.world_mut().resource_mut::<Wind>().0 = DVec2::new(0.35, 0.05),
                 90 => app.world_mut().resource_mut::<Wind>().0 = DVec2::new(-0.2, 0.0),
                 _ => {}
@@ -432,7 +443,7 @@ mod tests {
         let t = held as f64 / 30.0;
         assert_eq!(app.world().resource::<MusicClock>().now(), t);
         let wind = app.world().resource::<WindHistory>().clone();
-        assert_eq!(wind.changes().len(), 2, "the wind changed twice");
+        assert_eq!(wind.changes().len(), 3, "the wind changed three times");
         let slots: &[GpuLeaf] = bytemuck::cast_slice(&bytes);
         // Every leaf out now (spawned, not gone), each once, in drawing order (scale, then scene order).
         let mut out: Vec<usize> = (0..leaves.leaves.len())

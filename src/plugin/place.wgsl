@@ -285,19 +285,25 @@ fn side(fit_at: u32, keys: u32, frames: u32, f: f32) -> f32 {
     return sum;
 }
 
-// WindHistory's integral from its first change to t.
+// WindHistory's integral from its first change to t, from the last change at or before t (the changes uploaded
+// start at or before every drawn leaf's start).
 fn wind_integral(t: f32) -> vec2<f32> {
-    var at = -1;
-    for (var k = 0u; k < params.wind_count; k++) {
-        if wind[2u * k].x <= t {
-            at = i32(k);
-        }
-    }
-    if at < 0 {
+    let n = params.wind_count;
+    if n == 0u || wind[0].x > t {
         return vec2<f32>(0.0);
     }
-    let c = wind[2u * u32(at)];
-    return wind[2u * u32(at) + 1u].xy + c.yz * (t - c.x);
+    var lo = 0u;
+    var hi = n;
+    while hi - lo > 1u {
+        let mid = (lo + hi) / 2u;
+        if wind[2u * mid].x <= t {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let c = wind[2u * lo];
+    return wind[2u * lo + 1u].xy + c.yz * (t - c.x);
 }
 
 @compute @workgroup_size(64)

@@ -293,10 +293,11 @@ pub(super) struct LeafGpu {
     upload: Vec<u8>,
     upload_ready: bool,
     /// With [`PoseDetail::Gpu`]: the placement pass's side (the CPU then writes no `GpuLeaf`), scratch for the
-    /// scene leaf out at each rank (index + 1, 0 for none), and the largest scale out.
+    /// scene leaf out at each rank (index + 1, 0 for none), the largest scale out and the earliest start.
     place: Option<super::place::GpuPlace>,
     by_rank: Vec<u32>,
     largest_out: f64,
+    earliest_out: f64,
 }
 
 /// The render world's side of the leaf buffer: the bytes handed over at extraction and the buffer they go to. The
@@ -987,14 +988,18 @@ pub(super) fn draw_leaves(
             let (slots, by_rank) = (&gpu.slots, &mut gpu.by_rank);
             by_rank.clear();
             by_rank.resize(slots.len(), 0);
-            let mut largest = 1e-9f64;
+            let (mut largest, mut earliest) = (1e-9f64, f64::INFINITY);
             for (leaf, _, _) in &leaves {
                 if let Some(&Some(slot)) = slots.get(leaf.index) {
                     by_rank[slot.rank as usize] = leaf.index as u32 + 1;
                     largest = largest.max(slot.scale);
+                    if let Some(instance) = scene.leaves.leaves.get(leaf.index) {
+                        earliest = earliest.min(instance.animation.start);
+                    }
                 }
             }
             gpu.largest_out = largest;
+            gpu.earliest_out = earliest;
             place.set_slots(by_rank.iter().filter(|i| **i != 0).map(|i| i - 1), &mut buffers);
         }
         drawn = place.count() as u32;
@@ -1046,7 +1051,13 @@ pub(super) fn draw_leaves(
     }
     if let Some(place) = gpu.place.as_mut() {
         // The pass writes the drawn chunks' slots itself, empty past the leaves out.
-        place.set_time(clock.now(), &wind, chunks * CHUNK_LEAVES, &mut buffers);
+        place.set_time(
+            clock.now(),
+            &wind,
+            gpu.earliest_out,
+            chunks * CHUNK_LEAVES,
+            &mut buffers,
+        );
     } else {
         let size = std::mem::size_of::<GpuLeaf>();
         // The drawn chunks' slots: the drawn leaves in drawing order, then zeros (an empty slot) to the chunk's
