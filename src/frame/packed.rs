@@ -37,6 +37,8 @@ pub const LEAF_ROWS: usize = 3;
 pub const PLAN_ROWS: usize = 4;
 /// Rows of a unit's record.
 pub const UNIT_ROWS: usize = 4;
+/// The most rows a table holds: 128 MiB, the storage buffer binding every WebGPU device allows.
+pub const MAX_ROWS: usize = 1 << 23;
 
 /// The table (see the module's documentation).
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -51,8 +53,8 @@ pub enum PackError {
     /// A posture fit has no side table (its frames do not all carry one weight and affine per key).
     #[error("leaf {0}'s posture fit has no side table")]
     NoSideTable(usize),
-    /// The table would pass 2^24 rows, past what an f32 row index can name exactly.
-    #[error("the placement table passes 2^24 rows")]
+    /// The table would pass [`MAX_ROWS`] rows.
+    #[error("the placement table passes {MAX_ROWS} rows (128 MiB)")]
     TooLarge,
 }
 
@@ -141,7 +143,7 @@ impl PackedPlacement {
             rows[LEAF_ROWS * i + 1] = [fade, bits(fit_row), bits(keys), bits(a.posture.frames.len())];
             rows[LEAF_ROWS * i + 2] = [amount, reference, half_frame as f32, 0.0];
         }
-        if rows.len() >= 1 << 24 {
+        if rows.len() > MAX_ROWS {
             return Err(PackError::TooLarge);
         }
         Ok(Self { rows })
@@ -217,5 +219,83 @@ impl PackedPlacement {
     /// Bytes the table holds.
     pub fn bytes(&self) -> usize {
         self.rows.len() * std::mem::size_of::<[f32; 4]>()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
+
+    use super::*;
+    use crate::scene::Scene;
+
+    fn leaves() -> SceneLeaves {
+        let scene = Scene::parse(
+            r#"(
+                fps: 24.0,
+                duration: 10.0,
+                seed: 4,
+                groups: [
+                    (example: "flutter_gentle", leaf: "birch", count: 3, at_end: LandAndFade(0.5),
+                     trend: (kind: Polyline, points: [(0.0, 0.0), (1.0, -6.0)])),
+                    (example: "chaotic_gusty", leaf: "oak", count: 2, placement: Rigid, at_end: Despawn,
+                     trend: (kind: Polyline, points: [(4.0, 0.0), (4.0, -6.0)])),
+                ],
+            )"#,
+            Path::new("packed.ron"),
+        )
+        .unwrap();
+        SceneLeaves::build(&scene, Path::new(".")).unwrap()
+    }
+
+    /// A row index stored as its bits.
+    fn at(row: f32) -> usize {
+        row.to_bits() as usize
+    }
+
+    #[test]
+    fn every_leaf_record_names_its_plan_units_trend_and_example() {
+        let leaves = leaves();
+        let table = PackedPlacement::of(&leaves).unwrap();
+        let rows = &table.rows;
+        for (i, leaf) in leaves.leaves.iter().enumerate() {
+            let a = &leaf.animation;
+            let [hi, lo, scale, plan] = rows[LEAF_ROWS * i];
+            assert_eq!(hi as f64 + lo as f64, a.start, "leaf {i}: start");
+            assert_eq!(scale, a.scale as f32);
+            let fade = rows[LEAF_ROWS * i + 1][0];
+            assert_eq!(fade < 0.0, matches!(leaf.at_end, AtEnd::Despawn));
+            let p = at(plan);
+            assert_eq!(rows[p][0], a.plan.duration as f32);
+            let placement = rows[p][3].to_bits() & 3;
+            assert_eq!(placement, if a.plan.placement == Placement::Rigid { 2 } else { 0 });
+            let [units_at, units, trend_at, points] = rows[p + 1].map(|x| x.to_bits() as usize);
+            assert_eq!(units, a.plan.unit_count());
+            for (k, u) in a.plan.unit_places(&a.library).enumerate() {
+                let r = units_at + UNIT_ROWS * k;
+                assert_eq!(rows[r][0], u.start as f32);
+                assert_eq!(
+                    (rows[r][1].to_bits() as usize, rows[r][2].to_bits() as usize),
+                    (u.lo, u.hi)
+                );
+                assert_eq!(rows[r][3].to_bits() & 1 == 1, u.mirrored);
+                assert_eq!(rows[r + 1][0], u.arc_start as f32);
+            }
+            assert_eq!(points, a.plan.trend.points().len());
+            let last = a.plan.trend.points()[points - 1];
+            assert_eq!(rows[trend_at + points - 1][..2], [last.x as f32, last.y as f32]);
+            let frames = rows[p + 2][3].to_bits() as usize;
+            assert_eq!(frames, a.library.trajectory.frame_count());
+        }
+    }
+
+    #[test]
+    fn leaves_that_share_a_plan_share_its_rows() {
+        let leaves = leaves();
+        let one = PackedPlacement::of(&leaves).unwrap().rows.len();
+        let n = leaves.leaves.len();
+        // Ten times the leaves, the same plans: only the leaves' own records are new.
+        let many = PackedPlacement::of(&leaves.repeated(10 * n)).unwrap().rows.len();
+        assert_eq!(many - one, LEAF_ROWS * 9 * n);
     }
 }

@@ -177,7 +177,8 @@ pub enum PoseDetail {
     /// rounding). `LeafState::pose` and `blend` then hold the pose the leaf spawned with (and, once it has landed,
     /// the pose it landed in); `Animation::pose_at` gives any leaf's pose on demand. A leaf with a `Transform`
     /// ([`LeafTransforms::Follow`]) is still placed on the CPU, to move its transform. Without the window feature
-    /// nothing places the leaves; a scene the GPU cannot place (a posture fit without a side table) falls back to
+    /// nothing places the leaves; a scene the GPU cannot place (a posture fit without a side table, or a table past
+    /// `frame::packed::MAX_ROWS`) falls back to
     /// [`PoseDetail::Placement`], with a warning.
     Gpu,
 }
