@@ -4,7 +4,9 @@
 //! while it runs and the leaves follow (hot reload).
 //!
 //! `cargo run --release --features window --example autumn [SCENE_NAME | PATH]` (a name in `scenes/`, or a path
-//! from the crate's folder)
+//! from the crate's folder). `LEAFSONG_POSE=gpu` places the leaves on the GPU (`PoseDetail::Gpu`), `placement`
+//! places them on the CPU and blends their keys on the GPU (`PoseDetail::Placement`); by default the CPU poses
+//! every point (`PoseDetail::Points`, which the default smoke check below reads).
 //!
 //! Smoke test: `LEAFSONG_SMOKE=shot.png` takes a screenshot with Bevy's Screenshot API, saves it and exits (code 0
 //! on success, 1 not). When:
