@@ -6,7 +6,7 @@
 //! `cargo run --release --features window --example autumn [SCENE_NAME | PATH]` (a name in `scenes/`, or a path
 //! from the crate's folder). `LEAFSONG_POSE=gpu` places the leaves on the GPU (`PoseDetail::Gpu`), `placement`
 //! places them on the CPU and blends their keys on the GPU (`PoseDetail::Placement`); by default the CPU poses
-//! every point (`PoseDetail::Points`, which the default smoke check below reads).
+//! every point (`PoseDetail::Points`).
 //!
 //! Smoke test: `LEAFSONG_SMOKE=shot.png` takes a screenshot with Bevy's Screenshot API, saves it and exits (code 0
 //! on success, 1 not). When:
@@ -31,10 +31,10 @@ use bevy::prelude::*;
 use bevy::render::view::screenshot::{Screenshot, ScreenshotCaptured};
 use bevy::window::WindowResolution;
 use leafsong::frame::look::{LeafLook, Sky, nearness};
-use leafsong::frame::mix;
+use leafsong::frame::{mix, side_color};
 use leafsong::plugin::window::LeafSongWindowPlugin;
 use leafsong::plugin::{
-    ActiveScene, Leaf, LeafScene, LeafShade, LeafSongPlugin, LeafState, MusicClock, PoseDetail, SceneAsset,
+    ActiveScene, Leaf, LeafScene, LeafSongPlugin, LeafState, MusicClock, PoseDetail, SceneAsset, WindHistory,
 };
 use leafsong::scene::Rgb;
 
@@ -171,8 +171,8 @@ fn to_px(scene: &ActiveScene, w: f32, h: f32, x: f64, y: f64) -> (f32, f32) {
 fn smoke_shot(
     mut smoke: ResMut<Smoke>,
     mut clock: ResMut<MusicClock>,
-    scene: Res<ActiveScene>,
-    leaves: Query<(&Leaf, &LeafState, &LeafShade)>,
+    (scene, wind): (Res<ActiveScene>, Res<WindHistory>),
+    leaves: Query<(&Leaf, &LeafState)>,
     windows: Query<&Window>,
     mut commands: Commands,
 ) {
@@ -208,22 +208,28 @@ fn smoke_shot(
     let instances = &scene.leaves.leaves;
     let max_scale = leaves
         .iter()
-        .filter_map(|(l, _, _)| instances.get(l.index))
+        .filter_map(|(l, _)| instances.get(l.index))
         .map(|i| i.animation.scale)
         .fold(1e-9, f64::max);
     let haze = smoke.sky.bottom;
     smoke.expected = leaves
         .iter()
-        .filter(|(_, s, _)| s.opacity > 0.9)
-        .filter_map(|(leaf, s, shade)| {
-            let scale = instances.get(leaf.index)?.animation.scale;
+        .filter(|(_, s)| s.opacity > 0.9)
+        .filter_map(|(leaf, _)| {
+            let instance = instances.get(leaf.index)?;
+            let a = &instance.animation;
+            // The core's pose at this time, with the wind's drift: what every pose detail draws (the CPU holds the
+            // points only with `PoseDetail::Points`).
+            let pose = LeafState::posed(a, clock.now(), true).pose;
+            let drift = wind.displacement(a.start, clock.now().min(a.end()));
             let mut bbox = [f32::MAX, f32::MAX, f32::MIN, f32::MIN];
-            for p in &s.pose.points {
-                let (x, y) = to_px(&scene, w, h, p.x, p.y);
+            for p in &pose.points {
+                let (x, y) = to_px(&scene, w, h, p.x + drift.x, p.y + drift.y);
                 bbox = [bbox[0].min(x), bbox[1].min(y), bbox[2].max(x), bbox[3].max(y)];
             }
             // The blade's colours: along its gradient, as the shader (and `render::raster`) draws it.
-            let look = LeafLook::new(shade.color, haze, nearness(scale, max_scale));
+            let shade = side_color(instance.color, pose.flipped);
+            let look = LeafLook::new(shade, haze, nearness(a.scale, max_scale));
             let colors = [0.0, 0.25, 0.5, 0.75, 1.0]
                 .map(|u| mix(look.gradient_base, look.gradient_tip, u))
                 .to_vec();

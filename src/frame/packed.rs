@@ -65,8 +65,8 @@ fn bits(x: usize) -> f32 {
     f32::from_bits(x as u32)
 }
 
-/// `x` as two f32 whose sum is `x` to about 1e-14 relative.
-fn split(x: f64) -> (f32, f32) {
+/// `x` as two f32 (hi, lo) whose sum is `x` to about 1e-14 relative.
+pub fn split(x: f64) -> (f32, f32) {
     let hi = x as f32;
     (hi, (x - hi as f64) as f32)
 }

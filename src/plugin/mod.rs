@@ -174,12 +174,12 @@ pub enum PoseDetail {
     /// Nothing of the pose: the CPU steps only each leaf's life (its accents, landing and fading: the messages and
     /// `LeafState::opacity` and `landed`), and the window feature places every leaf on the GPU from the plans,
     /// uploaded once per scene (`src/plugin/place.wgsl`, the same placement as [`PoseDetail::Placement`]'s to f32
-    /// rounding). `LeafState::pose` and `blend` then hold the pose the leaf spawned with (and, once it has landed,
-    /// the pose it landed in); `Animation::pose_at` gives any leaf's pose on demand. A leaf with a `Transform`
-    /// ([`LeafTransforms::Follow`]) is still placed on the CPU, to move its transform. Without the window feature
-    /// nothing places the leaves; a scene the GPU cannot place (a posture fit without a side table, or a table past
-    /// `frame::packed::MAX_ROWS`) falls back to
-    /// [`PoseDetail::Placement`], with a warning.
+    /// rounding). `LeafState::pose`, `blend` and `drift` and the [`LeafShade`] then hold what the leaf spawned with
+    /// (and, once it has landed, its landing pose and side); `Animation::pose_at` gives any leaf's pose on demand.
+    /// A leaf with a `Transform` ([`LeafTransforms::Follow`]) is still placed on the CPU, to move its transform.
+    /// Without `window::LeafSongWindowPlugin` nothing places the leaves, and where the GPU runs no compute pass
+    /// none is drawn. A scene the GPU cannot place (a posture fit without a side table, or a table past
+    /// `frame::packed::MAX_ROWS`) sets [`PoseDetail::Placement`] instead, with a warning.
     Gpu,
 }
 
@@ -470,8 +470,11 @@ fn animate_leaves(
                 state.opacity = opacity;
             }
             if step.landed && !posed && transform.is_none() {
-                // The pose it landed in, for the message and the state.
+                // The pose it landed in (and the side it shows there), for the message and the state.
                 pose_leaf(anim, &wind, now, cursor, &mut state, points);
+                if shade.side != LeafSide::of(&state.pose) {
+                    *shade = LeafShade::of(instance.color, &state.pose);
+                }
             }
             if !crossed && !step.landed && step.visibility != Visibility::Gone {
                 return;

@@ -19,11 +19,14 @@ use bevy::render::{ExtractSchedule, MainWorld, Render, RenderApp, RenderStartup,
 use bevy::shader::ShaderDefVal;
 
 use super::WindHistory;
-use crate::frame::packed::{PackError, PackedPlacement};
+use glam::DVec2;
+
+use crate::frame::packed::{PackError, PackedPlacement, split};
 use crate::scene::SceneLeaves;
 
-/// Invocations per workgroup (`place.wgsl`'s `@workgroup_size`).
-const WORKGROUP: u32 = 64;
+/// Invocations per workgroup (`place.wgsl`'s `@workgroup_size`): 65,535 workgroups, wgpu's most in one dimension,
+/// then cover 16.7 million slots, past `scene::MAX_LEAVES`.
+const WORKGROUP: u32 = 256;
 
 /// The main world's side: the scene's table, the buffers the CPU writes, and what goes up this frame.
 #[derive(Default)]
@@ -36,10 +39,11 @@ pub(super) struct GpuPlace {
     params: Handle<ShaderBuffer>,
     /// The wind changes last uploaded.
     wind_sent: Vec<[f32; 4]>,
-    /// The slots' scene leaves, in drawing order, and whether they changed since the render world took them.
+    /// The slots' scene leaves, in drawing order, and how many times the list and the wind rows changed: the
+    /// render world writes a buffer again until it has written the latest (its asset may not be on the GPU yet).
     slot_list: Vec<u32>,
-    slots_changed: bool,
-    wind_changed: bool,
+    slots_version: u64,
+    wind_version: u64,
     /// This frame's parameters (`place.wgsl`'s `Params`).
     params_now: [u32; 8],
 }
@@ -57,8 +61,8 @@ impl GpuPlace {
         Ok(Self {
             table: buffers.add(ShaderBuffer::new(bytemuck::cast_slice(&rows), statics)),
             params: buffers.add(ShaderBuffer::with_size(32, statics)),
-            slots_changed: true,
-            wind_changed: true,
+            slots_version: 1,
+            wind_version: 1,
             ..default()
         })
     }
@@ -67,8 +71,8 @@ impl GpuPlace {
     pub(super) fn set_slots(&mut self, slots: impl Iterator<Item = u32>, buffers: &mut Assets<ShaderBuffer>) {
         let before = std::mem::take(&mut self.slot_list);
         self.slot_list.extend(slots);
-        if self.slot_list != before || self.slots_changed {
-            self.slots_changed = true;
+        if self.slot_list != before || self.slot_capacity == 0 {
+            self.slots_version += 1;
             if self.slot_list.len() > self.slot_capacity || self.slot_capacity == 0 {
                 self.slot_capacity = self.slot_list.len().next_power_of_two().max(256);
                 self.slots = buffers.add(ShaderBuffer::with_size(
@@ -92,18 +96,23 @@ impl GpuPlace {
     ) {
         let changes = wind.changes();
         let from = changes.partition_point(|c| c.at <= earliest).saturating_sub(1);
+        // Times and displacements from the first change uploaded (the epoch), so they keep their precision however
+        // late in a long session the wind changed: a leaf's drift is a difference of two of them.
+        let (epoch, base) = changes
+            .get(from)
+            .map_or((0.0, DVec2::ZERO), |c| (c.at, c.displacement_before()));
         let rows: Vec<[f32; 4]> = changes[from..]
             .iter()
             .flat_map(|c| {
-                let b = c.displacement_before();
+                let b = c.displacement_before() - base;
                 [
-                    [c.at as f32, c.velocity.x as f32, c.velocity.y as f32, 0.0],
+                    [(c.at - epoch) as f32, c.velocity.x as f32, c.velocity.y as f32, 0.0],
                     [b.x as f32, b.y as f32, 0.0, 0.0],
                 ]
             })
             .collect();
         if rows != self.wind_sent || self.wind_capacity == 0 {
-            self.wind_changed = true;
+            self.wind_version += 1;
             if rows.len() > self.wind_capacity || self.wind_capacity == 0 {
                 self.wind_capacity = rows.len().next_power_of_two().max(2);
                 self.wind = buffers.add(ShaderBuffer::with_size(
@@ -113,16 +122,16 @@ impl GpuPlace {
             }
             self.wind_sent = rows;
         }
-        let hi = now as f32;
-        let lo = (now - hi as f64) as f32;
+        let (hi, lo) = split(now);
+        let (epoch_hi, epoch_lo) = split(epoch);
         self.params_now = [
             hi.to_bits(),
             lo.to_bits(),
             self.slot_list.len() as u32,
             (self.wind_sent.len() / 2) as u32,
             padded.max(self.slot_list.len() as u32),
-            0,
-            0,
+            epoch_hi.to_bits(),
+            epoch_lo.to_bits(),
             0,
         ];
     }
@@ -145,9 +154,14 @@ struct PlaceUpload {
     /// Slots the pass writes.
     padded: u32,
     params_bytes: [u32; 8],
-    /// Written this frame where not empty.
+    /// The slots' and the wind's bytes, where the render world has not yet written their latest version (by
+    /// buffer and version), with the version they are and the version last written.
     slot_bytes: Vec<u8>,
     wind_bytes: Vec<u8>,
+    slots_pending: (AssetId<ShaderBuffer>, u64),
+    wind_pending: (AssetId<ShaderBuffer>, u64),
+    slots_written: (AssetId<ShaderBuffer>, u64),
+    wind_written: (AssetId<ShaderBuffer>, u64),
 }
 
 /// The compute pipeline and its layout.
@@ -231,34 +245,42 @@ fn extract_place(mut main: ResMut<MainWorld>, mut upload: ResMut<PlaceUpload>) {
     upload.leaves = leaves;
     upload.padded = place.params_now[4];
     upload.params_bytes = place.params_now;
-    if std::mem::take(&mut place.slots_changed) {
+    upload.slots_pending = (upload.slots, place.slots_version);
+    if upload.slots_pending != upload.slots_written {
         upload
             .slot_bytes
             .extend_from_slice(bytemuck::cast_slice(&place.slot_list));
     }
-    if std::mem::take(&mut place.wind_changed) {
+    upload.wind_pending = (upload.wind, place.wind_version);
+    if upload.wind_pending != upload.wind_written {
         upload
             .wind_bytes
             .extend_from_slice(bytemuck::cast_slice(&place.wind_sent));
     }
 }
 
-/// Writes the parameters, and the slots and wind where they changed.
-fn write_place(upload: Res<PlaceUpload>, buffers: Res<RenderAssets<GpuShaderBuffer>>, queue: Res<RenderQueue>) {
+/// Writes the parameters, and the slots and wind where their latest version is not written yet.
+fn write_place(mut upload: ResMut<PlaceUpload>, buffers: Res<RenderAssets<GpuShaderBuffer>>, queue: Res<RenderQueue>) {
     if !upload.active {
         return;
     }
-    let write = |id: AssetId<ShaderBuffer>, bytes: &[u8]| {
-        if let Some(gpu) = buffers.get(id)
-            && !bytes.is_empty()
-            && bytes.len() as u64 <= gpu.buffer.size()
-        {
-            queue.write_buffer(&gpu.buffer, 0, bytes);
+    // Whether the bytes went into the buffer (false while its asset is not on the GPU).
+    let write = |id: AssetId<ShaderBuffer>, bytes: &[u8]| match buffers.get(id) {
+        Some(gpu) if bytes.len() as u64 <= gpu.buffer.size() => {
+            if !bytes.is_empty() {
+                queue.write_buffer(&gpu.buffer, 0, bytes);
+            }
+            true
         }
+        _ => false,
     };
     write(upload.params, bytemuck::cast_slice(&upload.params_bytes));
-    write(upload.slots, &upload.slot_bytes);
-    write(upload.wind, &upload.wind_bytes);
+    if upload.slots_pending != upload.slots_written && write(upload.slots, &upload.slot_bytes) {
+        upload.slots_written = upload.slots_pending;
+    }
+    if upload.wind_pending != upload.wind_written && write(upload.wind, &upload.wind_bytes) {
+        upload.wind_written = upload.wind_pending;
+    }
 }
 
 /// Runs the placement pass into the leaf buffer (submitted before the frame's own commands, so its draws read it).

@@ -15,24 +15,29 @@ struct Params {
     wind_count: u32,
     // Slots written: the leaves out, then empty slots to the last drawn chunk's end.
     padded: u32,
-    pad0: u32,
-    pad1: u32,
-    pad2: u32,
+    // The wind's epoch (its first change uploaded), split as the time is: the changes' times are from it.
+    epoch_hi: f32,
+    epoch_lo: f32,
+    pad: u32,
 };
 
 @group(0) @binding(0) var<storage, read> params: Params;
-@group(0) @binding(1) var<storage, read> table: array<vec4<f32>>;
+// The table's rows as bits: an index, count or flag is read as the u32 it is (as f32 it would be a subnormal, which
+// an implementation may flush), a value through `row`.
+@group(0) @binding(1) var<storage, read> table: array<vec4<u32>>;
 // The scene leaf shown in each slot, in drawing order.
 @group(0) @binding(2) var<storage, read> slots: array<u32>;
-// plugin::wind::WindHistory: per change [at, velocity, 0], [displacement before it, 0, 0].
+// plugin::wind::WindHistory: per change [at, velocity, 0], [displacement before it, 0, 0], the time and the
+// displacement from the first change uploaded (`Params::epoch_hi`, `epoch_lo`).
 @group(0) @binding(3) var<storage, read> wind: array<vec4<f32>>;
 @group(0) @binding(4) var<storage, read_write> out: array<PackedLeaf>;
 
 const LEAF_ROWS: u32 = 3u;
 const UNIT_ROWS: u32 = 4u;
 
-fn u(x: f32) -> u32 {
-    return bitcast<u32>(x);
+// Row i's values.
+fn row(i: u32) -> vec4<f32> {
+    return bitcast<vec4<f32>>(table[i]);
 }
 
 // What placement reads of a plan (its record's four rows).
@@ -53,12 +58,12 @@ struct PlanRec {
     leaf_length: f32,
 };
 
-fn plan_at(row: u32) -> PlanRec {
-    let a = table[row];
-    let b = table[row + 1u];
-    let c = table[row + 2u];
-    let d = table[row + 3u];
-    return PlanRec(a.x, a.y, a.z, u(a.w), u(b.x), u(b.y), u(b.z), u(b.w), u(c.x), u(c.y), u(c.z), u(c.w), d.x, d.y);
+fn plan_at(at: u32) -> PlanRec {
+    let a = row(at);
+    let b = table[at + 1u];
+    let c = table[at + 2u];
+    let d = row(at + 3u);
+    return PlanRec(a.x, a.y, a.z, table[at].w, b.x, b.y, b.z, b.w, c.x, c.y, c.z, c.w, d.x, d.y);
 }
 
 // signal::frame_position: the frame before f (clamped to [0, last]) and the share past it.
@@ -75,8 +80,8 @@ fn smoothstep01(s: f32) -> f32 {
 
 // TimeWarp::nominal.
 fn warp_nominal(p: PlanRec, t: f32) -> f32 {
-    let first = table[p.warp_at];
-    let last = table[p.warp_at + p.knots - 1u];
+    let first = row(p.warp_at);
+    let last = row(p.warp_at + p.knots - 1u);
     if t <= 0.0 {
         return t * first.z;
     }
@@ -88,14 +93,14 @@ fn warp_nominal(p: PlanRec, t: f32) -> f32 {
     var hi = p.knots - 1u;
     while hi - lo > 1u {
         let mid = (lo + hi) / 2u;
-        if table[p.warp_at + mid].x <= t {
+        if row(p.warp_at + mid).x <= t {
             lo = mid;
         } else {
             hi = mid;
         }
     }
-    let k0 = table[p.warp_at + lo];
-    let k1 = table[p.warp_at + lo + 1u];
+    let k0 = row(p.warp_at + lo);
+    let k1 = row(p.warp_at + lo + 1u);
     let h = k1.x - k0.x;
     let a = k0.z;
     let b = k0.w;
@@ -107,17 +112,20 @@ fn warp_nominal(p: PlanRec, t: f32) -> f32 {
 // UniformPath::at_extended: the trend at arc length s, continued along its end tangents.
 fn trend_at(p: PlanRec, s: f32) -> vec2<f32> {
     let n = p.points;
-    let first = table[p.trend_at];
+    if n == 0u {
+        return vec2<f32>(0.0);
+    }
+    let first = row(p.trend_at);
     if n < 2u {
         return first.xy;
     }
-    let last = table[p.trend_at + n - 1u];
+    let last = row(p.trend_at + n - 1u);
     if s < 0.0 {
-        let second = table[p.trend_at + 1u];
+        let second = row(p.trend_at + 1u);
         return first.xy + normalize_or_zero(first.xy - second.xy) * (-s);
     }
     if s > last.z {
-        let before = table[p.trend_at + n - 2u];
+        let before = row(p.trend_at + n - 2u);
         return last.xy + normalize_or_zero(last.xy - before.xy) * (s - last.z);
     }
     // The segment holding s: the last vertex at or before it.
@@ -125,14 +133,14 @@ fn trend_at(p: PlanRec, s: f32) -> vec2<f32> {
     var hi = n - 1u;
     while hi - lo > 1u {
         let mid = (lo + hi) / 2u;
-        if table[p.trend_at + mid].z <= s {
+        if row(p.trend_at + mid).z <= s {
             lo = mid;
         } else {
             hi = mid;
         }
     }
-    let a = table[p.trend_at + lo];
-    let b = table[p.trend_at + lo + 1u];
+    let a = row(p.trend_at + lo);
+    let b = row(p.trend_at + lo + 1u);
     var share = 0.0;
     if b.z > a.z {
         share = (s - a.z) / (b.z - a.z);
@@ -170,20 +178,21 @@ fn place(p: PlanRec, local: f32) -> vec4<f32> {
     var hi = p.units;
     while hi - lo > 1u {
         let mid = (lo + hi) / 2u;
-        if table[p.units_at + UNIT_ROWS * mid].x <= un {
+        if row(p.units_at + UNIT_ROWS * mid).x <= un {
             lo = mid;
         } else {
             hi = mid;
         }
     }
-    let row = p.units_at + UNIT_ROWS * lo;
-    let r0 = table[row];
-    let r1 = table[row + 1u];
-    let r2 = table[row + 2u];
-    let r3 = table[row + 3u];
-    let f_lo = f32(u(r0.y));
-    let f_hi = f32(u(r0.z));
-    let flags = u(r0.w);
+    let row_at = p.units_at + UNIT_ROWS * lo;
+    let r0 = row(row_at);
+    let r1 = row(row_at + 1u);
+    let r2 = row(row_at + 2u);
+    let r3 = row(row_at + 3u);
+    let bits0 = table[row_at];
+    let f_lo = f32(bits0.y);
+    let f_hi = f32(bits0.z);
+    let flags = bits0.w;
     let mirrored = (flags & 1u) != 0u;
     // Plan::frame_in.
     let f = f_lo + clamp((un - r0.x) * p.fps, 0.0, f_hi - f_lo);
@@ -195,8 +204,8 @@ fn place(p: PlanRec, local: f32) -> vec4<f32> {
         let q = frame_position(fc, last);
         let i = u32(q.x);
         let j = min(i + 1u, last);
-        let arc_i = table[p.example_at + 2u * i + 1u].z;
-        let arc_j = table[p.example_at + 2u * j + 1u].z;
+        let arc_i = row(p.example_at + 2u * i + 1u).z;
+        let arc_j = row(p.example_at + 2u * j + 1u).z;
         covered = arc_i + (arc_j - arc_i) * q.y - r1.z;
     }
     let s = r1.x + covered * r1.y;
@@ -210,21 +219,21 @@ fn place(p: PlanRec, local: f32) -> vec4<f32> {
         let hi_i = u32(f_hi);
         let g = clamp(f, f_lo, f_hi);
         let i = max(min(u32(floor(g)), max(hi_i, 1u) - 1u), lo_i);
-        var at = table[p.example_at + 2u * hi_i + 1u].xy;
+        var at = row(p.example_at + 2u * hi_i + 1u).xy;
         if i < hi_i {
-            let a = table[p.example_at + 2u * i + 1u].xy;
-            let b = table[p.example_at + 2u * (i + 1u) + 1u].xy;
+            let a = row(p.example_at + 2u * i + 1u).xy;
+            let b = row(p.example_at + 2u * (i + 1u) + 1u).xy;
             at = mix(a, b, g - f32(i));
         }
-        let start = table[p.example_at + 2u * lo_i + 1u].xy;
+        let start = row(p.example_at + 2u * lo_i + 1u).xy;
         o = r2.zw + mirror(at - start, mirrored);
     } else {
         // UnitLibrary::detail_at, plus the unit's joining shift eased out.
         let q = frame_position(f, last);
         let i = u32(q.x);
         let j = min(i + 1u, last);
-        let a = table[p.example_at + 2u * i];
-        let b = table[p.example_at + 2u * j];
+        let a = row(p.example_at + 2u * i);
+        let b = row(p.example_at + 2u * j);
         var detail: vec2<f32>;
         if placement == 0u {
             detail = mix(a.xy, b.xy, q.y);
@@ -271,8 +280,8 @@ fn side(fit_at: u32, keys: u32, frames: u32, f: f32) -> f32 {
     let k1 = min(k + 1u, last);
     var sum = 0.0;
     for (var j = 0u; j < keys; j++) {
-        let a = table[fit_at + k * keys + j];
-        let b = table[fit_at + k1 * keys + j];
+        let a = row(fit_at + k * keys + j);
+        let b = row(fit_at + k1 * keys + j);
         let w = a.x + (b.x - a.x) * share;
         if share != 0.0 && w > 1e-12 {
             let x = a.x * (1.0 - share);
@@ -306,7 +315,7 @@ fn wind_integral(t: f32) -> vec2<f32> {
     return wind[2u * lo + 1u].xy + c.yz * (t - c.x);
 }
 
-@compute @workgroup_size(64)
+@compute @workgroup_size(256)
 fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     let slot = id.x;
     if slot >= params.padded {
@@ -317,19 +326,20 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         return;
     }
     let index = slots[slot];
-    let l0 = table[LEAF_ROWS * index];
-    let l1 = table[LEAF_ROWS * index + 1u];
-    let l2 = table[LEAF_ROWS * index + 2u];
-    let p = plan_at(u(l0.w));
+    let l0 = row(LEAF_ROWS * index);
+    let l1 = row(LEAF_ROWS * index + 1u);
+    let l2 = row(LEAF_ROWS * index + 2u);
+    let p = plan_at(table[LEAF_ROWS * index].w);
     let scale = l0.z;
     let local = (params.time_hi - l0.x) + (params.time_lo - l0.y);
     let placed = place(p, local);
     let mirrored = placed.w > 0.5;
     var origin = placed.xy * scale;
     // Animation::pose_with: the frame position in the posture fit and the side.
-    let frames = u(l1.w);
+    let fit = table[LEAF_ROWS * index + 1u];
+    let frames = fit.w;
     let frame = clamp(placed.z, 0.0, f32(frames - 1u));
-    let det = side(u(l1.y), u(l1.z), frames, placed.z);
+    let det = side(fit.y, fit.z, frames, placed.z);
     let flipped = (det < 0.0) != mirrored;
     // Animation::squash: stretched along the velocity over half an example frame either side.
     var squash = mat2x2<f32>(1.0, 0.0, 0.0, 1.0);
@@ -351,7 +361,7 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     let x_axis = squash[0] * (sign * scale);
     let y_axis = squash[1] * scale;
     // The wind: its displacement from the leaf's start to now (to its end once it has ended).
-    let start = l0.x + l0.y;
+    let start = (l0.x - params.epoch_hi) + (l0.y - params.epoch_lo);
     let until = start + min(local, p.duration);
     if params.wind_count > 0u {
         origin += wind_integral(until) - wind_integral(start);

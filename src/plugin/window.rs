@@ -918,13 +918,13 @@ fn units_per_pixel(canvas: &Canvas, window: Option<&Window>) -> f64 {
 }
 
 /// What `draw_leaves` reads to place the leaves on the GPU ([`PoseDetail::Gpu`]): the clock, the wind, and whether
-/// leaves came or went.
+/// leaves came, went or changed.
 #[derive(SystemParam)]
 pub(super) struct PlacedOnGpu<'w, 's> {
     detail: ResMut<'w, PoseDetail>,
     clock: Res<'w, MusicClock>,
     wind: Res<'w, WindHistory>,
-    added: Query<'w, 's, (), Added<Leaf>>,
+    added: Query<'w, 's, (), Changed<Leaf>>,
     removed: RemovedComponents<'w, 's, Leaf>,
 }
 

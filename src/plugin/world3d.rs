@@ -18,7 +18,8 @@
 //! albedo, with the coverage times the leaf's opacity as alpha, and lights it with bevy_pbr
 //! (`pbr_input_from_standard_material`: the back face's normal flipped; `apply_pbr_lighting`,
 //! `main_pass_post_lighting_processing`). The CPU poses no points: a game that reads none sets
-//! [`PoseDetail::Placement`](super::PoseDetail).
+//! [`PoseDetail::Placement`](super::PoseDetail), or [`PoseDetail::Gpu`](super::PoseDetail) for the GPU to place the
+//! leaves too (the 3D chunks read the buffer the placement pass writes; `examples/forest.rs` does).
 //!
 //! Leaves cast no shadows and have no prepass (the default prepass shader would not pose them).
 //!
