@@ -177,9 +177,9 @@ pub enum PoseDetail {
     /// rounding). `LeafState::pose`, `blend` and `drift` and the [`LeafShade`] then hold what the leaf spawned with
     /// (and, once it has landed, its landing pose and side); `Animation::pose_at` gives any leaf's pose on demand.
     /// A leaf with a `Transform` ([`LeafTransforms::Follow`]) is still placed on the CPU, to move its transform.
-    /// Without `window::LeafSongWindowPlugin` nothing places the leaves, and where the GPU runs no compute pass
-    /// none is drawn. A scene the GPU cannot place (a posture fit without a side table, or a table past
-    /// `frame::packed::MAX_ROWS`) sets [`PoseDetail::Placement`] instead, with a warning.
+    /// Without `window::LeafSongWindowPlugin` nothing places the leaves. A scene the GPU cannot place (a posture
+    /// fit without a side table, or a table past `frame::packed::MAX_ROWS`), or a GPU that cannot run the pass (no
+    /// compute shaders, or a pipeline that failed to build), sets [`PoseDetail::Placement`] instead, with a warning.
     Gpu,
 }
 

@@ -5,15 +5,19 @@
 //! is drawn, in the render world's `Prepare` step. The vertex and fragment shaders are those of
 //! [`PoseDetail::Placement`](super::PoseDetail::Placement): only who writes the leaf buffer differs.
 
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
 use bevy::asset::{AssetPath, RenderAssetUsages, embedded_path};
 use bevy::prelude::*;
 use bevy::render::render_asset::RenderAssets;
 use bevy::render::render_resource::binding_types::{storage_buffer_read_only_sized, storage_buffer_sized};
 use bevy::render::render_resource::{
-    BindGroupEntries, BindGroupLayoutDescriptor, BindGroupLayoutEntries, CachedComputePipelineId,
-    CommandEncoderDescriptor, ComputePassDescriptor, ComputePipelineDescriptor, PipelineCache, ShaderStages,
+    BindGroupEntries, BindGroupLayoutDescriptor, BindGroupLayoutEntries, CachedComputePipelineId, CachedPipelineState,
+    CommandEncoderDescriptor, ComputePassDescriptor, ComputePipelineDescriptor, DownlevelFlags, PipelineCache,
+    ShaderStages,
 };
-use bevy::render::renderer::{RenderDevice, RenderQueue};
+use bevy::render::renderer::{RenderAdapter, RenderDevice, RenderQueue};
 use bevy::render::storage::{GpuShaderBuffer, ShaderBuffer};
 use bevy::render::{ExtractSchedule, MainWorld, Render, RenderApp, RenderStartup, RenderSystems};
 use bevy::shader::ShaderDefVal;
@@ -176,10 +180,29 @@ struct PlacePipeline {
 #[derive(SystemSet, Debug, Clone, PartialEq, Eq, Hash)]
 pub struct LeafPlacePass;
 
-/// Adds the render world's systems (called by the window plugin).
+/// Set by the render world when the placement pass cannot run (a device without compute shaders, or a pipeline
+/// that failed to build); the main world then has the CPU place the leaves (`PoseDetail::Placement`).
+#[derive(Resource, Clone, Default)]
+pub(super) struct PlaceHealth(Arc<AtomicBool>);
+
+impl PlaceHealth {
+    /// Whether the pass cannot run.
+    pub(super) fn failed(&self) -> bool {
+        self.0.load(Ordering::Relaxed)
+    }
+
+    fn fail(&self) {
+        self.0.store(true, Ordering::Relaxed);
+    }
+}
+
+/// Adds the render world's systems (called by the window plugin), and the health flag both worlds share.
 pub(super) fn add_render_systems(app: &mut App) {
+    let health = PlaceHealth::default();
+    app.insert_resource(health.clone());
     if let Some(render_app) = app.get_sub_app_mut(RenderApp) {
         render_app
+            .insert_resource(health)
             .init_resource::<PlaceUpload>()
             .add_systems(RenderStartup, init_pipeline)
             .add_systems(ExtractSchedule, extract_place)
@@ -195,7 +218,22 @@ pub(super) fn add_render_systems(app: &mut App) {
     }
 }
 
-fn init_pipeline(mut commands: Commands, cache: Res<PipelineCache>, assets: Res<AssetServer>) {
+fn init_pipeline(
+    mut commands: Commands,
+    cache: Res<PipelineCache>,
+    assets: Res<AssetServer>,
+    adapter: Res<RenderAdapter>,
+    health: Res<PlaceHealth>,
+) {
+    // WebGL2 and some downlevel devices have no compute shaders.
+    if !adapter
+        .get_downlevel_capabilities()
+        .flags
+        .contains(DownlevelFlags::COMPUTE_SHADERS)
+    {
+        health.fail();
+        return;
+    }
     let layout = BindGroupLayoutDescriptor::new(
         "leafsong_place",
         &BindGroupLayoutEntries::sequential(
@@ -291,6 +329,7 @@ fn dispatch_place(
     buffers: Res<RenderAssets<GpuShaderBuffer>>,
     device: Res<RenderDevice>,
     queue: Res<RenderQueue>,
+    health: Res<PlaceHealth>,
 ) {
     if !upload.active || upload.padded == 0 {
         return;
@@ -299,6 +338,12 @@ fn dispatch_place(
         return;
     };
     let Some(compute) = cache.get_compute_pipeline(pipeline.id) else {
+        if matches!(
+            cache.get_compute_pipeline_state(pipeline.id),
+            CachedPipelineState::Err(_)
+        ) {
+            health.fail();
+        }
         return;
     };
     let get = |id: AssetId<ShaderBuffer>| buffers.get(id).map(|b| &b.buffer);
@@ -549,5 +594,42 @@ mod tests {
             "{} leaves ({fading} fading): origin within {worst_origin:.2e}, M within {worst_place:.2e}",
             out.len()
         );
+    }
+
+    #[test]
+    fn where_the_pass_cannot_run_the_cpu_places_the_leaves() {
+        let base = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+        let scene = Scene::parse(SCENE, &base.join("gpu_place.ron")).unwrap();
+        let leaves = SceneLeaves::build(&scene, &base).unwrap();
+        let Some(mut app) = app(&scene, leaves.clone()) else {
+            assert!(std::env::var_os("CI").is_none(), "no GPU adapter under CI");
+            eprintln!("skipped: no GPU adapter");
+            return;
+        };
+        for _ in 0..90 {
+            app.update();
+        }
+        assert_eq!(*app.world().resource::<PoseDetail>(), PoseDetail::Gpu);
+        // As the render world says of a device without compute shaders or a pipeline that failed to build.
+        app.world().resource::<super::PlaceHealth>().fail();
+        app.update();
+        assert_eq!(*app.world().resource::<PoseDetail>(), PoseDetail::Placement);
+        app.update();
+        // Posed on the CPU again: each leaf out where the core puts it (with the wind, none here).
+        let t = app.world().resource::<MusicClock>().now();
+        let mut q = app
+            .world_mut()
+            .query::<(&super::super::Leaf, &super::super::LeafState)>();
+        let mut posed = 0;
+        for (leaf, state) in q.iter(app.world()) {
+            let a = &leaves.leaves[leaf.index].animation;
+            assert!(
+                state.pose.origin.distance(a.pose_at(t).origin) < 1e-9,
+                "leaf {}",
+                leaf.index
+            );
+            posed += 1;
+        }
+        assert!(posed > 5, "{posed} leaves out");
     }
 }

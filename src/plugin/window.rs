@@ -926,6 +926,8 @@ pub(super) struct PlacedOnGpu<'w, 's> {
     wind: Res<'w, WindHistory>,
     added: Query<'w, 's, (), Changed<Leaf>>,
     removed: RemovedComponents<'w, 's, Leaf>,
+    /// Whether the GPU can run the placement pass (the app without a render world has no such flag).
+    health: Option<Res<'w, super::place::PlaceHealth>>,
 }
 
 /// What `draw_leaves` reads of a leaf entity.
@@ -962,10 +964,15 @@ pub(super) fn draw_leaves(
         wind,
         added,
         mut removed,
+        health,
     } = placed;
     if scene.is_changed() || gpu.tables.is_none() {
         gpu.build(&scene, &mut buffers, &mut meshes);
         rebuilt = true;
+    }
+    if *detail == PoseDetail::Gpu && health.is_some_and(|h| h.failed()) {
+        warn!("leafsong: this GPU cannot run the placement pass; the CPU places the leaves");
+        *detail = PoseDetail::Placement;
     }
     if *detail != PoseDetail::Gpu {
         gpu.place = None;
