@@ -41,8 +41,11 @@ pub(super) struct GpuPlace {
     wind: Handle<ShaderBuffer>,
     wind_capacity: usize,
     params: Handle<ShaderBuffer>,
-    /// The wind changes last uploaded.
+    /// The wind changes last uploaded, their epoch (the first one's time), and what they were made from: the
+    /// first change uploaded, the history's length and its last change.
     wind_sent: Vec<[f32; 4]>,
+    wind_epoch: f64,
+    wind_key: Option<WindKey>,
     /// The slots' scene leaves, in drawing order, and how many times the list and the wind rows changed: the
     /// render world writes a buffer again until it has written the latest (its asset may not be on the GPU yet).
     slot_list: Vec<u32>,
@@ -100,34 +103,44 @@ impl GpuPlace {
     ) {
         let changes = wind.changes();
         let from = changes.partition_point(|c| c.at <= earliest).saturating_sub(1);
-        // Times and displacements from the first change uploaded (the epoch), so they keep their precision however
-        // late in a long session the wind changed: a leaf's drift is a difference of two of them.
-        let (epoch, base) = changes
-            .get(from)
-            .map_or((0.0, DVec2::ZERO), |c| (c.at, c.displacement_before()));
-        let rows: Vec<[f32; 4]> = changes[from..]
-            .iter()
-            .flat_map(|c| {
-                let b = c.displacement_before() - base;
-                [
-                    [(c.at - epoch) as f32, c.velocity.x as f32, c.velocity.y as f32, 0.0],
-                    [b.x as f32, b.y as f32, 0.0, 0.0],
-                ]
-            })
-            .collect();
-        if rows != self.wind_sent || self.wind_capacity == 0 {
+        // The history changes only by dropping its last changes and adding one: the changes uploaded are the same
+        // while the first uploaded, their number and the last are, and are not rebuilt every frame.
+        let key = (
+            from,
+            changes.len(),
+            changes
+                .last()
+                .map(|c| [c.at.to_bits(), c.velocity.x.to_bits(), c.velocity.y.to_bits()]),
+        );
+        if self.wind_key != Some(key) || self.wind_capacity == 0 {
+            self.wind_key = Some(key);
+            // Times and displacements from the first change uploaded (the epoch), so they keep their precision
+            // however late in a long session the wind changed: a leaf's drift is a difference of two of them.
+            let (epoch, base) = changes
+                .get(from)
+                .map_or((0.0, DVec2::ZERO), |c| (c.at, c.displacement_before()));
+            self.wind_epoch = epoch;
+            self.wind_sent = changes[from..]
+                .iter()
+                .flat_map(|c| {
+                    let b = c.displacement_before() - base;
+                    [
+                        [(c.at - epoch) as f32, c.velocity.x as f32, c.velocity.y as f32, 0.0],
+                        [b.x as f32, b.y as f32, 0.0, 0.0],
+                    ]
+                })
+                .collect();
             self.wind_version += 1;
-            if rows.len() > self.wind_capacity || self.wind_capacity == 0 {
-                self.wind_capacity = rows.len().next_power_of_two().max(2);
+            if self.wind_sent.len() > self.wind_capacity || self.wind_capacity == 0 {
+                self.wind_capacity = self.wind_sent.len().next_power_of_two().max(2);
                 self.wind = buffers.add(ShaderBuffer::with_size(
                     16 * self.wind_capacity,
                     RenderAssetUsages::RENDER_WORLD,
                 ));
             }
-            self.wind_sent = rows;
         }
         let (hi, lo) = split(now);
-        let (epoch_hi, epoch_lo) = split(epoch);
+        let (epoch_hi, epoch_lo) = split(self.wind_epoch);
         self.params_now = [
             hi.to_bits(),
             lo.to_bits(),
@@ -145,6 +158,9 @@ impl GpuPlace {
         self.slot_list.len()
     }
 }
+
+/// The first wind change uploaded, the history's length and its last change (time and velocity, as bits).
+type WindKey = (usize, usize, Option<[u64; 3]>);
 
 /// The render world's side: the buffers' ids, the leaf buffer the pass writes, and this frame's bytes.
 #[derive(Resource, Default)]

@@ -988,9 +988,9 @@ pub(super) fn draw_leaves(
     }
     gpu.frame = gpu.frame.wrapping_add(1).max(1);
     let (frame, mut drawn, mut max_scale) = (gpu.frame, 0u32, 1e-9f64);
-    let leaves_changed = !added.is_empty() || removed.read().count() > 0;
     if let Some(place) = gpu.place.as_mut() {
-        // The leaves out, by rank (drawing order): found again only when leaves came or went.
+        // The leaves out, by rank (drawing order): found again only when leaves came, went or changed.
+        let leaves_changed = !added.is_empty() || removed.read().count() > 0;
         if rebuilt || leaves_changed || place.count() == 0 {
             let (slots, by_rank) = (&gpu.slots, &mut gpu.by_rank);
             by_rank.clear();
